@@ -1,0 +1,61 @@
+"""Closed-form tests for service.display."""
+
+import numpy as np
+import pytest
+
+from service.display import DisplaySettings, srgb_decode, srgb_encode, to_display
+
+
+def _srgb(x):
+    return 12.92 * x if x <= 0.0031308 else 1.055 * x ** (1 / 2.4) - 0.055
+
+
+def test_constant_image_maps_to_white():
+    ref = np.full((8, 9, 3), 0.37, np.float32)
+    test = np.full((8, 9, 3), 0.37 * 0.5, np.float32)
+    r, t, info = to_display(ref, test, None)
+    # Y of a grey pixel = its value; 99th percentile -> 1 so s = 1/0.37
+    assert info["exposure_scale"] == pytest.approx(1 / 0.37, rel=1e-6)
+    np.testing.assert_allclose(r, 1.0, atol=1e-6)
+    np.testing.assert_allclose(t, _srgb(0.5), atol=1e-6)
+
+
+def test_percentile_over_mask_and_clip():
+    ref = np.zeros((10, 10, 3), np.float32)
+    ref[:5] = 2.0
+    mask = np.zeros((10, 10), bool)
+    mask[:5] = True
+    test = ref * 3
+    r, t, info = to_display(ref, test, mask)
+    assert info["exposure_scale"] == pytest.approx(0.5)
+    np.testing.assert_allclose(r[:5], 1.0, atol=1e-6)
+    np.testing.assert_allclose(t[:5], 1.0, atol=1e-6)  # clipped
+    np.testing.assert_array_equal(r[5:], 0.0)
+
+
+def test_explicit_exposure_and_black_fallback():
+    ref = np.full((4, 4, 3), 0.1, np.float32)
+    _, _, info = to_display(ref, ref, None, DisplaySettings(exposure=2.0))
+    assert info["exposure_scale"] == 2.0 and info["exposure_source"] == "explicit"
+    z = np.zeros((4, 4, 3), np.float32)
+    r, _, info = to_display(z, z, None)
+    assert info["exposure_source"] == "fallback_black" and info["exposure_scale"] == 1.0
+    np.testing.assert_array_equal(r, 0.0)
+
+
+def test_srgb_roundtrip_and_breakpoint():
+    x = np.linspace(0, 1, 1001, dtype=np.float32)
+    np.testing.assert_allclose(srgb_decode(srgb_encode(x)), x, atol=2e-6)
+    assert float(srgb_encode(np.float32(0.0031308))) == pytest.approx(0.04045, abs=1e-5)
+
+
+def test_bad_inputs():
+    a = np.zeros((4, 4, 3), np.float32)
+    with pytest.raises(ValueError, match="shape mismatch"):
+        to_display(a, np.zeros((4, 5, 3), np.float32))
+    b = a.copy()
+    b[0, 0, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        to_display(a, b)
+    with pytest.raises(ValueError, match="percentile"):
+        DisplaySettings(percentile=0)
