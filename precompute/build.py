@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .coverage import coverage_4d, dark_fraction, half_diff_histogram, onion_histogram
+from .coverage import N_NODES, coverage_4d, dark_fraction, half_diff_histogram, onion_histogram
 from .render import DirectionImage, TANGENT_FIELDS, render_directions
 from .scene import Scene
 from .surfaces import resolve_surface_params, surface_spec
@@ -113,8 +113,17 @@ class DirectionTable:
 
 
 def table_statistics(image: DirectionImage):
-    """coverage_4d, dark_fraction and both histograms over the lit pixels of ``image``."""
+    """coverage_4d, dark_fraction and both histograms over the lit pixels of ``image``.
+
+    Uses the per-pixel bins from the renderer when present (same rule as
+    :mod:`precompute.coverage`, which is the reference and is used otherwise).
+    """
     lit = image.mask == 1
+    if image.onion_bin is not None and image.hd_bin is not None:
+        onion = np.bincount(image.onion_bin[lit], minlength=N_NODES**4).reshape((N_NODES,) * 4)
+        hd = np.bincount(image.hd_bin[lit], minlength=90 * 90).reshape(90, 90)
+        cov = float(np.count_nonzero(onion)) / N_NODES**4
+        return cov, dark_fraction(image.mask), onion, hd
     args = (image.theta_i[lit], image.phi_i[lit], image.theta_v[lit], image.phi_v[lit])
     args = tuple(a.astype(np.float64) for a in args)
     return (

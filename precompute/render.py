@@ -41,37 +41,54 @@ _MAX_STEPS = 200_000  # per ray, guards singular points (surface1's pole)
 
 
 @numba.njit(cache=True, parallel=True)
-def _cell_bounds_kernel(kind, p, lo, size, n, sub, zmin, zmax, gmax):
+def _cell_bounds_kernel(kind, p, lo, size, n, sub, zmin, zmax, gmax, hmax):
     h = size / n
     hs = h / sub
+    m = sub + 1
     for i in numba.prange(n):
+        fxs = np.empty((m, m))
+        fys = np.empty((m, m))
+        ins = np.empty((m, m), np.bool_)
         for j in range(n):
             fmin = np.inf
             fmax = -np.inf
             gm = 0.0
-            for a in range(sub + 1):
+            for a in range(m):
                 x = lo + i * h + a * hs
-                for b in range(sub + 1):
+                for b in range(m):
                     y = lo + j * h + b * hs
                     f, fx, fy, inside = height_and_gradient(kind, p, x, y)
+                    ins[a, b] = inside
+                    fxs[a, b] = fx
+                    fys[a, b] = fy
                     if inside:
-                        if f < fmin:
-                            fmin = f
-                        if f > fmax:
-                            fmax = f
-                        g = math.sqrt(fx * fx + fy * fy)
-                        if g > gm:
-                            gm = g
-            if fmax < fmin:  # no sample inside: probe the cell centre region once more
+                        fmin = min(fmin, f)
+                        fmax = max(fmax, f)
+                        gm = max(gm, math.sqrt(fx * fx + fy * fy))
+            if fmax < fmin:
                 zmin[i, j] = np.inf
                 zmax[i, j] = -np.inf
                 gmax[i, j] = 0.0
-            else:
-                g_bound = _SAFETY * gm + 1e-3
-                margin = g_bound * hs * 0.7072 + 1e-6
-                zmin[i, j] = fmin - margin
-                zmax[i, j] = fmax + margin
-                gmax[i, j] = g_bound
+                hmax[i, j] = 0.0
+                continue
+            # Second-derivative bound from gradient differences of neighbouring samples.
+            hm = 0.0
+            for a in range(m):
+                for b in range(m):
+                    if not ins[a, b]:
+                        continue
+                    if a + 1 < m and ins[a + 1, b]:
+                        d = math.hypot(fxs[a + 1, b] - fxs[a, b], fys[a + 1, b] - fys[a, b])
+                        hm = max(hm, d / hs)
+                    if b + 1 < m and ins[a, b + 1]:
+                        d = math.hypot(fxs[a, b + 1] - fxs[a, b], fys[a, b + 1] - fys[a, b])
+                        hm = max(hm, d / hs)
+            g_bound = _SAFETY * (gm + hm * hs) + 1e-3
+            margin = g_bound * hs * 0.7072 + 1e-6
+            zmin[i, j] = fmin - margin
+            zmax[i, j] = fmax + margin
+            gmax[i, j] = g_bound
+            hmax[i, j] = 2.0 * _SAFETY * hm + 1e-2
 
 
 def cell_bounds(kind: int, packed: np.ndarray, half_size: float, n: int):
@@ -83,14 +100,18 @@ def cell_bounds(kind: int, packed: np.ndarray, half_size: float, n: int):
 
     Returns
     -------
-    zmin, zmax, gmax : ndarray of shape (n, n)
-        Indexed ``[ix, iy]`` (x index first).
+    zmin, zmax, gmax, hmax : ndarray of shape (n, n)
+        Height bounds (m), gradient bound and second-derivative bound (1/m), indexed
+        ``[ix, iy]`` (x index first).
     """
     zmin = np.empty((n, n))
     zmax = np.empty((n, n))
     gmax = np.empty((n, n))
-    _cell_bounds_kernel(kind, packed, -half_size, 2 * half_size, n, _SUBSAMPLES, zmin, zmax, gmax)
-    return zmin, zmax, gmax
+    hmax = np.empty((n, n))
+    _cell_bounds_kernel(
+        kind, packed, -half_size, 2 * half_size, n, _SUBSAMPLES, zmin, zmax, gmax, hmax
+    )
+    return zmin, zmax, gmax, hmax
 
 
 @numba.njit(cache=True, inline="always")
@@ -101,11 +122,29 @@ def _g(kind, p, ox, oy, oz, dx, dy, dz, t):
     return g, dg, inside
 
 
+@numba.njit(cache=True, inline="always")
+def _safe_step(g, dg, k, mq):
+    """Largest step over which g (> 0, slope dg) provably stays positive.
+
+    Two bounds hold along the ray inside a cell: ``|g'| <= k`` (Lipschitz) and ``|g''| <= mq``,
+    so ``g(t + h) >= g + dg h - mq h^2 / 2``; the step is the larger of ``g / k`` and the first
+    positive root of that quadratic.
+    """
+    lip = g / k
+    disc = dg * dg + 2.0 * mq * g
+    quad = 2.0 * g / (math.sqrt(disc) - dg) if mq > 0.0 else (g / -dg if dg < 0.0 else np.inf)
+    return max(lip, quad)
+
+
 @numba.njit(cache=True)
 def _refine(kind, p, ox, oy, oz, dx, dy, dz, a, b):
-    """Root of g in [a, b] with g(a) > 0 >= g(b): safeguarded Newton-bisection."""
+    """Root of g in [a, b] with g(a) > 0 >= g(b): safeguarded Newton-bisection (rtsafe).
+
+    Stops when the bracket is narrower than 1e-10 m, or when a Newton step moves t by less
+    than 1e-12 m; the returned t is within about ``|g| / |g'|`` (< 1e-9 m) of the root.
+    """
     t = 0.5 * (a + b)
-    for _ in range(200):
+    for _ in range(100):
         g, dg, inside = _g(kind, p, ox, oy, oz, dx, dy, dz, t)
         if not inside:
             g = 1.0
@@ -113,17 +152,21 @@ def _refine(kind, p, ox, oy, oz, dx, dy, dz, a, b):
             a = t
         else:
             b = t
-        if b - a < 1e-10:
-            break
-        tn = t - g / dg if dg != 0.0 else 0.5 * (a + b)
-        if tn <= a or tn >= b or not inside:
-            tn = 0.5 * (a + b)
-        t = tn
-    return b
+        if b - a < 1e-10 or (inside and abs(g) < 1e-11 * max(abs(dg), 1e-3)):
+            return t
+        if inside and dg != 0.0:
+            tn = t - g / dg
+            if a < tn < b:
+                if abs(tn - t) < 1e-12:
+                    return tn
+                t = tn
+                continue
+        t = 0.5 * (a + b)
+    return t
 
 
 @numba.njit(cache=True)
-def _trace_one(kind, p, lo, n, zmin, zmax, gmax, zlo, zhi, ox, oy, oz, dx, dy, dz, tmax, shadow):
+def _trace_one(kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, ox, oy, oz, dx, dy, dz, tmax, shadow):
     """Walk one ray; return the hit distance t, or -1 for no hit (shadow: any hit, t > 0)."""
     size = -2.0 * lo
     h = size / n
@@ -203,6 +246,7 @@ def _trace_one(kind, p, lo, n, zmin, zmax, gmax, zlo, zhi, ox, oy, oz, dx, dy, d
                 t_above = tcell_end
             else:
                 k = adz + hxy * gmax[ix, iy]
+                mq = hxy * hxy * hmax[ix, iy]
                 t = tc
                 while True:
                     steps += 1
@@ -215,7 +259,7 @@ def _trace_one(kind, p, lo, n, zmin, zmax, gmax, zlo, zhi, ox, oy, oz, dx, dy, d
                                 if shadow:
                                     return t
                                 return _refine(kind, p, ox, oy, oz, dx, dy, dz, t_above, t)
-                            step = -g / k
+                            step = _safe_step(-g, -dg, k, mq)
                         else:
                             have_above = True
                             t_above = t
@@ -227,7 +271,7 @@ def _trace_one(kind, p, lo, n, zmin, zmax, gmax, zlo, zhi, ox, oy, oz, dx, dy, d
                                         if shadow:
                                             return tn
                                         return _refine(kind, p, ox, oy, oz, dx, dy, dz, t, tn)
-                            step = g / k
+                            step = _safe_step(g, dg, k, mq)
                         # Above the cell bound for the rest of the cell: skip it.
                         if dz >= 0.0 and oz + t * dz > cmax and g > 0.0:
                             have_above = True
@@ -255,39 +299,63 @@ def _trace_one(kind, p, lo, n, zmin, zmax, gmax, zlo, zhi, ox, oy, oz, dx, dy, d
     return -1.0
 
 
+@numba.njit(cache=True, inline="always")
+def _local_angles(vx, vy, vz, tx, ty, tz, bx, by, bz, nx, ny, nz):
+    """theta, phi (radians, phi in [0, 2 pi)) of a world unit vector in the frame (t, b, n)."""
+    x = vx * tx + vy * ty + vz * tz
+    y = vx * bx + vy * by + vz * bz
+    z = vx * nx + vy * ny + vz * nz
+    theta = math.acos(min(max(z, -1.0), 1.0))
+    phi = math.atan2(y, x)
+    if phi < 0.0:
+        phi += 2.0 * math.pi
+    if phi >= 2.0 * math.pi:
+        phi = 0.0
+    return theta, phi
+
+
+@numba.njit(cache=True, inline="always")
+def _onion_bin_of(theta, phi):
+    """Onion-slice bins (beta, alpha) of (theta, phi); see :mod:`precompute.coverage`."""
+    st = math.sin(theta)
+    x = st * math.cos(phi)
+    y = st * math.sin(phi)
+    z = math.cos(theta)
+    beta = math.degrees(math.asin(min(max(x, -1.0), 1.0)))
+    alpha = math.degrees(math.atan2(y, z))
+    kb = min(max(int(math.floor((beta + 90.0) / 15.0 + 0.5)), 0), 12)
+    ka = min(max(int(math.floor((alpha + 90.0) / 15.0 + 0.5)), 0), 12)
+    return kb, ka, x, y, z
+
+
 @numba.njit(cache=True, parallel=True)
 def _render_kernel(
-    kind, p, lo, n, zmin, zmax, gmax, zlo, zhi, cam, dirs, light, tangent_field,
-    hit_t, pos, nrm, tan, mask,
+    kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, cam, dirs, light, tangent_field,
+    th_i, ph_i, th_v, ph_v, ldist, pos, nrm, tan, mask, onion_bin, hd_bin,
 ):
     hgt, wid = dirs.shape[0], dirs.shape[1]
     for row in numba.prange(hgt):
         for col in range(wid):
+            onion_bin[row, col] = -1
+            hd_bin[row, col] = -1
             dx = dirs[row, col, 0]
             dy = dirs[row, col, 1]
             dz = dirs[row, col, 2]
             t = _trace_one(
-                kind, p, lo, n, zmin, zmax, gmax, zlo, zhi, cam[0], cam[1], cam[2], dx, dy, dz,
-                1e3, False,
+                kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, cam[0], cam[1], cam[2],
+                dx, dy, dz, 1e3, False,
             )
-            hit_t[row, col] = t
             if t < 0.0:
                 mask[row, col] = 0
                 continue
             x = cam[0] + t * dx
             y = cam[1] + t * dy
             f, fx, fy, inside = height_and_gradient(kind, p, x, y)
-            z = f  # the point on the surface (|ray z - f| < 1e-10 |g'|)
-            pos[row, col, 0] = x
-            pos[row, col, 1] = y
-            pos[row, col, 2] = z
+            z = f  # the surface point (the ray's z differs by |g| < 1e-9 m)
             inv = 1.0 / math.sqrt(fx * fx + fy * fy + 1.0)
             nx = -fx * inv
             ny = -fy * inv
             nz = inv
-            nrm[row, col, 0] = nx
-            nrm[row, col, 1] = ny
-            nrm[row, col, 2] = nz
             # Tangent: reference direction projected orthogonally onto the tangent plane.
             r = math.sqrt(x * x + y * y)
             if tangent_field == 2 or r < 1e-12:
@@ -308,9 +376,21 @@ def _render_kernel(
                 ty = ay - an * ny
                 tz = -an * nz
                 tl = math.sqrt(tx * tx + ty * ty + tz * tz)
-            tan[row, col, 0] = tx / tl
-            tan[row, col, 1] = ty / tl
-            tan[row, col, 2] = tz / tl
+            tx /= tl
+            ty /= tl
+            tz /= tl
+            bx = ny * tz - nz * ty
+            by = nz * tx - nx * tz
+            bz = nx * ty - ny * tx
+            pos[row, col, 0] = x
+            pos[row, col, 1] = y
+            pos[row, col, 2] = z
+            nrm[row, col, 0] = nx
+            nrm[row, col, 1] = ny
+            nrm[row, col, 2] = nz
+            tan[row, col, 0] = tx
+            tan[row, col, 1] = ty
+            tan[row, col, 2] = tz
             lx = light[0] - x
             ly = light[1] - y
             lz = light[2] - z
@@ -318,20 +398,58 @@ def _render_kernel(
             lx /= ld
             ly /= ld
             lz /= ld
+            vx = cam[0] - x
+            vy = cam[1] - y
+            vz = cam[2] - z
+            vd = math.sqrt(vx * vx + vy * vy + vz * vz)
+            vx /= vd
+            vy /= vd
+            vz /= vd
+            a_ti, a_pi = _local_angles(lx, ly, lz, tx, ty, tz, bx, by, bz, nx, ny, nz)
+            a_tv, a_pv = _local_angles(vx, vy, vz, tx, ty, tz, bx, by, bz, nx, ny, nz)
+            th_i[row, col] = a_ti
+            ph_i[row, col] = a_pi
+            th_v[row, col] = a_tv
+            ph_v[row, col] = a_pv
+            ldist[row, col] = ld
             if lx * nx + ly * ny + lz * nz <= 0.0:
                 mask[row, col] = 3
                 continue
             eps = 1e-7
             ts = _trace_one(
-                kind, p, lo, n, zmin, zmax, gmax, zlo, zhi,
+                kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi,
                 x + eps * nx, y + eps * ny, z + eps * nz, lx, ly, lz, ld, True,
             )
-            mask[row, col] = 2 if ts > 0.0 else 1
+            if ts > 0.0:
+                mask[row, col] = 2
+                continue
+            mask[row, col] = 1
+            # Histogram bins from the stored (float32) angles, as a reader would recompute them.
+            kbi, kai, xi, yi, zi = _onion_bin_of(
+                np.float64(th_i[row, col]), np.float64(ph_i[row, col])
+            )
+            kbv, kav, xv, yv, zv = _onion_bin_of(
+                np.float64(th_v[row, col]), np.float64(ph_v[row, col])
+            )
+            onion_bin[row, col] = ((kbi * 13 + kai) * 13 + kbv) * 13 + kav
+            hx = xi + xv
+            hy = yi + yv
+            hz = zi + zv
+            hl = math.sqrt(hx * hx + hy * hy + hz * hz)
+            th_h = math.degrees(math.acos(min(max(hz / hl, -1.0), 1.0)))
+            th_d = math.degrees(math.acos(min(max((xi * hx + yi * hy + zi * hz) / hl, -1.0), 1.0)))
+            bh = min(int(th_h), 89)
+            bd = min(int(th_d), 89)
+            hd_bin[row, col] = bh * 90 + bd
 
 
 @dataclass
 class DirectionImage:
-    """Per-pixel geometry of one rendered view (all arrays (H, W) or (H, W, 3), world space)."""
+    """Per-pixel geometry of one rendered view (arrays (H, W) or (H, W, 3), world space).
+
+    ``onion_bin`` (int32) is the flat 4D onion-slice bin of each lit pixel and ``hd_bin``
+    (int32) its theta_h/theta_d bin (1 degree bins, ``90 * h + d``); both -1 elsewhere.
+    """
 
     theta_i: np.ndarray
     phi_i: np.ndarray
@@ -342,6 +460,8 @@ class DirectionImage:
     position: np.ndarray
     normal: np.ndarray
     tangent: np.ndarray
+    onion_bin: np.ndarray | None = None
+    hd_bin: np.ndarray | None = None
 
 
 def domain_half_size(kind: int, packed: np.ndarray) -> float:
@@ -353,30 +473,35 @@ def domain_half_size(kind: int, packed: np.ndarray) -> float:
     return 1.0
 
 
-def trace_rays(kind, packed, origins, directions, tmax=1e3, grid=256):
+def _prepare(kind, packed, grid):
+    half = domain_half_size(kind, packed)
+    zmin, zmax, gmax, hmax = cell_bounds(kind, packed, half, grid)
+    finite = np.isfinite(zmin)
+    return half, zmin, zmax, gmax, hmax, float(zmin[finite].min()), float(zmax[finite].max())
+
+
+def trace_rays(kind, packed, origins, directions, tmax=1e3, grid=256, shadow=False):
     """Hit distances of arbitrary rays (for tests and tools); -1 where a ray misses.
 
     Parameters
     ----------
     origins, directions : ndarray of shape (N, 3)
         Ray origins (m) and unit directions.
+    shadow : bool
+        Stop at the first sign change without refining (occlusion query).
 
     Returns
     -------
     ndarray of shape (N,)
     """
-    half = domain_half_size(kind, packed)
-    zmin, zmax, gmax = cell_bounds(kind, packed, half, grid)
-    finite = np.isfinite(zmin)
-    zlo = float(zmin[finite].min())
-    zhi = float(zmax[finite].max())
+    half, zmin, zmax, gmax, hmax, zlo, zhi = _prepare(kind, packed, grid)
     out = np.empty(len(origins))
     for k in range(len(origins)):
         o = origins[k]
         d = directions[k]
         out[k] = _trace_one(
-            kind, packed, -half, grid, zmin, zmax, gmax, zlo, zhi, o[0], o[1], o[2],
-            d[0], d[1], d[2], tmax, False,
+            kind, packed, -half, grid, zmin, zmax, gmax, hmax, zlo, zhi, o[0], o[1], o[2],
+            d[0], d[1], d[2], tmax, shadow,
         )
     return out
 
@@ -396,52 +521,40 @@ def render_directions(
     Parameters
     ----------
     kind, packed
-        Surface kernel id and packed parameters (:func:`~precompute.surfaces.resolve_surface_params`).
+        Surface kernel id and packed parameters
+        (:func:`~precompute.surfaces.resolve_surface_params`).
     camera, light
         The scene.
     width, height : int
         Image size in pixels.
     tangent_field : {"radial", "azimuthal", "fixed"}
-        Reference direction projected onto the tangent plane to give the local x axis.
+        Reference direction (e_r, e_phi or world +x) projected orthogonally onto the tangent
+        plane, ``t ~ a - (a . n) n``, to give the local x axis.
     grid : int
         Cells per axis of the acceleration grid.
 
     Returns
     -------
     DirectionImage
-        Angles in radians (phi in [0, 2 pi)), NaN where the ray misses; ``mask`` uint8 with
-        0 background, 1 lit, 2 shadowed, 3 facing away from the light.
+        float32 angles in radians (phi in [0, 2 pi)), NaN where the ray misses; ``mask``
+        uint8 with 0 background, 1 lit, 2 shadowed, 3 facing away from the light.
     """
     if tangent_field not in TANGENT_FIELDS:
         raise ValueError(f"tangent_field must be one of {', '.join(TANGENT_FIELDS)}")
-    half = domain_half_size(kind, packed)
-    zmin, zmax, gmax = cell_bounds(kind, packed, half, grid)
-    finite = np.isfinite(zmin)
-    zlo = float(zmin[finite].min())
-    zhi = float(zmax[finite].max())
+    half, zmin, zmax, gmax, hmax, zlo, zhi = _prepare(kind, packed, grid)
     dirs = camera.ray_directions(width, height)
     cam = np.asarray(camera.position, float)
     lpos = np.asarray(light.position, float)
-    hit_t = np.empty((height, width))
-    pos = np.full((height, width, 3), np.nan)
-    nrm = np.full((height, width, 3), np.nan)
-    tan = np.full((height, width, 3), np.nan)
-    mask = np.zeros((height, width), np.uint8)
+    shape = (height, width)
+    f32 = np.float32
+    th_i, ph_i, th_v, ph_v, ldist = (np.full(shape, np.nan, f32) for _ in range(5))
+    pos, nrm, tan = (np.full(shape + (3,), np.nan, f32) for _ in range(3))
+    mask = np.zeros(shape, np.uint8)
+    onion_bin = np.empty(shape, np.int32)
+    hd_bin = np.empty(shape, np.int32)
     _render_kernel(
-        kind, packed, -half, grid, zmin, zmax, gmax, zlo, zhi, cam, dirs, lpos,
-        TANGENT_FIELDS[tangent_field], hit_t, pos, nrm, tan, mask,
+        kind, packed, -half, grid, zmin, zmax, gmax, hmax, zlo, zhi, cam, dirs, lpos,
+        TANGENT_FIELDS[tangent_field], th_i, ph_i, th_v, ph_v, ldist, pos, nrm, tan, mask,
+        onion_bin, hd_bin,
     )
-    from .frames import local_angles
-
-    th_i, ph_i, th_v, ph_v, dist = local_angles(pos, nrm, tan, cam, lpos)
-    return DirectionImage(
-        theta_i=th_i.astype(np.float32),
-        phi_i=ph_i.astype(np.float32),
-        theta_v=th_v.astype(np.float32),
-        phi_v=ph_v.astype(np.float32),
-        mask=mask,
-        light_distance=dist.astype(np.float32),
-        position=pos.astype(np.float32),
-        normal=nrm.astype(np.float32),
-        tangent=tan.astype(np.float32),
-    )
+    return DirectionImage(th_i, ph_i, th_v, ph_v, mask, ldist, pos, nrm, tan, onion_bin, hd_bin)

@@ -1,0 +1,80 @@
+"""Figures of a direction table: onion-slice coverage (HFM16 Fig. 10), theta_h/theta_d
+histogram (Fig. 14) and a mask preview.  I/O module (matplotlib, PNG)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .coverage import N_NODES
+
+__all__ = ["unfold_onion", "plot_table"]
+
+
+def unfold_onion(hist: np.ndarray) -> np.ndarray:
+    """Unfold the 4D histogram [beta_i, alpha_i, beta_v, alpha_v] into a 2D image.
+
+    The outer 13 x 13 grid of blocks is (alpha_i rows, beta_i columns); each block holds the
+    13 x 13 counts over (alpha_v rows, beta_v columns), as in HFM16 Fig. 10.
+
+    Returns
+    -------
+    ndarray of shape (169, 169)
+    """
+    n = N_NODES
+    # axes: bi, ai, bv, av -> rows (ai, av), cols (bi, bv)
+    return hist.transpose(1, 3, 0, 2).reshape(n * n, n * n)
+
+
+def plot_table(table, out: str | os.PathLike) -> Path:
+    """Write a PNG with the three panels for a :class:`~precompute.tables.LoadedTable`."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    from .tables import atomic_path
+
+    onion = table.data.get("onion_histogram")
+    hd = table.data.get("half_diff_histogram")
+    mask = table.data["mask"]
+    a = table.attrs
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5.6), constrained_layout=True)
+    ax = axes[0]
+    img = unfold_onion(onion.astype(float))
+    ax.imshow(np.log1p(img), cmap="viridis", interpolation="nearest", origin="lower")
+    for k in range(1, N_NODES):
+        ax.axhline(k * N_NODES - 0.5, color="w", lw=0.3)
+        ax.axvline(k * N_NODES - 0.5, color="w", lw=0.3)
+    ax.set_title(f"onion-slice coverage {100 * float(a['coverage_4d']):.1f} %\n"
+                 "blocks: beta_i (x) / alpha_i (y); inside: beta_v / alpha_v")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax = axes[1]
+    im = ax.imshow(np.log1p(hd.T.astype(float)), origin="lower", extent=[0, 90, 0, 90],
+                   cmap="magma", aspect="equal")
+    ax.set_xlabel("theta_h [deg]")
+    ax.set_ylabel("theta_d [deg]")
+    ax.set_title("theta_h / theta_d histogram (log(1 + count))")
+    fig.colorbar(im, ax=ax, shrink=0.8)
+    ax = axes[2]
+    cmap = ListedColormap(["black", "#f2d16b", "#3b5bdb", "#c92a2a"])
+    ax.imshow(mask, cmap=cmap, vmin=0, vmax=3, interpolation="nearest")
+    ax.set_title(f"{a.get('name', a['surface'])} {table.width}x{table.height}: "
+                 f"lit / shadowed / facing away\ndark fraction {float(a['dark_fraction']):.3f}")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    final = Path(out)
+    tmp = atomic_path(final)
+    try:
+        fig.savefig(tmp, format="png", dpi=100)
+        os.replace(tmp, final)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)
+    return final
