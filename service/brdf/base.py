@@ -1,0 +1,127 @@
+"""Base class, error type and shared helpers of the BRDF layer.
+
+Conventions (used by every BRDF in :mod:`service.brdf`)
+------------------------------------------------------
+* Local shading frame: ``z`` is the surface normal, ``x`` the tangent, ``y = z x x`` the bitangent.
+* A direction is given by its polar angle ``theta`` (radians, from the normal) and azimuth
+  ``phi = atan2(y, x)`` (radians, any value; it is used through ``cos``/``sin`` or wrapped
+  into ``[0, 2 pi)``).
+* ``evaluate`` returns the BRDF value ``f_r`` in 1/sr (no cosine factor) as ``(N, 3)`` float32
+  linear RGB, and 0 where either direction is at or below the horizon (``theta >= pi/2``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+
+import numpy as np
+
+__all__ = ["BRDF", "BRDFError", "prepare_angles", "interleave", "sha256_hex", "HALF_PI"]
+
+HALF_PI = 0.5 * math.pi
+
+
+class BRDFError(ValueError):
+    """Invalid BRDF specification or BRDF file.
+
+    The message always names the offending file or spec field first, then says what is wrong,
+    e.g. ``"lobes[1].params.alpha_x: 3.0 outside [0.001, 1]"`` or
+    ``"red.binary: MERL file truncated: 1000 bytes, expected 34992012"``.
+    """
+
+
+class BRDF:
+    """Base class (protocol) of every BRDF: analytic models, lobe sums and measured tables.
+
+    Attributes
+    ----------
+    name : str
+        Short human-readable name (model name or file name).
+    """
+
+    name: str = "brdf"
+
+    def evaluate(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+        """Evaluate the BRDF for N direction pairs.
+
+        Parameters
+        ----------
+        theta_i, phi_i, theta_o, phi_o : array_like, shape (N,)
+            Polar angle and azimuth of the incident and outgoing directions in radians
+            (float32 or float64), local frame as described in the module docstring.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 3), float32
+            Linear RGB ``f_r`` in 1/sr, without the cosine factor; 0 where ``theta_i >= pi/2``
+            or ``theta_o >= pi/2``; finite everywhere.
+        """
+        raise NotImplementedError
+
+    def describe(self) -> dict:
+        """Return a JSON-serialisable record that identifies this BRDF for reproducibility."""
+        raise NotImplementedError
+
+    def __repr__(self) -> str:  # pragma: no cover - debugging aid
+        return f"<{type(self).__name__} {self.name!r}>"
+
+
+def prepare_angles(theta_i, phi_i, theta_o, phi_o) -> tuple[np.ndarray, ...]:
+    """Check and convert four angle arrays for the numba kernels.
+
+    Parameters
+    ----------
+    theta_i, phi_i, theta_o, phi_o : array_like, shape (N,)
+        Angles in radians.
+
+    Returns
+    -------
+    tuple of 4 numpy.ndarray, shape (N,)
+        C-contiguous arrays; float32 and float64 inputs keep their dtype (no copy when already
+        contiguous), any other dtype is converted to float64.
+
+    Raises
+    ------
+    ValueError
+        If the arrays are not 1-D or their lengths differ.
+    """
+    arrays = []
+    for name, value in (("theta_i", theta_i), ("phi_i", phi_i), ("theta_o", theta_o),
+                        ("phi_o", phi_o)):
+        arr = np.asarray(value)
+        if arr.dtype != np.float32 and arr.dtype != np.float64:
+            arr = arr.astype(np.float64)
+        if arr.ndim != 1:
+            raise ValueError(f"evaluate: {name} must be 1-D, got shape {arr.shape}")
+        arrays.append(np.ascontiguousarray(arr))
+    n = arrays[0].shape[0]
+    if any(a.shape[0] != n for a in arrays):
+        raise ValueError("evaluate: theta_i, phi_i, theta_o, phi_o must have equal lengths, got "
+                         + ", ".join(str(a.shape[0]) for a in arrays))
+    dtypes = {a.dtype for a in arrays}
+    if len(dtypes) > 1:  # one dtype for all four keeps the number of compiled kernels small
+        arrays = [a.astype(np.float64) for a in arrays]
+    return tuple(arrays)
+
+
+def sha256_hex(data: bytes) -> str:
+    """Return the hexadecimal SHA-256 digest of ``data``."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def interleave(planar: np.ndarray) -> np.ndarray:
+    """Turn planar kernel output into the public layout.
+
+    The numba kernels write one contiguous row per channel because interleaved (stride-3)
+    stores stop LLVM from vectorising the loops (measured: about 10x slower).
+
+    Parameters
+    ----------
+    planar : numpy.ndarray, shape (3, N), float32
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, 3), float32, C-contiguous
+    """
+    return np.ascontiguousarray(planar.T)
