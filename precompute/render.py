@@ -27,7 +27,14 @@ import numba
 import numpy as np
 
 from .scene import Camera, PointLight
-from .surfaces import KIND_BLOB, KIND_SPHERE, height_and_gradient
+from .surfaces import (
+    HS_RADIUS,
+    KIND_BLOB,
+    KIND_SPHERE,
+    KIND_SURFACE2,
+    KIND_SURFACE3,
+    height_and_gradient,
+)
 
 __all__ = ["DirectionImage", "render_directions", "cell_bounds", "trace_rays", "TANGENT_FIELDS"]
 
@@ -41,7 +48,7 @@ _MAX_STEPS = 200_000  # per ray, guards singular points (surface1's pole)
 
 
 @numba.njit(cache=True, parallel=True)
-def _cell_bounds_kernel(kind, p, lo, size, n, sub, zmin, zmax, gmax, hmax):
+def _cell_bounds_kernel(kind, p, lo, size, n, sub, sing_lo, sing_hi, zmin, zmax, gmax, hmax):
     h = size / n
     hs = h / sub
     m = sub + 1
@@ -85,18 +92,49 @@ def _cell_bounds_kernel(kind, p, lo, size, n, sub, zmin, zmax, gmax, hmax):
                         hm = max(hm, d / hs)
             g_bound = _SAFETY * (gm + hm * hs) + 1e-3
             margin = g_bound * hs * 0.7072 + 1e-6
+            rim = False
+            # Near a circle where f has a vertical tangent (a hemisphere rim, sqrt-like), f can
+            # rise by up to sqrt(2 rho d) within a distance d of a sample: widen the bound.
+            if sing_hi > 0.0:
+                cx0 = lo + i * h
+                cy0 = lo + j * h
+                qx = min(max(0.0, cx0), cx0 + h)
+                qy = min(max(0.0, cy0), cy0 + h)
+                rmin = math.sqrt(qx * qx + qy * qy)
+                fx_ = max(abs(cx0), abs(cx0 + h))
+                fy_ = max(abs(cy0), abs(cy0 + h))
+                rmax = math.sqrt(fx_ * fx_ + fy_ * fy_)
+                if rmax >= sing_lo and rmin <= sing_hi:
+                    margin += 1.2 * math.sqrt(2.0 * sing_hi * hs * 0.7072)
+                    g_bound = max(g_bound, 30.0)
+                    rim = True
             zmin[i, j] = fmin - margin
             zmax[i, j] = fmax + margin
             gmax[i, j] = g_bound
-            hmax[i, j] = 2.0 * _SAFETY * hm + 1e-2
+            # No curvature bound holds at a vertical tangent: Lipschitz steps only there.
+            hmax[i, j] = 1e12 if rim else 2.0 * _SAFETY * hm + 1e-2
+
+
+def singular_annulus(kind: int, packed: np.ndarray) -> tuple[float, float]:
+    """Radii (m) between which f has a vertical tangent: hemisphere rims; (0, 0) if none."""
+    if kind == KIND_SPHERE:
+        return float(packed[0]), float(packed[0])
+    if kind == KIND_BLOB:
+        return 0.8 * float(packed[0]), 1.2 * float(packed[0])
+    if kind in (KIND_SURFACE2, KIND_SURFACE3):
+        return HS_RADIUS, HS_RADIUS
+    return 0.0, 0.0
 
 
 def cell_bounds(kind: int, packed: np.ndarray, half_size: float, n: int):
     """Per-cell bounds of height and gradient magnitude over ``[-half_size, half_size]^2``.
 
     Bounds come from ``(sub + 1)^2`` samples per cell: ``G`` is 1.5 times the largest sampled
-    ``|grad f|`` (plus 1e-3), and the height bound is widened by ``G`` times half a sub-cell
-    diagonal.  Cells holding no domain sample are marked empty (``zmin = +inf``).
+    ``|grad f|`` plus the sampled gradient change over a sub-cell, and the height bound is
+    widened by ``G`` times half a sub-cell diagonal.  Cells that meet a circle where f has a
+    vertical tangent (:func:`singular_annulus`) are widened by ``1.2 sqrt(2 rho d)`` with d half
+    a sub-cell diagonal, the most a sqrt-like rim can rise between samples.  Cells holding no
+    domain sample are marked empty (``zmin = +inf``).
 
     Returns
     -------
@@ -109,7 +147,8 @@ def cell_bounds(kind: int, packed: np.ndarray, half_size: float, n: int):
     gmax = np.empty((n, n))
     hmax = np.empty((n, n))
     _cell_bounds_kernel(
-        kind, packed, -half_size, 2 * half_size, n, _SUBSAMPLES, zmin, zmax, gmax, hmax
+        kind, packed, -half_size, 2 * half_size, n, _SUBSAMPLES, *singular_annulus(kind, packed),
+        zmin, zmax, gmax, hmax,
     )
     return zmin, zmax, gmax, hmax
 
@@ -140,11 +179,11 @@ def _safe_step(g, dg, k, mq):
 def _refine(kind, p, ox, oy, oz, dx, dy, dz, a, b):
     """Root of g in [a, b] with g(a) > 0 >= g(b): safeguarded Newton-bisection (rtsafe).
 
-    Stops when the bracket is narrower than 1e-10 m, or when a Newton step moves t by less
-    than 1e-12 m; the returned t is within about ``|g| / |g'|`` (< 1e-9 m) of the root.
+    Stops when the bracket is narrower than 1e-12 m or ``|g| < 1e-12`` m, so the returned t
+    is within 1e-12 m of a root (or, where f has a jump, of the jump).
     """
     t = 0.5 * (a + b)
-    for _ in range(100):
+    for it in range(160):
         g, dg, inside = _g(kind, p, ox, oy, oz, dx, dy, dz, t)
         if not inside:
             g = 1.0
@@ -152,21 +191,44 @@ def _refine(kind, p, ox, oy, oz, dx, dy, dz, a, b):
             a = t
         else:
             b = t
-        if b - a < 1e-10 or (inside and abs(g) < 1e-11 * max(abs(dg), 1e-3)):
+        if b - a < 1e-12 or (inside and abs(g) < 1e-12):
             return t
-        if inside and dg != 0.0:
+        # Newton where it stays inside the bracket; every third step bisects, so the bracket
+        # at least halves every three iterations even where f has an infinite slope.
+        if it % 3 != 2 and inside and dg != 0.0:
             tn = t - g / dg
             if a < tn < b:
-                if abs(tn - t) < 1e-12:
-                    return tn
                 t = tn
                 continue
         t = 0.5 * (a + b)
     return t
 
 
+@numba.njit(cache=True, inline="always")
+def _next_circle_crossing(ox, oy, dx, dy, radius, t):
+    """Smallest t' > t where the ray's (x, y) crosses the circle of ``radius``; inf if none."""
+    a = dx * dx + dy * dy
+    if a < 1e-30:
+        return np.inf
+    b = ox * dx + oy * dy
+    c = ox * ox + oy * oy - radius * radius
+    disc = b * b - a * c
+    if disc <= 0.0:
+        return np.inf
+    sq = math.sqrt(disc)
+    t1 = (-b - sq) / a
+    t2 = (-b + sq) / a
+    if t1 > t + 1e-13:
+        return t1
+    if t2 > t + 1e-13:
+        return t2
+    return np.inf
+
+
 @numba.njit(cache=True)
-def _trace_one(kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, ox, oy, oz, dx, dy, dz, tmax, shadow):
+def _trace_one(
+    kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, ox, oy, oz, dx, dy, dz, tmax, shadow, cut
+):
     """Walk one ray; return the hit distance t, or -1 for no hit (shadow: any hit, t > 0)."""
     size = -2.0 * lo
     h = size / n
@@ -281,6 +343,12 @@ def _trace_one(kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, ox, oy, oz, dx,
                         have_above = False
                         step = h / _SUBSAMPLES / max(hxy, 1e-12)
                     step = max(step, 1e-9)
+                    if cut > 0.0:
+                        # f may jump on the circle r = cut (surface3's m2): never step across
+                        # it; land just past it so the jump's sign change is bracketed.
+                        tc_next = _next_circle_crossing(ox, oy, dx, dy, cut, t)
+                        if tc_next < t + step and tc_next < tcell_end:
+                            step = tc_next - t + 1e-11
                     if t + step >= tcell_end:
                         if inside and g > 0.0:
                             have_above = True
@@ -330,7 +398,7 @@ def _onion_bin_of(theta, phi):
 
 @numba.njit(cache=True, parallel=True)
 def _render_kernel(
-    kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, cam, dirs, light, tangent_field,
+    kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, cut, cam, dirs, light, tangent_field,
     th_i, ph_i, th_v, ph_v, ldist, pos, nrm, tan, mask, onion_bin, hd_bin,
 ):
     hgt, wid = dirs.shape[0], dirs.shape[1]
@@ -343,7 +411,7 @@ def _render_kernel(
             dz = dirs[row, col, 2]
             t = _trace_one(
                 kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, cam[0], cam[1], cam[2],
-                dx, dy, dz, 1e3, False,
+                dx, dy, dz, 1e3, False, cut,
             )
             if t < 0.0:
                 mask[row, col] = 0
@@ -351,13 +419,23 @@ def _render_kernel(
             x = cam[0] + t * dx
             y = cam[1] + t * dy
             f, fx, fy, inside = height_and_gradient(kind, p, x, y)
-            z = f  # the surface point (the ray's z differs by |g| < 1e-9 m)
-            inv = 1.0 / math.sqrt(fx * fx + fy * fy + 1.0)
-            nx = -fx * inv
-            ny = -fy * inv
-            nz = inv
-            # Tangent: reference direction projected orthogonally onto the tangent plane.
+            z_ray = cam[2] + t * dz
             r = math.sqrt(x * x + y * y)
+            if abs(z_ray - f) <= 1e-6 or r < 1e-12:
+                z = f  # on the surface (the ray's z differs by |g| < 1e-9 m)
+                inv = 1.0 / math.sqrt(fx * fx + fy * fy + 1.0)
+                nx = -fx * inv
+                ny = -fy * inv
+                nz = inv
+            else:
+                # The root bracket closed on a jump of f (surface3's m2 cut at r = s): the ray
+                # meets the vertical wall of that step; its normal is radial, facing the ray.
+                z = z_ray
+                sgn = -1.0 if (x * dx + y * dy) > 0.0 else 1.0
+                nx = sgn * x / r
+                ny = sgn * y / r
+                nz = 0.0
+            # Tangent: reference direction projected orthogonally onto the tangent plane.
             if tangent_field == 2 or r < 1e-12:
                 ax, ay = 1.0, 0.0
             elif tangent_field == 0:
@@ -418,7 +496,7 @@ def _render_kernel(
             eps = 1e-7
             ts = _trace_one(
                 kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi,
-                x + eps * nx, y + eps * ny, z + eps * nz, lx, ly, lz, ld, True,
+                x + eps * nx, y + eps * ny, z + eps * nz, lx, ly, lz, ld, True, cut,
             )
             if ts > 0.0:
                 mask[row, col] = 2
@@ -473,6 +551,13 @@ def domain_half_size(kind: int, packed: np.ndarray) -> float:
     return 1.0
 
 
+def jump_radius(kind: int, packed: np.ndarray) -> float:
+    """Radius (m) of the circle where f jumps (surface3's m2 cut), or 0 when f is continuous."""
+    if kind == KIND_SURFACE3:
+        return float(packed[4])
+    return 0.0
+
+
 def _prepare(kind, packed, grid):
     half = domain_half_size(kind, packed)
     zmin, zmax, gmax, hmax = cell_bounds(kind, packed, half, grid)
@@ -501,7 +586,7 @@ def trace_rays(kind, packed, origins, directions, tmax=1e3, grid=256, shadow=Fal
         d = directions[k]
         out[k] = _trace_one(
             kind, packed, -half, grid, zmin, zmax, gmax, hmax, zlo, zhi, o[0], o[1], o[2],
-            d[0], d[1], d[2], tmax, shadow,
+            d[0], d[1], d[2], tmax, shadow, jump_radius(kind, packed),
         )
     return out
 
@@ -553,7 +638,8 @@ def render_directions(
     onion_bin = np.empty(shape, np.int32)
     hd_bin = np.empty(shape, np.int32)
     _render_kernel(
-        kind, packed, -half, grid, zmin, zmax, gmax, hmax, zlo, zhi, cam, dirs, lpos,
+        kind, packed, -half, grid, zmin, zmax, gmax, hmax, zlo, zhi, jump_radius(kind, packed),
+        cam, dirs, lpos,
         TANGENT_FIELDS[tangent_field], th_i, ph_i, th_v, ph_v, ldist, pos, nrm, tan, mask,
         onion_bin, hd_bin,
     )

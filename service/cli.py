@@ -41,10 +41,20 @@ def _cmd_tables_build(args) -> int:
     from precompute.recipes import shipped_recipes, tables_dir
     from precompute.tables import TableError, write_table
 
+    from precompute.recipes import SHIPPED, load_recipe
+
     recipes = shipped_recipes()
-    names = args.surface or list(n for n in recipes if not n.endswith("-opt") or args.all)
-    if not args.surface and not args.all:
-        names = [n for n in recipes if "-" not in n] + [n for n in recipes if "-" in n]
+    for path in args.recipe or []:
+        r = load_recipe(path)
+        recipes[r.name] = r
+    if args.surface:
+        names = args.surface
+    elif args.recipe:
+        names = [load_recipe(p).name for p in args.recipe]
+    elif args.all:
+        names = list(recipes)
+    else:
+        names = [n for n in SHIPPED if n in recipes]
     unknown = [n for n in names if n not in recipes]
     if unknown:
         raise UsageError(
@@ -151,7 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument("--surface", action="append", metavar="NAME",
                    help="recipe name (repeatable; default: all shipped)")
-    b.add_argument("--all", action="store_true", help="also build the -opt recipes")
+    b.add_argument("--all", action="store_true", help="build every recipe in tables/recipes")
+    b.add_argument("--recipe", action="append", metavar="FILE",
+                   help="build a recipe JSON file (format: tables/FORMAT.md; repeatable)")
     b.add_argument("--width", type=_positive_int, help="override the recipe width (pixels)")
     b.add_argument("--height", type=_positive_int, help="override the recipe height (pixels)")
     b.add_argument("--out", metavar="DIR", help="output directory (default: tables/)")

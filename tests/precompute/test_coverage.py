@@ -1,0 +1,71 @@
+import numpy as np
+import pytest
+
+from precompute.build import table_statistics
+from precompute.coverage import (
+    N_NODES, coverage_4d, dark_fraction, from_onion, half_diff_histogram, onion_bins,
+    onion_histogram, to_onion,
+)
+from precompute.frames import angles_to_local
+
+
+def test_onion_round_trip():
+    rng = np.random.default_rng(0)
+    theta = np.arccos(rng.uniform(0.0001, 1, 100000))
+    phi = rng.uniform(0, 2 * np.pi, 100000)
+    alpha, beta = to_onion(theta, phi)
+    assert np.all(np.abs(alpha) <= np.pi / 2) and np.all(np.abs(beta) <= np.pi / 2)
+    theta2, phi2 = from_onion(alpha, beta)
+    v1 = angles_to_local(theta, phi)
+    v2 = angles_to_local(theta2, phi2)
+    assert np.max(np.abs(v1 - v2)) < 1e-12
+
+
+def test_onion_definition_closed_form():
+    # Normal direction -> (0, 0); tangent +x at the horizon -> beta = 90 deg.
+    a, b = to_onion(np.array([0.0, np.pi / 2]), np.array([0.0, 0.0]))
+    assert np.allclose(np.degrees(b), [0, 90]) and np.allclose(np.degrees(a), [0, 0])
+    # y axis at the horizon -> alpha = 90, beta = 0.
+    a, b = to_onion(np.array([np.pi / 2]), np.array([np.pi / 2]))
+    assert np.degrees(a[0]) == pytest.approx(90) and abs(b[0]) < 1e-12
+
+
+def test_bins_are_centred_on_15_degree_nodes():
+    deg = np.array([-90, -82.6, -82.4, -7.4, 0, 7.4, 7.6, 82.6, 90])
+    assert onion_bins(np.radians(deg)).tolist() == [0, 0, 1, 6, 6, 6, 7, 12, 12]
+    assert N_NODES == 13
+
+
+def test_coverage_counts_distinct_bins():
+    theta = np.zeros(10)
+    phi = np.zeros(10)
+    assert coverage_4d(theta, phi, theta, phi) == pytest.approx(1 / 28561)
+    h = onion_histogram(theta, phi, theta, phi)
+    assert h.sum() == 10 and h[6, 6, 6, 6] == 10
+
+
+def test_dark_fraction():
+    mask = np.array([[0, 1, 1], [2, 3, 1]], np.uint8)
+    assert dark_fraction(mask) == pytest.approx(2 / 5)
+
+
+def test_half_diff_specular_configuration():
+    # Mirror configuration: theta_h = 0 and theta_d = theta_i.
+    th = np.radians([30.0])
+    h = half_diff_histogram(th, np.array([0.0]), th, np.array([np.pi]))
+    assert h[0, 30] == 1 or h[0, 29] == 1
+
+
+@pytest.mark.parametrize("name", ("sphere", "surface1", "surface2"))
+def test_renderer_bins_agree_with_reference_coverage(small_tables, name):
+    img = small_tables[name].image
+    lit = img.mask == 1
+    cov_kernel, _, onion_kernel, hd_kernel = table_statistics(img)
+    args = [getattr(img, k)[lit].astype(np.float64) for k in ("theta_i", "phi_i", "theta_v",
+                                                               "phi_v")]
+    ref = onion_histogram(*args)
+    # Identical apart from samples lying within float rounding of a bin edge.
+    assert np.abs(ref - onion_kernel).sum() <= max(2, lit.sum() // 10000)
+    assert cov_kernel == pytest.approx(coverage_4d(*args), abs=3 / 28561)
+    hd_ref = half_diff_histogram(*args)
+    assert np.abs(hd_ref - hd_kernel).sum() <= max(4, lit.sum() // 1000)

@@ -1,0 +1,196 @@
+import numpy as np
+import pytest
+
+from precompute.build import Recipe, build_table
+from precompute.frames import local_angles
+from precompute.render import trace_rays
+from precompute.scene import Scene
+from precompute.surfaces import evaluate_surface, resolve_surface_params, surface_spec
+
+NAMES = ("sphere", "blob", "surface1", "surface2", "surface3")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_hit_points_lie_on_the_surface(small_tables, name):
+    t = small_tables[name]
+    img = t.image
+    hit = img.mask > 0
+    assert hit.mean() > 0.3
+    p = img.position[hit].astype(np.float64)
+    z, _, _ = evaluate_surface(name, t.surface_params, p[:, 0], p[:, 1])
+    err = np.abs(p[:, 2] - z)
+    wall = np.abs(img.normal[hit][:, 2]) < 1e-6
+    if name == "surface3":
+        # The literal m2 cuts the folds at r = s: a 1 mm step whose vertical wall some rays hit.
+        r = np.hypot(p[wall, 0], p[wall, 1])
+        assert np.all(np.abs(r - t.surface_params["s"]) < 1e-6)
+        assert wall.mean() < 0.01
+    else:
+        assert not wall.any()
+    # float32 storage of (x, y) moves f by up to |grad f| * 4e-8 m: exclude near-vertical spots
+    # (hemisphere rims), which the float64 test below covers.
+    _, zx, zy = evaluate_surface(name, t.surface_params, p[:, 0], p[:, 1])
+    moderate = np.hypot(zx, zy) < 20
+    if name == "surface3":  # float32 (x, y) may land on the other side of the m2 step
+        moderate &= np.abs(np.hypot(p[:, 0], p[:, 1]) - t.surface_params["s"]) > 1e-6
+    assert np.nanmax(err[~wall & moderate]) <= 1e-6
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_float64_hits_lie_on_the_surface(small_tables, name):
+    t = small_tables[name]
+    spec = surface_spec(name)
+    _, packed = resolve_surface_params(name, t.surface_params)
+    cam = np.array(t.camera["position"])
+    dirs = t.recipe.scene.camera().ray_directions(t.width, t.height)[::3, ::3].reshape(-1, 3)
+    th = trace_rays(spec.kind, packed, np.tile(cam, (len(dirs), 1)), dirs)
+    hit = th > 0
+    q = cam + th[hit, None] * dirs[hit]
+    z, _, _ = evaluate_surface(name, t.surface_params, q[:, 0], q[:, 1])
+    err = np.abs(q[:, 2] - z)
+    step = err > 1e-4  # surface3's m2 step wall
+    assert step.mean() < 0.01
+    assert err[~step].max() <= 1e-6
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_hit_points_lie_on_their_camera_rays(small_tables, name):
+    t = small_tables[name]
+    cam = np.array(t.camera["position"])
+    recipe = t.recipe
+    dirs = recipe.scene.camera(recipe.fov_deg).ray_directions(t.width, t.height)
+    hit = t.image.mask > 0
+    p = t.image.position[hit].astype(np.float64)
+    d = dirs[hit]
+    v = p - cam
+    off_ray = np.linalg.norm(v - np.sum(v * d, -1)[:, None] * d, axis=-1)
+    assert off_ray.max() < 2e-6  # float32 storage of positions
+
+
+@pytest.mark.parametrize("name", ("surface1", "surface2", "surface3"))
+def test_first_intersection_no_earlier_crossing(small_tables, name):
+    """Dense sampling (0.2 mm) of g(t) in front of each hit finds no earlier crossing."""
+    t = small_tables[name]
+    spec = surface_spec(name)
+    _, packed = resolve_surface_params(name, t.surface_params)
+    cam = np.array(t.camera["position"])
+    dirs = t.recipe.scene.camera().ray_directions(t.width, t.height)
+    rng = np.random.default_rng(1)
+    rows, cols = np.nonzero(t.image.mask > 0)
+    pick = rng.choice(rows.size, 150, replace=False)
+    for k in pick:
+        d = dirs[rows[k], cols[k]]
+        p = t.image.position[rows[k], cols[k]].astype(np.float64)
+        t_hit = np.linalg.norm(p - cam)
+        ts = np.arange(0.0, t_hit - 1e-4, 2e-4)
+        q = cam + ts[:, None] * d
+        z, _, _ = evaluate_surface(name, t.surface_params, q[:, 0], q[:, 1])
+        inside = np.isfinite(z)
+        assert np.all(q[inside, 2] - z[inside] > -1e-9), (name, rows[k], cols[k])
+    assert spec.kind >= 0 and packed.size > 0
+
+
+def test_sphere_hits_match_closed_form():
+    rho = 0.2
+    _, packed = resolve_surface_params("sphere", {"rho": rho})
+    rng = np.random.default_rng(3)
+    o = np.array([0.3, -0.2, 0.5])
+    targets = np.column_stack([rng.uniform(-0.15, 0.15, 300), rng.uniform(-0.15, 0.15, 300),
+                               np.zeros(300)])
+    d = targets - o
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    t = trace_rays(surface_spec("sphere").kind, packed, np.tile(o, (300, 1)), d)
+    # |o + t d|^2 = rho^2, nearest root
+    b = d @ o
+    c = o @ o - rho**2
+    disc = b * b - c
+    expect = np.where(disc >= 0, -b - np.sqrt(np.maximum(disc, 0)), -1.0)
+    hit = (expect > 0) & ((o + expect[:, None] * d)[:, 2] > 0)
+    assert hit.sum() > 200
+    assert np.max(np.abs(t[hit] - expect[hit])) < 1e-8
+
+
+def test_thin_spike_is_not_skipped():
+    """A ray grazing over surface2's narrow crests hits the first crest, not a later one."""
+    name = "surface2"
+    spec = surface_spec(name)
+    _, packed = resolve_surface_params(name, {"nr": 15.0, "s": 0.12})
+    rng = np.random.default_rng(5)
+    n = 400
+    o = np.column_stack([rng.uniform(-0.3, 0.3, n), rng.uniform(-0.3, 0.3, n), np.full(n, 0.25)])
+    d = np.column_stack([rng.normal(size=n), rng.normal(size=n), np.full(n, -0.35)])
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    t = trace_rays(spec.kind, packed, o, d)
+    for k in np.nonzero(t > 0)[0]:
+        ts = np.arange(0.0, t[k] - 2e-5, 5e-5)
+        q = o[k] + ts[:, None] * d[k]
+        z, _, _ = evaluate_surface(name, {"nr": 15.0, "s": 0.12}, q[:, 0], q[:, 1])
+        inside = np.isfinite(z)
+        assert np.all(q[inside, 2] > z[inside])
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_frames_are_orthonormal_and_normal_matches_gradient(small_tables, name):
+    t = small_tables[name]
+    hit = t.image.mask > 0
+    n = t.image.normal[hit].astype(np.float64)
+    tg = t.image.tangent[hit].astype(np.float64)
+    assert np.allclose(np.linalg.norm(n, axis=1), 1, atol=1e-6)
+    assert np.allclose(np.linalg.norm(tg, axis=1), 1, atol=1e-6)
+    assert np.max(np.abs(np.sum(n * tg, 1))) < 1e-6
+    p = t.image.position[hit].astype(np.float64)
+    _, zx, zy = evaluate_surface(name, t.surface_params, p[:, 0], p[:, 1])
+    ref = np.column_stack([-zx, -zy, np.ones_like(zx)])
+    ref /= np.linalg.norm(ref, axis=1, keepdims=True)
+    smooth = np.abs(n[:, 2]) > 1e-6  # surface3's step walls have horizontal normals
+    if name == "surface3":  # float32 (x, y) may land on the other side of the m2 step
+        smooth &= np.abs(np.hypot(p[:, 0], p[:, 1]) - t.surface_params["s"]) > 1e-5
+    assert np.max(np.abs(ref[smooth] - n[smooth])) < 1e-4
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_stored_angles_equal_recomputed(small_tables, name):
+    t = small_tables[name]
+    img = t.image
+    hit = img.mask > 0
+    th_i, ph_i, th_v, ph_v, dist = local_angles(
+        img.position.astype(np.float64), img.normal.astype(np.float64),
+        img.tangent.astype(np.float64), t.camera["position"], t.light["position"],
+    )
+    for stored, recomputed in ((img.theta_i, th_i), (img.theta_v, th_v)):
+        assert np.max(np.abs(stored[hit] - recomputed[hit])) < 1e-4
+    for stored, recomputed in ((img.phi_i, ph_i), (img.phi_v, ph_v)):
+        diff = np.abs(stored[hit] - recomputed[hit])
+        diff = np.minimum(diff, 2 * np.pi - diff)
+        sin_t = np.sin(th_i[hit] if stored is img.phi_i else th_v[hit])
+        assert np.max(diff * sin_t) < 1e-4
+    assert np.max(np.abs(img.light_distance[hit] - dist[hit])) < 1e-5
+    assert np.all(np.isnan(img.theta_i[~hit]))
+    assert np.all((img.phi_i[hit] >= 0) & (img.phi_i[hit] < 2 * np.pi))
+
+
+def test_mask_semantics(small_tables):
+    for t in small_tables.values():
+        img = t.image
+        hit = img.mask > 0
+        lit = img.mask == 1
+        away = img.mask == 3
+        assert np.all(img.theta_i[lit] < np.pi / 2)
+        assert np.all(img.theta_i[away] >= np.pi / 2 - 1e-6)
+        assert np.all(img.theta_v[hit] <= np.pi / 2 + 1e-3)
+
+
+def test_light_behind_everything_gives_no_lit_pixels():
+    r = Recipe("x", "surface1", {}, Scene(0.6, 30, 0, 5, 0, 0), 80, 60)
+    t = build_table(r)
+    assert (t.image.mask == 1).any()
+    # A light straight above can only be hidden by the surface itself: dark pixels are rare.
+    assert t.dark_fraction < 0.2
+
+
+def test_same_build_twice_is_identical(recipes):
+    r = recipes["surface2"].with_size(120, 90)
+    a = build_table(r).image
+    b = build_table(r).image
+    for key in ("theta_i", "phi_i", "theta_v", "phi_v", "mask", "position"):
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key))

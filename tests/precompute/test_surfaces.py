@@ -1,0 +1,83 @@
+import numpy as np
+import pytest
+
+from precompute.surfaces import HS_RADIUS, SURFACES, evaluate_surface, resolve_surface_params
+
+
+def _points(name, n=4000, seed=0):
+    rng = np.random.default_rng(seed)
+    limit = {"sphere": 0.19, "blob": 0.15}.get(name, 0.97)
+    r = np.sqrt(rng.uniform(0.0004, 1.0, n)) * limit
+    phi = rng.uniform(0, 2 * np.pi, n)
+    r = r[(r > 0.02)]
+    phi = phi[: r.size]
+    # Stay away from the kinks of the Appendix helpers (HS rim at k, fillet end at 2k, m2 cut).
+    far = np.ones_like(r, bool)
+    for kink in (HS_RADIUS, 2 * HS_RADIUS, 0.047, 1.5 * HS_RADIUS):
+        far &= np.abs(r - kink) > 0.004
+    return r[far] * np.cos(phi[far]), r[far] * np.sin(phi[far])
+
+
+@pytest.mark.parametrize("name", list(SURFACES))
+def test_analytic_gradient_matches_central_differences(name):
+    x, y = _points(name)
+    z, zx, zy = evaluate_surface(name, None, x, y)
+    h = 1e-6
+    fxp, _, _ = evaluate_surface(name, None, x + h, y)
+    fxm, _, _ = evaluate_surface(name, None, x - h, y)
+    fyp, _, _ = evaluate_surface(name, None, x, y + h)
+    fym, _, _ = evaluate_surface(name, None, x, y - h)
+    ok = np.isfinite(fxp + fxm + fyp + fym + z)
+    assert ok.mean() > 0.95
+    num_x = (fxp - fxm) / (2 * h)
+    num_y = (fyp - fym) / (2 * h)
+    scale = 1 + np.abs(zx[ok]) + np.abs(zy[ok])
+    assert np.max(np.abs(num_x[ok] - zx[ok]) / scale) < 1e-5
+    assert np.max(np.abs(num_y[ok] - zy[ok]) / scale) < 1e-5
+
+
+def test_surface1_closed_form_at_a_point():
+    # Eq. 1 evaluated by hand: s sin(na phi)(r + 1) cos(nr pi r) + sqrt(R^2 - r^2) - R.
+    s, nr, na, R = 0.06, 8.0, 5.0, 4.3
+    r, phi = 0.37, 1.1
+    expected = s * np.sin(na * phi) * (r + 1) * np.cos(nr * np.pi * r) + np.sqrt(R**2 - r**2) - R
+    z, _, _ = evaluate_surface("surface1", {"s": s, "nr": nr, "na": na, "R": R},
+                               r * np.cos(phi), r * np.sin(phi))
+    assert z == pytest.approx(expected, abs=1e-12)
+
+
+def test_surface2_central_hemisphere_reading():
+    # HS outside the s[...] bracket (default): the centre is a hemisphere of radius k = 0.09 m
+    # on top of the protruding sphere term (0 at r = 0).
+    z, _, _ = evaluate_surface("surface2", None, 0.0, 0.0)
+    assert z == pytest.approx(HS_RADIUS, abs=1e-12)
+    z_lit, _, _ = evaluate_surface("surface2", {"hs_scaled": 1.0}, 0.0, 0.0)
+    assert z_lit == pytest.approx(0.091 * HS_RADIUS, abs=1e-12)
+
+
+def test_outside_domain_is_nan():
+    z, _, _ = evaluate_surface("surface1", None, 1.2, 0.0)
+    assert np.isnan(z)
+    z, _, _ = evaluate_surface("sphere", {"rho": 0.2}, 0.25, 0.0)
+    assert np.isnan(z)
+
+
+@pytest.mark.parametrize(
+    "name,params,field",
+    [("surface1", {"s": 0.5}, "s"), ("surface1", {"nr": 1.0}, "nr"),
+     ("surface2", {"R": 20.0}, "R"), ("surface3", {"bogus": 1}, "bogus"),
+     ("surface1", {"s": float("nan")}, "s")],
+)
+def test_parameter_ranges_are_enforced(name, params, field):
+    with pytest.raises(ValueError, match=field):
+        resolve_surface_params(name, params)
+
+
+def test_published_parameters_are_inside_the_ranges():
+    published = {
+        "surface1": {"s": 0.060, "nr": 8.0, "na": 5.0, "R": 4.3},
+        "surface2": {"s": 0.091, "nr": 14.5, "na": 6.0, "R": 5.2},
+        "surface3": {"s": 0.047, "nr": 15.0, "na": 9.0, "R": 1.9},
+    }
+    for name, params in published.items():
+        resolve_surface_params(name, params)
