@@ -17,7 +17,7 @@ import math
 
 from numba import njit
 
-__all__ = ["sincos"]
+__all__ = ["sincos", "atan2"]
 
 _TWO_OVER_PI = 2.0 / math.pi
 _PIO2_1 = 1.5707963267341256      # first 33 bits of pi/2
@@ -55,3 +55,31 @@ def sincos(x):
     sin_x = (1.0 - 2.0 * q2) * (s + q1 * (c - s))
     cos_x = (1.0 - 2.0 * q2) * (1.0 - 2.0 * q1) * (c + q1 * (s - c))
     return sin_x, cos_x
+
+
+_TAN_PI_8 = 0.41421356237309503
+
+
+@njit(fastmath=True, cache=True, inline="always", error_model="numpy")
+def atan2(y, x):
+    """Return ``atan2(y, x)`` in ``(-pi, pi]`` (float64), vectorisable.
+
+    Octant reduction to ``t = min(|x|,|y|)/max(|x|,|y|)`` in ``[0, 1]``, then
+    ``atan(t) = pi/4 + atan((t-1)/(t+1))`` for ``t > tan(pi/8)``, then the odd Taylor series
+    up to degree 23 on ``|u| <= tan(pi/8)`` (truncation error < 1e-11). ``atan2(0, 0) = 0``.
+    """
+    ax = abs(x)
+    ay = abs(y)
+    mx = max(ax, ay)
+    mn = min(ax, ay)
+    t = mn / max(mx, 1e-300)
+    big = t > _TAN_PI_8
+    u = (t - 1.0) / (t + 1.0) if big else t
+    u2 = u * u
+    p = u * (1.0 + u2 * (-1.0 / 3.0 + u2 * (1.0 / 5.0 + u2 * (-1.0 / 7.0 + u2 * (
+        1.0 / 9.0 + u2 * (-1.0 / 11.0 + u2 * (1.0 / 13.0 + u2 * (-1.0 / 15.0 + u2 * (
+            1.0 / 17.0 + u2 * (-1.0 / 19.0 + u2 * (1.0 / 21.0 + u2 * (-1.0 / 23.0))))))))))))
+    a = p + (0.25 * math.pi if big else 0.0)
+    a = 0.5 * math.pi - a if ay > ax else a
+    a = math.pi - a if x < 0.0 else a
+    return -a if y < 0.0 else a

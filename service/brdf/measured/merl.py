@@ -1,0 +1,212 @@
+"""MERL isotropic BRDF ``.binary`` files (Matusik, Pfister, Brand, McMillan, SIGGRAPH 2003).
+
+Layout (MERL ``BRDFRead.cpp``, 2005): a header of 3 little-endian int32 ``dims = (90, 90, 180)``
+(theta_half, theta_diff, phi_diff), then ``3 n`` float64 (``n = prod(dims)``): the red block,
+the green block, the blue block; as numpy ``data.reshape(3, 90, 90, 180)[c, i_th, i_td, i_pd]``.
+Stored values are multiplied by the channel scales ``R 1/1500, G 1.15/1500, B 1.66/1500`` to give
+``f_r`` in 1/sr. Negative values mark missing samples (below the horizon at measurement) and
+evaluate to 0; NaN and Inf are errors.
+
+We also accept ``dims = (90, 90, 360)``: phi_diff over the full ``[0, 2 pi)`` without the
+reciprocity folding, for non-reciprocal data (our own extension; bin ``k`` covers
+``[k, k+1) * 2 pi / 360``).
+
+Lookup (as the reference reader, nearest bin, no interpolation), with Rusinkiewicz's
+half/difference angles (SIGGRAPH/EGWR 1998) computed as in ``std_coords_to_half_diff_coords``:
+``i_th = floor(sqrt(theta_h / (pi/2) * 90 * 90))`` (bin ``i`` starts at
+``theta_h = (i/90)^2 pi/2``), ``i_td = floor(theta_d / (pi/2) * 90)``, and for 180 bins
+``phi_d += pi`` if negative, ``i_pd = floor(phi_d / pi * 180)``; all clamped to the valid range.
+The material is isotropic: only ``phi_o - phi_i`` matters.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from numba import njit, prange
+
+from ..base import BRDF, HALF_PI, BRDFError, interleave, prepare_angles
+from ..fastmath import atan2, sincos
+from .common import MeasuredBRDF, atomic_write_bytes, check_finite
+
+__all__ = ["MERL_SCALE", "MERLBRDF", "read_merl", "parse_merl_bytes", "write_merl",
+           "merl_expected_size"]
+
+MERL_SCALE = (1.0 / 1500.0, 1.15 / 1500.0, 1.66 / 1500.0)
+N_THETA_H = 90
+N_THETA_D = 90
+SUPPORTED_DIMS = ((90, 90, 180), (90, 90, 360))
+
+
+def merl_expected_size(dims) -> int:
+    """File size in bytes of a MERL file with header ``dims``."""
+    return 12 + 3 * 8 * int(np.prod(dims))
+
+
+@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
+def _merl_kernel(theta_i, phi_i, theta_o, phi_o, table, n_phi_d, out):
+    """Nearest-bin MERL lookup; ``table`` has shape (90 * 90 * n_phi_d, 3) float32."""
+    full_circle = n_phi_d == 360
+    phi_scale = n_phi_d / (2.0 * math.pi) if full_circle else n_phi_d / math.pi
+    for k in prange(theta_i.shape[0]):
+        ti = theta_i[k]
+        to = theta_o[k]
+        valid = ti < HALF_PI and to < HALF_PI
+        sti, cti = sincos(ti)
+        spi, cpi = sincos(phi_i[k])
+        sto, cto = sincos(to)
+        spo, cpo = sincos(phi_o[k])
+        ix = sti * cpi
+        iy = sti * spi
+        iz = cti
+        hx = ix + sto * cpo
+        hy = iy + sto * spo
+        hz = iz + cto
+        inv = 1.0 / max(math.sqrt(hx * hx + hy * hy + hz * hz), 1e-30)
+        hx *= inv
+        hy *= inv
+        hz *= inv
+        sin_th = math.sqrt(hx * hx + hy * hy)
+        theta_h = atan2(sin_th, hz)
+        inv_s = 1.0 / max(sin_th, 1e-12)
+        cph = hx * inv_s if sin_th > 1e-12 else 1.0
+        sph = hy * inv_s if sin_th > 1e-12 else 0.0
+        # diff = Ry(-theta_h) Rz(-phi_h) omega_i
+        rx = cph * ix + sph * iy
+        ry = -sph * ix + cph * iy
+        dx = hz * rx - sin_th * iz
+        dz = sin_th * rx + hz * iz
+        dy = ry
+        theta_d = atan2(math.sqrt(dx * dx + dy * dy), dz)
+        phi_d = atan2(dy, dx)
+        phi_d += (2.0 * math.pi if full_circle else math.pi) if phi_d < 0.0 else 0.0
+        i_th = int(math.sqrt(max(theta_h, 0.0) / HALF_PI * 8100.0))
+        i_th = min(max(i_th, 0), 89)
+        i_td = min(max(int(theta_d / HALF_PI * 90.0), 0), 89)
+        i_pd = min(max(int(phi_d * phi_scale), 0), n_phi_d - 1)
+        idx = (i_th * 90 + i_td) * n_phi_d + i_pd
+        m = 1.0 if valid else 0.0
+        out[0, k] = m * table[idx, 0]
+        out[1, k] = m * table[idx, 1]
+        out[2, k] = m * table[idx, 2]
+
+
+class MERLBRDF(MeasuredBRDF):
+    """An isotropic BRDF from a MERL ``.binary`` file (see the module docstring).
+
+    Parameters
+    ----------
+    raw : numpy.ndarray, shape (3, 90, 90, n_phi_d), float64
+        Stored (unscaled) values; negative = missing.
+    filename : str
+    data : bytes
+        File bytes (for the digest).
+    """
+
+    def __init__(self, raw: np.ndarray, filename: str, data: bytes):
+        n_missing = int((raw < 0).sum())
+        super().__init__("merl", filename, data,
+                         {"dims": list(raw.shape[1:]), "missing_samples": n_missing})
+        self.n_phi_d = raw.shape[3]
+        scale = np.asarray(MERL_SCALE).reshape(3, 1, 1, 1)
+        scaled = np.where(raw < 0, 0.0, raw * scale)
+        self.table = np.ascontiguousarray(scaled.reshape(3, -1).T, dtype=np.float32)
+
+    def evaluate(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+        ti, pi_, to, po = prepare_angles(theta_i, phi_i, theta_o, phi_o)
+        planar = np.empty((3, ti.shape[0]), dtype=np.float32)
+        _merl_kernel(ti, pi_, to, po, self.table, self.n_phi_d, planar)
+        return interleave(planar)
+
+
+def parse_merl_bytes(data: bytes, filename: str) -> MERLBRDF:
+    """Validate MERL file bytes and build a :class:`MERLBRDF`.
+
+    Raises
+    ------
+    BRDFError
+        Header dims unsupported, file truncated or oversized, NaN/Inf values.
+    """
+    if len(data) < 12:
+        raise BRDFError(f"{filename}: MERL file truncated: {len(data)} bytes, shorter than the "
+                        "12-byte header")
+    dims = tuple(int(v) for v in np.frombuffer(data[:12], dtype="<i4"))
+    if dims not in SUPPORTED_DIMS:
+        raise BRDFError(f"{filename}: MERL header dims {dims} not supported (expected "
+                        "(90, 90, 180), or (90, 90, 360) for non-reciprocal data)")
+    expected = merl_expected_size(dims)
+    if len(data) != expected:
+        kind = "truncated" if len(data) < expected else "oversized"
+        raise BRDFError(f"{filename}: MERL file {kind}: {len(data)} bytes, expected {expected} "
+                        f"for dims {dims} (12-byte header + 3 x {int(np.prod(dims))} float64)")
+    raw = np.frombuffer(data, dtype="<f8", offset=12).reshape((3,) + dims)
+
+    def label(flat):
+        c, th, td, pd = np.unravel_index(flat, raw.shape)
+        return (f"{('red', 'green', 'blue')[c]} block, theta_half index {th}, "
+                f"theta_diff index {td}, phi_diff index {pd}")
+
+    check_finite(raw, f"{filename}: MERL values", label)
+    return MERLBRDF(raw, filename, data)
+
+
+def read_merl(path) -> MERLBRDF:
+    """Read a MERL ``.binary`` file; see the module docstring."""
+    path = Path(path)
+    return parse_merl_bytes(path.read_bytes(), path.name)
+
+
+def _half_diff_to_io(theta_h, theta_d, phi_d):
+    """Directions (theta_i, phi_i, theta_o, phi_o) for half/difference angles with phi_h = 0.
+
+    Inverse of the lookup mapping: ``omega_i = Ry(theta_h) d``, ``omega_o = 2 (omega_i.h) h -
+    omega_i`` with ``h = Ry(theta_h) z`` (Rusinkiewicz 1998; dj_brdf ``hd_to_io``).
+    """
+    dx = np.sin(theta_d) * np.cos(phi_d)
+    dy = np.sin(theta_d) * np.sin(phi_d)
+    dz = np.cos(theta_d)
+    ch, sh = np.cos(theta_h), np.sin(theta_h)
+    ix = ch * dx + sh * dz
+    iy = dy
+    iz = -sh * dx + ch * dz
+    hx, hz = sh, ch
+    dot = ix * hx + iz * hz
+    ox = 2 * dot * hx - ix
+    oy = -iy
+    oz = 2 * dot * hz - iz
+    theta_i = np.arccos(np.clip(iz, -1, 1))
+    theta_o = np.arccos(np.clip(oz, -1, 1))
+    return theta_i, np.arctan2(iy, ix), theta_o, np.arctan2(oy, ox)
+
+
+def write_merl(path, brdf: BRDF, n_phi_d: int = 180) -> None:
+    """Tabulate ``brdf`` at the MERL bin centres and write a ``.binary`` file atomically.
+
+    Each bin is sampled at its centre in index space (``theta_h = ((i + 0.5)/90)^2 pi/2``,
+    ``theta_d = (j + 0.5)/90 * pi/2``, ``phi_d = (k + 0.5) * pi/180`` (or ``2 pi/360``)), so that
+    the nearest-bin lookup returns the centre value. Bins whose directions fall below the
+    horizon are stored as -1 (missing).
+
+    Parameters
+    ----------
+    path : str or Path
+    brdf : BRDF
+        Should be isotropic (only ``phi_o - phi_i`` may matter); evaluated with ``phi_h = 0``.
+    n_phi_d : {180, 360}
+    """
+    if n_phi_d not in (180, 360):
+        raise BRDFError(f"{Path(path).name}: n_phi_d must be 180 or 360, got {n_phi_d}")
+    span = math.pi if n_phi_d == 180 else 2 * math.pi
+    th = ((np.arange(N_THETA_H) + 0.5) / N_THETA_H) ** 2 * HALF_PI
+    td = (np.arange(N_THETA_D) + 0.5) / N_THETA_D * HALF_PI
+    pd = (np.arange(n_phi_d) + 0.5) / n_phi_d * span
+    g_th, g_td, g_pd = (g.ravel() for g in np.meshgrid(th, td, pd, indexing="ij"))
+    ti, pi_, to, po = _half_diff_to_io(g_th, g_td, g_pd)
+    values = brdf.evaluate(ti, pi_, to, po).astype(np.float64)  # (n, 3)
+    values /= np.asarray(MERL_SCALE)
+    below = (ti >= HALF_PI) | (to >= HALF_PI)
+    values[below] = -1.0
+    header = np.array([N_THETA_H, N_THETA_D, n_phi_d], dtype="<i4").tobytes()
+    atomic_write_bytes(path, header + np.ascontiguousarray(values.T).astype("<f8").tobytes())
