@@ -1,0 +1,107 @@
+"""The `brdfdiff tables` commands, run as a real subprocess."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from precompute.tables import read_table
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "service.cli", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tables")
+    r = run("tables", "build", "--width", "160", "--height", "120", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def test_build_all_shipped(built):
+    names = sorted(p.stem for p in built.glob("*.h5"))
+    assert names == ["blob", "sphere", "surface1", "surface2", "surface3"]
+    assert not list(built.glob("*.tmp"))
+
+
+def test_build_is_deterministic(built, tmp_path):
+    r = run("tables", "build", "--surface", "surface2", "--width", "160", "--height", "120",
+            "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    a = read_table(built / "surface2.h5")
+    b = read_table(tmp_path / "surface2.h5")
+    assert a.digest == b.digest
+    np.testing.assert_array_equal(a["position"], b["position"])
+
+
+def test_info(built):
+    r = run("tables", "info", str(built / "surface1.h5"))
+    assert r.returncode == 0
+    info = json.loads(r.stdout)
+    assert info["surface"] == "surface1" and info["height"] == 120
+    assert 0 < info["coverage_4d"] < 1
+
+
+def test_export_csv(built, tmp_path):
+    out = tmp_path / "s1.csv"
+    r = run("tables", "export", str(built / "surface1.h5"), "--csv", str(out))
+    assert r.returncode == 0, r.stderr
+    rows = np.loadtxt(out, delimiter=",", skiprows=2)
+    t = read_table(built / "surface1.h5")
+    assert rows.shape == (np.count_nonzero(t["mask"]), 7)
+    x, y = rows[0, 0].astype(int), rows[0, 1].astype(int)
+    assert rows[0, 3] == pytest.approx(np.degrees(t["theta_i"][y, x]), abs=1e-5)
+
+
+def test_plot(built, tmp_path):
+    out = tmp_path / "s2.png"
+    r = run("tables", "plot", str(built / "surface2.h5"), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    with Image.open(out) as im:
+        assert im.size[0] > 800 and im.size[1] > 300
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["tables", "build", "--surface", "teapot"], "unknown surface teapot"),
+        (["tables", "build", "--width", "0", "--height", "10"], "positive integer"),
+        (["tables", "build", "--width", "-5", "--height", "10"], "positive integer"),
+        (["tables", "build", "--width", "100"], "together"),
+        (["tables", "build", "--out", "/proc/brdfdiff-out"], "/proc/brdfdiff-out"),
+        (["tables", "info", "/nonexistent.h5"], "no such table"),
+        (["tables", "frobnicate"], "invalid choice"),
+    ],
+)
+def test_bad_input_one_line_exit_2(args, needle, tmp_path):
+    r = run(*args, cwd=tmp_path)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], r.stderr
+    assert "Traceback" not in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_recipe_outside_ranges_writes_nothing(tmp_path):
+    recipe = {"name": "bad", "surface": "surface1", "surface_params": {"s": 0.5},
+              "scene": {"rv": 0.6, "theta_v": 30, "phi_v": 0, "ri": 5, "theta_i": 20,
+                        "phi_i": 0}}
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(recipe))
+    out = tmp_path / "out"
+    r = run("tables", "build", "--recipe", str(path), "--out", str(out))
+    assert r.returncode == 2
+    assert "s=0.5 outside [0.02, 0.12]" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+    recipe["surface_params"] = {}
+    recipe["scene"]["rv"] = 3.0
+    path.write_text(json.dumps(recipe))
+    r = run("tables", "build", "--recipe", str(path), "--out", str(out))
+    assert r.returncode == 2 and "rv=3 outside" in r.stderr
+    assert not out.exists()
