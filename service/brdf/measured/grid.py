@@ -108,8 +108,8 @@ def parse_grid_bytes(data: bytes, filename: str) -> GridBRDF:
                             f"{GRID_FORMAT!r}")
         version = attrs.get("schema_version")
         if version is None or int(version) != GRID_SCHEMA_VERSION:
-            raise BRDFError(f"{filename}: attribute 'schema_version' is {version!r}, this reader "
-                            f"supports {GRID_SCHEMA_VERSION}")
+            raise BRDFError(f"{filename}: attribute 'schema_version' is {_attr_str(version)}, "
+                            f"this reader supports {GRID_SCHEMA_VERSION}")
         axes = {}
         for name in AXES + ("rgb",):
             if name not in fh or not isinstance(fh[name], h5py.Dataset):
