@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+import numba as nb
 import numpy as np
 
 __all__ = [
@@ -85,9 +86,16 @@ def luminance(rgb: np.ndarray) -> np.ndarray:
     ndarray, shape (...), float32
         ``Y = 0.2126 R + 0.7152 G + 0.0722 B`` (ITU-R BT.709-6).
     """
-    rgb = np.asarray(rgb, dtype=np.float32)
-    w = REC709_LUMA
-    return rgb[..., 0] * w[0] + rgb[..., 1] * w[1] + rgb[..., 2] * w[2]
+    rgb = np.ascontiguousarray(rgb, dtype=np.float32)
+    out = np.empty(rgb.shape[:-1], np.float32)
+    _luma(rgb.reshape(-1, 3), REC709_LUMA, out.reshape(-1))
+    return out
+
+
+@nb.njit(parallel=True, cache=True, fastmath=True)
+def _luma(rgb, w, out):
+    for p in nb.prange(rgb.shape[0]):
+        out[p] = w[0] * rgb[p, 0] + w[1] * rgb[p, 1] + w[2] * rgb[p, 2]
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
@@ -103,9 +111,13 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     ndarray, float32
         Encoded values ``12.92 L`` (L <= 0.0031308) or ``1.055 L^(1/2.4) - 0.055``.
     """
-    x = np.clip(np.asarray(linear, dtype=np.float32), 0.0, 1.0)
-    hi = 1.055 * np.power(x, np.float32(1.0 / 2.4)) - 0.055
-    return np.where(x <= 0.0031308, 12.92 * x, hi).astype(np.float32, copy=False)
+    x = np.array(linear, dtype=np.float32, ndmin=1)  # copy
+    np.clip(x, 0.0, 1.0, out=x)
+    v = np.power(x, np.float32(1.0 / 2.4))
+    v *= np.float32(1.055)
+    v -= np.float32(0.055)
+    np.multiply(x, np.float32(12.92), out=v, where=x <= np.float32(0.0031308))
+    return v.reshape(np.shape(linear))
 
 
 def srgb_decode(encoded: np.ndarray) -> np.ndarray:
@@ -222,8 +234,8 @@ def to_display(
     ref, test, mask = _check_pair(ref_linear, test_linear, mask)
     s, info = exposure_scale(ref, mask, settings)
     s32 = np.float32(s)
-    ref_srgb = srgb_encode(ref.astype(np.float32, copy=False) * s32)
-    test_srgb = srgb_encode(test.astype(np.float32, copy=False) * s32)
+    ref_srgb = srgb_encode(np.multiply(ref, s32, dtype=np.float32))
+    test_srgb = srgb_encode(np.multiply(test, s32, dtype=np.float32))
     info.update(
         {
             "clip": [0.0, 1.0],

@@ -1,0 +1,350 @@
+"""Colour conversions and colour-difference formulas (pure numeric).
+
+Pinned pipeline for all CIELAB-based metrics (ΔE76, ΔE2000, C-SSIM):
+
+1. sRGB-encoded display values in [0, 1] -> linear RGB with the inverse
+   sRGB transfer function (IEC 61966-2-1:1999).
+2. Linear sRGB -> CIE XYZ with the IEC 61966-2-1 matrix (D65)::
+
+       [[0.4124, 0.3576, 0.1805],
+        [0.2126, 0.7152, 0.0722],
+        [0.0193, 0.1192, 0.9505]]
+
+   scaled so display white has Y = 1.
+3. XYZ -> CIELAB (CIE 15:2004, eq. 8.1-8.3) relative to the D65 white
+   ``(Xn, Yn, Zn) = (0.9505, 1.0, 1.0890)`` (the row sums of that matrix, so
+   RGB white maps exactly to L* = 100, a* = b* = 0).
+
+CIEDE2000 follows Sharma, Wu, Dalal, "The CIEDE2000 color-difference
+formula: implementation notes, supplementary test data, and mathematical
+observations", Color Res. Appl. 30(1), 2005, eqs. (1)-(17), with
+kL = kC = kH = 1.
+
+ΔE_ITP follows ITU-R BT.2124-0 (2019) through colour-science
+(``colour.RGB_to_ICtCp`` with ``method="ITU-R BT.2100-2 PQ"`` and
+``colour.difference.delta_E_ITP``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+__all__ = [
+    "M_SRGB_TO_XYZ",
+    "WHITE_D65",
+    "srgb_to_lab",
+    "delta_e76_map",
+    "delta_e2000_map",
+    "delta_e2000_pairs",
+    "delta_e_itp_map",
+    "DISPLAY_WHITE_CD_M2",
+]
+
+#: IEC 61966-2-1 linear sRGB -> XYZ (D65) matrix.
+M_SRGB_TO_XYZ = np.array(
+    [[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]],
+    dtype=np.float64,
+)
+#: D65 reference white used for CIELAB (row sums of :data:`M_SRGB_TO_XYZ`).
+WHITE_D65 = M_SRGB_TO_XYZ.sum(axis=1)
+
+#: Absolute luminance of display white (cd/m^2) assumed for ΔE_ITP.
+DISPLAY_WHITE_CD_M2 = 100.0
+
+_EPS_LAB = (6.0 / 29.0) ** 3
+_KAPPA_LAB = 1.0 / (3.0 * (6.0 / 29.0) ** 2)
+_LUT_N = 4096
+
+
+def _make_luts() -> tuple[np.ndarray, np.ndarray]:
+    v = np.linspace(0.0, 1.0, _LUT_N + 1)
+    dec = np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
+    return dec.astype(np.float32), np.cbrt(v).astype(np.float32)
+
+
+# sRGB decode table (linear interpolation error < 3e-8) and a cube-root
+# table used as the start of one Newton step (final relative error < 1e-7).
+_DEC_LUT, _CBRT_LUT = _make_luts()
+
+
+@nb.njit(cache=True, inline="always", fastmath=True)
+def _lut(v, lut):
+    x = min(max(v, np.float32(0.0)), np.float32(1.0)) * np.float32(_LUT_N)
+    i = min(int(x), _LUT_N - 1)
+    f = x - np.float32(i)
+    return lut[i] + (lut[i + 1] - lut[i]) * f
+
+
+@nb.njit(cache=True, inline="always", fastmath=True)
+def _flab(t, cbrt_lut):
+    # CIE 15:2004 eq. 8.3: f(t) = t^(1/3) if t > (6/29)^3 else t/(3 (6/29)^2) + 4/29
+    x = _lut(t, cbrt_lut)
+    x = x - (x * x * x - t) / (np.float32(3.0) * x * x + np.float32(1e-30))  # Newton step
+    lin = t * np.float32(_KAPPA_LAB) + np.float32(4.0 / 29.0)
+    return x if t > np.float32(_EPS_LAB) else lin
+
+
+@nb.njit(parallel=True, cache=True, fastmath=True)
+def _srgb_to_lab(rgb, m, inv_white, dec_lut, cbrt_lut, out):
+    n = rgb.shape[0]
+    for p in nb.prange(n):
+        r = _lut(rgb[p, 0], dec_lut)
+        g = _lut(rgb[p, 1], dec_lut)
+        b = _lut(rgb[p, 2], dec_lut)
+        fx = _flab((m[0, 0] * r + m[0, 1] * g + m[0, 2] * b) * inv_white[0], cbrt_lut)
+        fy = _flab((m[1, 0] * r + m[1, 1] * g + m[1, 2] * b) * inv_white[1], cbrt_lut)
+        fz = _flab((m[2, 0] * r + m[2, 1] * g + m[2, 2] * b) * inv_white[2], cbrt_lut)
+        out[p, 0] = np.float32(116.0) * fy - np.float32(16.0)
+        out[p, 1] = np.float32(500.0) * (fx - fy)
+        out[p, 2] = np.float32(200.0) * (fy - fz)
+
+
+def srgb_to_lab(display: np.ndarray) -> np.ndarray:
+    """Convert sRGB display values to CIELAB (D65), see module docstring.
+
+    Parameters
+    ----------
+    display : ndarray, shape (..., 3)
+        sRGB-encoded values, clipped to [0, 1].
+
+    Returns
+    -------
+    ndarray, float32, shape (..., 3)
+        L* in [0, 100], a*, b* (absolute error < 1e-4 against float64).
+    """
+    a = np.ascontiguousarray(display, dtype=np.float32)
+    flat = a.reshape(-1, 3)
+    out = np.empty(flat.shape, np.float32)
+    _srgb_to_lab(
+        flat,
+        M_SRGB_TO_XYZ.astype(np.float32),
+        (1.0 / WHITE_D65).astype(np.float32),
+        _DEC_LUT,
+        _CBRT_LUT,
+        out,
+    )
+    return out.reshape(a.shape)
+
+
+def delta_e76_map(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
+    """CIE 1976 colour difference ``sqrt(ΔL*^2 + Δa*^2 + Δb*^2)`` (CIE 15:2004 eq. 8.4).
+
+    Parameters
+    ----------
+    lab1, lab2 : ndarray, shape (..., 3)
+        CIELAB values.
+
+    Returns
+    -------
+    ndarray, float32, shape (...)
+    """
+    d = np.asarray(lab1, np.float32) - np.asarray(lab2, np.float32)
+    return np.sqrt(np.einsum("...i,...i->...", d, d))
+
+
+_DEG = np.pi / 180.0
+_C30, _S30 = float(np.cos(30 * _DEG)), float(np.sin(30 * _DEG))
+_C6, _S6 = float(np.cos(6 * _DEG)), float(np.sin(6 * _DEG))
+_C63, _S63 = float(np.cos(63 * _DEG)), float(np.sin(63 * _DEG))
+
+
+@nb.njit(cache=True, inline="always", fastmath=False)
+def _de2000(L1, a1, b1, L2, a2, b2):
+    """CIEDE2000 of one pair, Sharma, Wu, Dalal (2005) eqs. (1)-(22), kL=kC=kH=1.
+
+    The hue terms are evaluated with exact trigonometric identities instead
+    of the hue angles themselves: with u_i = (a'_i, b_i),
+    ΔH' = 2 sqrt(C'1 C'2) sin(Δh'/2) = sign(u1 x u2) sqrt(C'1 C'2) |u1/C'1 - u2/C'2|
+    (eqs. 10-11), the mean hue h̄' of eq. (14) is the direction of the
+    short-arc bisector u1/C'1 + u2/C'2 (or of the non-zero vector when one
+    chroma is 0), and cos(k h̄' + φ) in eq. (15) follows from cos h̄', sin h̄'
+    by multiple-angle formulas.  Only eq. (16) needs h̄' in degrees (atan2).
+    At exactly opposite hues (|h'1 - h'2| = 180 deg, where CIEDE2000 itself is
+    discontinuous, Sharma et al. 2005 sec. 3) the (measure-zero) tie is
+    resolved with h̄' = (h'1 + h'2) / 2 and ΔH' >= 0.
+    """
+    p25_7 = 6103515625.0  # 25^7
+    c1 = math.sqrt(a1 * a1 + b1 * b1)  # eq. (2)
+    c2 = math.sqrt(a2 * a2 + b2 * b2)
+    cbar = 0.5 * (c1 + c2)
+    cb2 = cbar * cbar
+    cb7 = cb2 * cb2 * cb2 * cbar
+    g1 = 1.5 - 0.5 * math.sqrt(cb7 / (cb7 + p25_7))  # 1 + G, eq. (3)
+    a1p = g1 * a1  # eq. (4)
+    a2p = g1 * a2
+    c1p = math.sqrt(a1p * a1p + b1 * b1)  # eq. (5)
+    c2p = math.sqrt(a2p * a2p + b2 * b2)
+    cc = c1p * c2p
+    # eqs. (10)-(11)
+    if cc == 0.0:
+        dHp = 0.0
+    else:
+        # |u1/C'1 - u2/C'2| = 2 |sin(Δh'/2)|
+        ux = a1p / c1p - a2p / c2p
+        uy = b1 / c1p - b2 / c2p
+        cross = a1p * b2 - b1 * a2p
+        dHp = math.sqrt(cc * (ux * ux + uy * uy))
+        if cross < 0.0:
+            dHp = -dHp
+    # eq. (14): mean hue as a unit vector (ch, sh)
+    if c1p == 0.0 and c2p == 0.0:
+        wx, wy = 1.0, 0.0
+    elif c1p == 0.0:
+        wx, wy = a2p, b2
+    elif c2p == 0.0:
+        wx, wy = a1p, b1
+    else:
+        wx = a1p / c1p + a2p / c2p
+        wy = b1 / c1p + b2 / c2p
+        if wx * wx + wy * wy < 1e-24:  # opposite hues, |h1 - h2| = 180 deg
+            h1 = math.atan2(b1, a1p)
+            h2 = math.atan2(b2, a2p)
+            if h1 < 0.0:
+                h1 += 2.0 * math.pi
+            if h2 < 0.0:
+                h2 += 2.0 * math.pi
+            hb = 0.5 * (h1 + h2)
+            wx, wy = math.cos(hb), math.sin(hb)
+    wn = math.sqrt(wx * wx + wy * wy)
+    ch = wx / wn
+    sh = wy / wn
+    c2h = 2.0 * ch * ch - 1.0
+    s2h = 2.0 * sh * ch
+    c3h = ch * (4.0 * ch * ch - 3.0)
+    s3h = sh * (3.0 - 4.0 * sh * sh)
+    c4h = 2.0 * c2h * c2h - 1.0
+    s4h = 2.0 * s2h * c2h
+    t = (  # eq. (15)
+        1.0
+        - 0.17 * (ch * _C30 + sh * _S30)
+        + 0.24 * c2h
+        + 0.32 * (c3h * _C6 - s3h * _S6)
+        - 0.20 * (c4h * _C63 + s4h * _S63)
+    )
+    # eq. (16).  For h̄' in [0, 150] deg, |h̄' - 275| >= 125 deg, exp(-25) < 1.4e-11,
+    # so R_T < 3e-11 and is set to 0 without evaluating atan2/exp/sin.
+    if sh >= 0.0 and ch >= -0.8660254037844386:
+        dtheta = 0.0
+    else:
+        hbar = math.atan2(sh, ch)
+        if hbar < 0.0:
+            hbar += 2.0 * math.pi
+        hd = (hbar / _DEG - 275.0) / 25.0
+        dtheta = 30.0 * _DEG * math.exp(-hd * hd)  # radians
+    Lbar = 0.5 * (L1 + L2)  # eq. (12)
+    Cbp = 0.5 * (c1p + c2p)  # eq. (13)
+    cp2 = Cbp * Cbp
+    cp7 = cp2 * cp2 * cp2 * Cbp
+    rc = 2.0 * math.sqrt(cp7 / (cp7 + p25_7))  # eq. (17)
+    l50 = (Lbar - 50.0) * (Lbar - 50.0)
+    sl = 1.0 + 0.015 * l50 / math.sqrt(20.0 + l50)  # eq. (18)
+    sc = 1.0 + 0.045 * Cbp  # eq. (19)
+    shh = 1.0 + 0.015 * Cbp * t  # eq. (20)
+    rt = -math.sin(2.0 * dtheta) * rc  # eq. (21)
+    xl = (L2 - L1) / sl  # eq. (8)
+    xc = (c2p - c1p) / sc  # eq. (9)
+    xh = dHp / shh
+    return math.sqrt(max(xl * xl + xc * xc + xh * xh + rt * xc * xh, 0.0))  # eq. (22)
+
+
+@nb.njit(parallel=True, cache=True)
+def _de2000_flat(lab1, lab2, out):
+    for p in nb.prange(lab1.shape[0]):
+        out[p] = _de2000(
+            np.float64(lab1[p, 0]), np.float64(lab1[p, 1]), np.float64(lab1[p, 2]),
+            np.float64(lab2[p, 0]), np.float64(lab2[p, 1]), np.float64(lab2[p, 2]),
+        )
+
+
+def delta_e2000_pairs(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
+    """CIEDE2000 in float64 for arrays of CIELAB values (Sharma et al. 2005).
+
+    Parameters
+    ----------
+    lab1, lab2 : ndarray, shape (..., 3)
+        CIELAB values (reference, sample).
+
+    Returns
+    -------
+    ndarray, float64, shape (...)
+        ΔE00 with kL = kC = kH = 1.
+    """
+    a = np.asarray(lab1, dtype=np.float64)
+    b = np.asarray(lab2, dtype=np.float64)
+    if a.shape != b.shape or a.shape[-1] != 3:
+        raise ValueError(f"CIELAB arrays must have equal shapes (..., 3): {a.shape} vs {b.shape}")
+    out = np.empty(a.shape[:-1], np.float64)
+    _de2000_flat(
+        np.ascontiguousarray(a.reshape(-1, 3)), np.ascontiguousarray(b.reshape(-1, 3)),
+        out.reshape(-1),
+    )
+    return out
+
+
+def delta_e2000_map(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
+    """Per-pixel CIEDE2000 map (float64 arithmetic, float32 result).
+
+    Parameters
+    ----------
+    lab1, lab2 : ndarray, shape (H, W, 3)
+        CIELAB images.
+
+    Returns
+    -------
+    ndarray, float32, shape (H, W)
+        ΔE00 (same kernel as :func:`delta_e2000_pairs`).
+    """
+    a = np.ascontiguousarray(lab1, dtype=np.float32)
+    b = np.ascontiguousarray(lab2, dtype=np.float32)
+    if a.shape != b.shape or a.shape[-1] != 3:
+        raise ValueError(f"CIELAB arrays must have equal shapes (..., 3): {a.shape} vs {b.shape}")
+    out = np.empty(a.shape[:-1], np.float32)
+    _de2000_flat(a.reshape(-1, 3), b.reshape(-1, 3), out.reshape(-1))
+    return out
+
+
+def _display_to_ictcp(display: np.ndarray, white_cd_m2: float) -> np.ndarray:
+    import colour
+
+    from service.display import srgb_decode
+
+    lin709 = srgb_decode(display).astype(np.float64) * white_cd_m2
+    m = colour.matrix_RGB_to_RGB(
+        colour.RGB_COLOURSPACES["sRGB"], colour.RGB_COLOURSPACES["ITU-R BT.2020"]
+    )
+    lin2020 = lin709 @ m.T
+    return colour.RGB_to_ICtCp(lin2020, method="ITU-R BT.2100-2 PQ")
+
+
+def delta_e_itp_map(
+    display1: np.ndarray, display2: np.ndarray, white_cd_m2: float = DISPLAY_WHITE_CD_M2
+) -> np.ndarray:
+    """ΔE_ITP per pixel (ITU-R BT.2124-0) of two sRGB display images.
+
+    Display model: the sRGB display values are decoded to linear Rec.709 RGB,
+    display white (RGB = 1) is assumed to emit ``white_cd_m2`` cd/m^2
+    (default 100, the sRGB reference display luminance of IEC 61966-2-1 is
+    80; 100 cd/m^2 is the SDR reference white of ITU-R BT.2035/BT.2408
+    practice), converted to BT.2020 primaries and PQ-encoded (SMPTE ST 2084)
+    to ICtCp (BT.2100-2).  ``ΔE_ITP = 720 sqrt(ΔI^2 + ΔT^2 + ΔP^2)`` with
+    ``T = 0.5 Ct``; 1 is about one just-noticeable difference.
+
+    Parameters
+    ----------
+    display1, display2 : ndarray, shape (H, W, 3)
+        sRGB-encoded display images in [0, 1].
+    white_cd_m2 : float
+        Absolute luminance of display white in cd/m^2.
+
+    Returns
+    -------
+    ndarray, float32, shape (H, W)
+    """
+    import colour
+
+    i1 = _display_to_ictcp(display1, white_cd_m2)
+    i2 = _display_to_ictcp(display2, white_cd_m2)
+    return np.asarray(colour.difference.delta_E_ITP(i1, i2), dtype=np.float32)
