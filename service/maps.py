@@ -1,0 +1,167 @@
+"""Per-pixel difference maps and their writers (EXR float + PNG heat map).
+
+Maps (float32, shape (H, W)):
+
+* ``delta_e2000`` - CIEDE2000 of the display images (Sharma et al. 2005),
+* ``ssim``        - SSIM map of display luma (Wang et al. 2004; 1 = equal),
+* ``flip``        - LDR-FLIP map (Andersson et al. 2020; 0 = equal),
+* ``abs_diff``    - mean over RGB of |ref - test| of the linear renders.
+
+PNG heat maps use a 256-entry colormap LUT (matplotlib colormap sampled
+once) applied with integer indexing, and a colour bar with the value range
+drawn with PIL, so writing is fast (no matplotlib figure).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from service import imageio
+from service.metrics import MetricContext, de2000_map, flip_map_ctx, ssim_map_ctx
+
+__all__ = ["difference_maps", "heatmap_rgb", "write_maps", "MAP_NAMES", "MAP_RANGES"]
+
+MAP_NAMES = ("delta_e2000", "ssim", "flip", "abs_diff")
+#: Fixed display ranges of the heat maps (None = data min/max).
+MAP_RANGES = {"ssim": (0.0, 1.0), "flip": (0.0, 1.0)}
+_CMAPS = {"ssim": "magma", "flip": "magma"}
+_LUTS: dict = {}
+
+
+def difference_maps(ctx: MetricContext, names=MAP_NAMES) -> dict[str, np.ndarray]:
+    """Compute per-pixel maps, reusing what the metrics already cached.
+
+    Parameters
+    ----------
+    ctx : MetricContext
+        Comparison context (linear + display images).
+    names : iterable of str
+        Subset of :data:`MAP_NAMES`.
+
+    Returns
+    -------
+    dict of str -> ndarray, float32, shape (H, W)
+    """
+    out = {}
+    for n in names:
+        if n == "delta_e2000":
+            out[n] = de2000_map(ctx)
+        elif n == "ssim":
+            out[n] = ssim_map_ctx(ctx)
+        elif n == "flip":
+            out[n] = flip_map_ctx(ctx)
+        elif n == "abs_diff":
+            out[n] = np.abs(ctx.ref_linear - ctx.test_linear).mean(axis=2)
+        else:
+            raise ValueError(f"unknown map {n!r}; valid maps: {list(MAP_NAMES)}")
+    return out
+
+
+def _lut(name: str) -> np.ndarray:
+    if name not in _LUTS:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from matplotlib import colormaps
+
+        _LUTS[name] = (colormaps[name](np.linspace(0, 1, 256))[:, :3] * 255).round().astype(
+            np.uint8
+        )
+    return _LUTS[name]
+
+
+def heatmap_rgb(
+    m: np.ndarray, vmin: float | None = None, vmax: float | None = None,
+    cmap: str = "inferno", label: str = "",
+) -> np.ndarray:
+    """Render a map as a uint8 RGB heat map with a colour bar and the value range.
+
+    Parameters
+    ----------
+    m : ndarray, shape (H, W)
+        Finite map values.
+    vmin, vmax : float, optional
+        Colour range; default the data min/max.
+    cmap : str
+        Matplotlib colormap name (sampled into a 256-entry LUT).
+    label : str
+        Text printed above the bar.
+
+    Returns
+    -------
+    ndarray, uint8, shape (H, W + 70, 3) (at least 120 rows tall)
+    """
+    from PIL import Image, ImageDraw
+
+    m = np.asarray(m, np.float32)
+    if m.ndim != 2 or not np.all(np.isfinite(m)):
+        raise ValueError("heatmap_rgb needs a finite (H, W) map")
+    lo = float(m.min()) if vmin is None else float(vmin)
+    hi = float(m.max()) if vmax is None else float(vmax)
+    span = hi - lo if hi > lo else 1.0
+    lut = _lut(cmap)
+    idx = np.clip((m - lo) * (255.0 / span), 0, 255).astype(np.uint8)
+    h, w = m.shape
+    H = max(h, 120)
+    canvas = np.full((H, w + 70, 3), 255, np.uint8)
+    canvas[:h, :w] = lut[idx]
+    top, bot = 16, H - 16
+    ramp = np.linspace(255, 0, bot - top).astype(np.uint8)
+    canvas[top:bot, w + 8 : w + 24] = lut[ramp][:, None, :]
+    img = Image.fromarray(canvas)
+    d = ImageDraw.Draw(img)
+    d.text((w + 27, top - 4), f"{hi:.4g}", fill=(0, 0, 0))
+    d.text((w + 27, bot - 10), f"{lo:.4g}", fill=(0, 0, 0))
+    if label:
+        d.text((w + 4, 2), label[:11], fill=(0, 0, 0))
+    return np.asarray(img)
+
+
+def write_maps(
+    out_dir: str | os.PathLike,
+    ref_linear: np.ndarray,
+    test_linear: np.ndarray,
+    ref_display: np.ndarray,
+    test_display: np.ndarray,
+    maps: dict[str, np.ndarray],
+    prefix: str = "",
+) -> list[Path]:
+    """Write maps (EXR + PNG heat map) and both renders (EXR + PNG), atomically.
+
+    Parameters
+    ----------
+    out_dir : path
+        Output directory (created).
+    ref_linear, test_linear : ndarray, shape (H, W, 3)
+        Linear renders -> ``{prefix}ref.exr``, ``{prefix}test.exr``.
+    ref_display, test_display : ndarray, shape (H, W, 3)
+        sRGB display images in [0, 1] -> ``{prefix}ref.png``, ``{prefix}test.png``.
+    maps : dict of str -> ndarray (H, W)
+        Each written as ``{prefix}{name}.exr`` (float) and ``{prefix}{name}.png``.
+    prefix : str
+        File-name prefix.
+
+    Returns
+    -------
+    list of pathlib.Path
+        Written files.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [
+        imageio.write_exr(out / f"{prefix}ref.exr", ref_linear),
+        imageio.write_exr(out / f"{prefix}test.exr", test_linear),
+        imageio.write_png(out / f"{prefix}ref.png", ref_display),
+        imageio.write_png(out / f"{prefix}test.png", test_display),
+    ]
+    for name, m in maps.items():
+        if np.asarray(m).shape != np.asarray(ref_linear).shape[:2]:
+            raise ValueError(f"map {name!r} has shape {np.shape(m)}, expected image shape")
+        written.append(imageio.write_exr(out / f"{prefix}{name}.exr", m))
+        vmin, vmax = MAP_RANGES.get(name, (None, None))
+        png = heatmap_rgb(m, vmin, vmax, _CMAPS.get(name, "inferno"), name)
+        written.append(imageio.write_png(out / f"{prefix}{name}.png", png))
+    return written
