@@ -1,0 +1,200 @@
+"""Service-layer subcommands of ``brdfdiff``: render, compare, degrade.
+
+Each command parses its arguments, calls the engine and reports; no numerics here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+__all__ = ["register", "parse_resolution", "load_brdf_arg", "write_json_atomic"]
+
+
+def parse_resolution(text: str) -> tuple[int, int]:
+    """``"640x480"`` -> (640, 480); argparse type."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WxH (e.g. 640x480), got {text!r}") from None
+    if w <= 0 or h <= 0:
+        raise argparse.ArgumentTypeError(f"resolution must be positive, got {text!r}")
+    return w, h
+
+
+def load_brdf_arg(text: str, label: str):
+    """A BRDF from a CLI argument: a measured file, inline JSON, or ``@spec.json``."""
+    from service.brdf import BRDFError, load_brdf
+
+    try:
+        return load_brdf(text)
+    except BRDFError as exc:
+        raise ValueError(f"{label}: {exc}") from None
+
+
+def write_json_atomic(path: str | os.PathLike, data) -> Path:
+    """Write JSON to ``path`` through a temporary file and a rename."""
+    from precompute.tables import atomic_path
+
+    final = Path(path)
+    if not final.parent.is_dir():
+        raise ValueError(f"{final}: directory {final.parent} does not exist")
+    tmp = atomic_path(final)
+    try:
+        tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+        os.replace(tmp, final)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return final
+
+
+def _store():
+    from service.engine import TableStore
+
+    return TableStore(log=lambda line: print(line, flush=True))
+
+
+# ------------------------------------------------------------------------------------- render
+def _cmd_render(args) -> int:
+    import numpy as np
+
+    from service.display import DisplaySettings, to_display
+    from service.engine import render
+    from service.imageio import write_exr, write_png
+
+    out = Path(args.out)
+    suffix = out.suffix.lower()
+    if suffix not in (".exr", ".png"):
+        raise ValueError(f"{out}: output must end in .exr (linear) or .png (display preview)")
+    if not out.parent.is_dir():
+        raise ValueError(f"{out}: directory {out.parent} does not exist")
+    brdf = load_brdf_arg(args.brdf, "BRDF")
+    size = (args.width, args.height) if args.width else None
+    if (args.width is None) != (args.height is None):
+        raise ValueError("--width and --height must be given together")
+    image, st = render(brdf, args.surface, size, store=_store())
+    if suffix == ".exr":
+        write_exr(out, image)
+    else:
+        disp, _, info = to_display(image, image, st.lit_mask, DisplaySettings())
+        write_png(out, disp)
+    lit = st.lit_mask
+    peak = float(np.max(image[lit])) if lit.any() else 0.0
+    print(f"{args.surface} {image.shape[1]}x{image.shape[0]}: {int(lit.sum())} lit pixels, "
+          f"peak radiance {peak:.4g} -> {out}")
+    return 0
+
+
+# ------------------------------------------------------------------------------------ compare
+def format_table(result) -> str:
+    """A readable text table: one row per metric, one column per surface."""
+    names = list(result.surfaces)
+    keys: list[str] = []
+    for s in result.surfaces.values():
+        for k in s.metrics:
+            if k not in keys:
+                keys.append(k)
+    width = max([len(k) for k in keys] + [6])
+    head = f"{'metric':<{width}s} " + " ".join(f"{n:>12s}" for n in names)
+    lines = [head, "-" * len(head)]
+    for k in keys:
+        cells = []
+        for n in names:
+            v = result.surfaces[n].metrics.get(k)
+            cells.append(f"{v:12.5g}" if v is not None else f"{'-':>12s}")
+        lines.append(f"{k:<{width}s} " + " ".join(cells))
+    return "\n".join(lines)
+
+
+def _cmd_compare(args) -> int:
+    from service.engine import MAP_NAMES, compare
+    from service.maps import write_maps
+
+    ref = load_brdf_arg(args.reference, "REF")
+    test = load_brdf_arg(args.test, "TEST")
+    metrics = [m.strip() for m in args.metrics.split(",") if m.strip()] if args.metrics else None
+    maps = list(MAP_NAMES) if args.maps else None
+    if args.maps:
+        Path(args.maps).mkdir(parents=True, exist_ok=True)
+    if args.json and not Path(args.json).parent.is_dir():
+        raise ValueError(f"{args.json}: directory {Path(args.json).parent} does not exist")
+    result = compare(ref, test, surfaces=args.surface, metrics=metrics, maps=maps,
+                     resolution=args.resolution, region=args.region, store=_store())
+    print(format_table(result))
+    if args.maps:
+        for name, s in result.surfaces.items():
+            write_maps(args.maps, s.reference_linear, s.test_linear, s.reference_display,
+                       s.test_display, s.maps, prefix=f"{name}_")
+        print(f"maps -> {args.maps}")
+    if args.json:
+        write_json_atomic(args.json, result.to_json())
+        print(f"json -> {args.json}")
+    return 0
+
+
+# ------------------------------------------------------------------------------------ degrade
+def _cmd_degrade(args) -> int:
+    from service.brdf import BRDFError, degrade_file
+
+    try:
+        degrade_file(args.input, args.output, args.filter, args.level)
+    except BRDFError as exc:
+        raise ValueError(str(exc)) from None
+    print(f"{args.filter} level {args.level:g}: {args.input} -> {args.output}")
+    return 0
+
+
+def register(sub) -> None:
+    """Add the subcommands to the top-level parser's subparsers ``sub``."""
+    brdf_help = ("a measured file (MERL .binary, UTIA .bin, RGL .bsdf, brdfdiff .h5), an "
+                 "analytic JSON spec inline ('{\"model\": \"ggx\", \"params\": {...}}'), or "
+                 "@spec.json")
+
+    r = sub.add_parser(
+        "render", help="shade one BRDF on one surface (EXR or PNG)",
+        description="Shade a BRDF from a direction table: L = f_r cos(theta_i) I / d^2 at lit "
+        "pixels (I = 1 W/sr), 0 elsewhere. .exr writes linear float RGB, .png a tone-mapped "
+        "preview (99th-percentile exposure, sRGB).",
+    )
+    r.add_argument("brdf", metavar="BRDF", help=brdf_help)
+    r.add_argument("--surface", default="surface2", help="table name (default surface2)")
+    r.add_argument("--width", type=int, help="table width (default: the recipe's)")
+    r.add_argument("--height", type=int, help="table height (default: the recipe's)")
+    r.add_argument("--out", required=True, metavar="FILE.exr|FILE.png")
+    r.set_defaults(func=_cmd_render)
+
+    c = sub.add_parser(
+        "compare", help="compare two BRDFs: metrics per surface, optional maps and JSON",
+        description="Shade REF and TEST on each surface and compute image-difference metrics. "
+        "Prints a table; --json writes {reference, test, surfaces: {NAME: {metrics}}, "
+        "reproducibility}.",
+    )
+    c.add_argument("reference", metavar="REF", help=brdf_help)
+    c.add_argument("test", metavar="TEST", help="the approximation, same forms as REF")
+    c.add_argument("--surface", action="append", metavar="NAME",
+                   help="table name (repeatable; default surface2)")
+    c.add_argument("--metrics", metavar="LIST",
+                   help="comma-separated metric names (default rmse,psnr,delta_e2000,ssim,c_ssim)")
+    c.add_argument("--maps", metavar="DIR",
+                   help="write difference maps (EXR + PNG) and both renders into DIR")
+    c.add_argument("--json", metavar="FILE", help="write the result as JSON")
+    c.add_argument("--resolution", type=parse_resolution, metavar="WxH",
+                   help="table size (default: the recipe's, 640x480)")
+    c.add_argument("--region", choices=("image", "lit"), default="image",
+                   help="metrics over the whole image (default, as the paper) or lit pixels")
+    c.set_defaults(func=_cmd_compare)
+
+    d = sub.add_parser(
+        "degrade", help="apply a degradation filter (HFM16 Section 5.1) to a UTIA .bin file",
+        description="smoothing: azimuthal box filter, LEVEL = width in samples; flattening: "
+        "blend toward the isotropic version, LEVEL in [0, 1]; resampling: azimuthal "
+        "down-sampling, LEVEL = step in degrees.",
+    )
+    d.add_argument("input", metavar="IN")
+    d.add_argument("output", metavar="OUT")
+    d.add_argument("--filter", required=True, choices=("smoothing", "flattening", "resampling"))
+    d.add_argument("--level", required=True, type=float)
+    d.set_defaults(func=_cmd_degrade)

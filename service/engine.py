@@ -1,0 +1,365 @@
+"""The comparison engine: the one entry point the CLI, the HTTP service and the gate call.
+
+``compare(reference, test, surfaces, metrics, maps)`` shades both BRDFs on each surface's
+direction table (:mod:`service.shading`), applies the display transform
+(:mod:`service.display`), computes the metrics (:mod:`service.metrics`) and the difference maps
+(:mod:`service.maps`), and returns a typed :class:`CompareResult` with a reproducibility record.
+
+Tables come from a :class:`TableStore`: the shipped recipes, built on first use and cached in
+memory.
+"""
+
+from __future__ import annotations
+
+import platform
+import threading
+import time
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from precompute.build import build_table
+from precompute.recipes import shipped_recipes, tables_dir
+from precompute.tables import LoadedTable, TableError, read_table, write_table
+
+from .display import DisplaySettings
+from .maps import MAP_NAMES, difference_maps
+from .metrics import DEFAULT_METRICS, METRICS, MetricContext, compute_metrics
+from .shading import ShadingTable, shade
+
+__all__ = [
+    "TableStore",
+    "SurfaceResult",
+    "CompareResult",
+    "compare",
+    "render",
+    "DEFAULT_SURFACES",
+    "DEFAULT_MAPS",
+    "MAP_NAMES",
+    "version",
+]
+
+#: Surfaces compared when none are named (the paper recommends surface2 for metrics, Sec. 9).
+DEFAULT_SURFACES = ("surface2",)
+DEFAULT_MAPS: tuple[str, ...] = ()
+#: Largest image side accepted for on-demand tables (pixels).
+MAX_SIDE = 4096
+
+
+def version() -> str:
+    try:
+        return metadata.version("brdfdiff")
+    except metadata.PackageNotFoundError:  # running from a source tree
+        return "0+source"
+
+
+class TableStore:
+    """Direction tables by name and size, built from the recipes when missing.
+
+    Parameters
+    ----------
+    directory : path, optional
+        Where built tables live (default :func:`precompute.recipes.tables_dir`).  A table at its
+        recipe size is ``NAME.h5``; other sizes are ``NAME@WxH.h5``.
+    build_missing : bool
+        Build (and write) a table that is not on disk; otherwise raise ``LookupError``.
+    log : callable, optional
+        Called with a progress line when a table is built.
+    """
+
+    def __init__(self, directory=None, build_missing: bool = True, log=None):
+        self.directory = Path(directory) if directory else tables_dir()
+        self.build_missing = build_missing
+        self.log = log
+        self._recipes = shipped_recipes()
+        self._lock = threading.Lock()
+        self._tables: dict[tuple[str, int, int], LoadedTable] = {}
+        self._shading: dict[tuple[str, int, int], ShadingTable] = {}
+
+    def names(self) -> list[str]:
+        """Names of every table the store can provide (one per recipe)."""
+        return list(self._recipes)
+
+    def recipe(self, name: str):
+        try:
+            return self._recipes[name]
+        except KeyError:
+            raise LookupError(
+                f"unknown surface {name!r}; available: {', '.join(self._recipes)}"
+            ) from None
+
+    def default_size(self, name: str) -> tuple[int, int]:
+        r = self.recipe(name)
+        return r.width, r.height
+
+    def path(self, name: str, size: tuple[int, int] | None = None) -> Path:
+        """File of the table ``name`` at ``size`` (W, H); names come only from the recipes."""
+        r = self.recipe(name)
+        w, h = size or (r.width, r.height)
+        if (w, h) == (r.width, r.height):
+            return self.directory / f"{r.name}.h5"
+        return self.directory / f"{r.name}@{w}x{h}.h5"
+
+    def _key(self, name, size):
+        r = self.recipe(name)
+        w, h = size or (r.width, r.height)
+        if not (0 < w <= MAX_SIDE and 0 < h <= MAX_SIDE):
+            raise ValueError(f"resolution {w}x{h} outside 1..{MAX_SIDE}")
+        return (r.name, int(w), int(h))
+
+    def get(self, name: str, size: tuple[int, int] | None = None) -> LoadedTable:
+        """The table ``name`` at ``size``, reading or building it once."""
+        key = self._key(name, size)
+        with self._lock:
+            table = self._tables.get(key)
+            if table is None:
+                table = self._load_or_build(*key)
+                self._tables[key] = table
+            return table
+
+    def shading(self, name: str, size: tuple[int, int] | None = None) -> ShadingTable:
+        key = self._key(name, size)
+        table = self.get(name, size)
+        with self._lock:
+            st = self._shading.get(key)
+            if st is None:
+                st = ShadingTable.from_table(table)
+                self._shading[key] = st
+            return st
+
+    def _load_or_build(self, name: str, w: int, h: int) -> LoadedTable:
+        path = self.path(name, (w, h))
+        if path.is_file():
+            try:
+                t = read_table(path)
+                if (t.width, t.height) == (w, h):
+                    return t
+            except TableError:
+                pass  # unreadable or stale: rebuild below
+        if not self.build_missing:
+            raise LookupError(f"table {name} {w}x{h} is not built ({path})")
+        recipe = self.recipe(name).with_size(w, h)
+        t0 = time.perf_counter()
+        table = build_table(recipe)
+        self.directory.mkdir(parents=True, exist_ok=True)
+        write_table(path, table)
+        if self.log:
+            self.log(f"built table {name} {w}x{h} in {time.perf_counter() - t0:.2f} s -> {path}")
+        return read_table(path)
+
+    def ensure_all(self) -> None:
+        """Load or build every shipped table at its recipe size."""
+        for name in self._recipes:
+            self.get(name)
+
+
+@dataclass
+class SurfaceResult:
+    """Everything computed for one surface."""
+
+    name: str
+    metrics: dict[str, float]
+    metric_info: dict
+    maps: dict[str, np.ndarray]
+    reference_linear: np.ndarray
+    test_linear: np.ndarray
+    reference_display: np.ndarray
+    test_display: np.ndarray
+    timings_ms: dict[str, float]
+    table: dict
+    per_pixel: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {
+            "metrics": {k: _json_float(v) for k, v in self.metrics.items()},
+            "table": self.table,
+            "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
+        }
+
+
+@dataclass
+class CompareResult:
+    """The result of :func:`compare`: per-surface results plus a reproducibility record."""
+
+    reference: dict
+    test: dict
+    surfaces: dict[str, SurfaceResult]
+    reproducibility: dict
+
+    def to_json(self) -> dict:
+        """The JSON shape shared by ``brdfdiff compare --json``, ``check`` and the HTTP API.
+
+        Non-finite numbers (e.g. PSNR of identical images, open metric ranges) become the
+        strings ``"inf"``, ``"-inf"``, ``"nan"`` so the document is strict JSON.
+        """
+        return _json_safe({
+            "reference": self.reference,
+            "test": self.test,
+            "surfaces": {n: s.to_json() for n, s in self.surfaces.items()},
+            "reproducibility": self.reproducibility,
+        })
+
+
+def _json_safe(obj):
+    """Recursively replace non-finite floats by strings and numpy scalars by Python ones."""
+    if isinstance(obj, dict):
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, float | np.floating):
+        return _json_float(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def _json_float(v):
+    v = float(v)
+    if np.isfinite(v):
+        return v
+    return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
+
+
+_DEFAULT_STORE: TableStore | None = None
+_STORE_LOCK = threading.Lock()
+
+
+def default_store() -> TableStore:
+    global _DEFAULT_STORE
+    with _STORE_LOCK:
+        if _DEFAULT_STORE is None:
+            _DEFAULT_STORE = TableStore()
+        return _DEFAULT_STORE
+
+
+def render(brdf, surface: str, resolution=None, store: TableStore | None = None,
+           intensity: float = 1.0):
+    """Shade one BRDF on one surface.
+
+    Returns
+    -------
+    image : ndarray of shape (H, W, 3), float32
+        Linear radiance (point light of ``intensity`` W/sr).
+    shading_table : ShadingTable
+    """
+    store = store or default_store()
+    st = store.shading(surface, tuple(resolution) if resolution else None)
+    return shade(brdf, st, intensity), st
+
+
+def _check_list(kind: str, names, valid) -> list[str]:
+    names = list(names)
+    bad = [n for n in names if n not in valid]
+    if bad:
+        raise ValueError(f"unknown {kind} {', '.join(map(repr, bad))}; valid: {', '.join(valid)}")
+    return names
+
+
+def compare(
+    reference,
+    test,
+    surfaces=None,
+    metrics=None,
+    maps=None,
+    resolution=None,
+    region: str = "image",
+    display: DisplaySettings | None = None,
+    store: TableStore | None = None,
+) -> CompareResult:
+    """Compare two BRDFs on one or more surfaces.
+
+    Parameters
+    ----------
+    reference, test : service.brdf.BRDF
+        The reference and the approximation.
+    surfaces : list of str, optional
+        Table names (default :data:`DEFAULT_SURFACES`).
+    metrics : list of str, optional
+        Metric names (default :data:`service.metrics.DEFAULT_METRICS`).
+    maps : list of str, optional
+        Difference maps to compute (subset of :data:`MAP_NAMES`; default none).
+    resolution : (W, H), optional
+        Table size (default: each recipe's size).
+    region : {"image", "lit"}
+        Metrics over the whole image (as the paper) or over lit pixels only.
+    display : DisplaySettings, optional
+        Exposure and display transform (default: 99th-percentile luminance of lit reference
+        pixels maps to 1, sRGB).
+
+    Raises
+    ------
+    ValueError
+        Unknown metric, map or resolution; LookupError for an unknown surface.
+    """
+    store = store or default_store()
+    display = display or DisplaySettings()
+    surfaces = list(surfaces or DEFAULT_SURFACES)
+    for s in surfaces:
+        store.recipe(s)
+    metrics = _check_list("metric", metrics or DEFAULT_METRICS, list(METRICS))
+    maps = _check_list("map", maps or DEFAULT_MAPS, list(MAP_NAMES))
+    if region not in ("image", "lit"):
+        raise ValueError(f"region must be 'image' or 'lit', got {region!r}")
+    size = tuple(int(v) for v in resolution) if resolution else None
+    results: dict[str, SurfaceResult] = {}
+    tables_record = {}
+    metric_records = {}
+    for name in surfaces:
+        timings = {}
+        t0 = time.perf_counter()
+        st = store.shading(name, size)
+        table = store.get(name, size)
+        timings["table"] = 1e3 * (time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        ref_img = shade(reference, st)
+        test_img = shade(test, st)
+        timings["shade"] = 1e3 * (time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        ctx = MetricContext(ref_img, test_img, st.lit_mask, region, display)
+        out = compute_metrics(ref_img, test_img, st.lit_mask, metrics, region, display,
+                              context=ctx)
+        timings["metrics"] = 1e3 * (time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        map_arrays = difference_maps(ctx, maps) if maps else {}
+        ref_disp, test_disp, _ = ctx.display
+        timings["maps"] = 1e3 * (time.perf_counter() - t0)
+        record = {
+            "name": name,
+            "width": table.width,
+            "height": table.height,
+            "content_digest": table.digest,
+            "coverage_4d": float(table.attrs["coverage_4d"]),
+            "dark_fraction": float(table.attrs["dark_fraction"]),
+            "lit_pixels": int(st.index.size),
+        }
+        tables_record[name] = record
+        metric_records[name] = {"metrics": out["metrics"], "display": out["display"],
+                                "skipped": out["skipped"]}
+        results[name] = SurfaceResult(
+            name=name, metrics=out["values"], metric_info=out["metrics"], maps=map_arrays,
+            reference_linear=ref_img, test_linear=test_img, reference_display=ref_disp,
+            test_display=test_disp, timings_ms=timings, table=record,
+        )
+    repro = {
+        "brdfdiff": version(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "region": region,
+        "display": display.as_dict(),
+        "shading": "L = f_r cos(theta_i) I / d^2, I = 1 W/sr; 0 at background and dark pixels",
+        "tables": tables_record,
+        "metrics": metric_records,
+    }
+    return CompareResult(
+        reference=_describe(reference), test=_describe(test), surfaces=results,
+        reproducibility=repro,
+    )
+
+
+def _describe(brdf) -> dict:
+    try:
+        return brdf.describe()
+    except AttributeError:
+        return {"name": getattr(brdf, "name", type(brdf).__name__)}
