@@ -147,8 +147,23 @@ def _cmd_degrade(args) -> int:
     return 0
 
 
+def _register_optional(sub) -> None:
+    """Subcommands living in their own packages (serve, check, experiment)."""
+    import importlib
+
+    for module in ("service.http.cli", "service.gate.cli", "service.experiments.cli"):
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name and module.startswith(exc.name):
+                continue
+            raise
+        mod.register(sub)
+
+
 def register(sub) -> None:
     """Add the subcommands to the top-level parser's subparsers ``sub``."""
+    _register_optional(sub)
     brdf_help = ("a measured file (MERL .binary, UTIA .bin, RGL .bsdf, brdfdiff .h5), an "
                  "analytic JSON spec inline ('{\"model\": \"ggx\", \"params\": {...}}'), or "
                  "@spec.json")
