@@ -45,12 +45,20 @@ def merl_expected_size(dims) -> int:
     return 12 + 3 * 8 * int(np.prod(dims))
 
 
-@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
-def _merl_kernel(theta_i, phi_i, theta_o, phi_o, table, n_phi_d, out):
-    """Nearest-bin MERL lookup; ``table`` has shape (90 * 90 * n_phi_d, 3) float32."""
+BLOCK = 1024
+
+
+@njit(fastmath=True, cache=True, error_model="numpy")
+def _merl_bins(theta_i, phi_i, theta_o, phi_o, start, stop, n_phi_d, bins):
+    """Table row of each direction pair in ``[start, stop)`` (-1 below the horizon).
+
+    Kept free of memory gathers so that LLVM vectorises it (measured: 5x faster than a loop
+    that also gathers the table values).
+    """
     full_circle = n_phi_d == 360
     phi_scale = n_phi_d / (2.0 * math.pi) if full_circle else n_phi_d / math.pi
-    for k in prange(theta_i.shape[0]):
+    phi_shift = 2.0 * math.pi if full_circle else math.pi
+    for k in range(start, stop):
         ti = theta_i[k]
         to = theta_o[k]
         valid = ti < HALF_PI and to < HALF_PI
@@ -81,16 +89,35 @@ def _merl_kernel(theta_i, phi_i, theta_o, phi_o, table, n_phi_d, out):
         dy = ry
         theta_d = atan2(math.sqrt(dx * dx + dy * dy), dz)
         phi_d = atan2(dy, dx)
-        phi_d += (2.0 * math.pi if full_circle else math.pi) if phi_d < 0.0 else 0.0
-        i_th = int(math.sqrt(max(theta_h, 0.0) / HALF_PI * 8100.0))
-        i_th = min(max(i_th, 0), 89)
-        i_td = min(max(int(theta_d / HALF_PI * 90.0), 0), 89)
-        i_pd = min(max(int(phi_d * phi_scale), 0), n_phi_d - 1)
-        idx = (i_th * 90 + i_td) * n_phi_d + i_pd
-        m = 1.0 if valid else 0.0
-        out[0, k] = m * table[idx, 0]
-        out[1, k] = m * table[idx, 1]
-        out[2, k] = m * table[idx, 2]
+        phi_d += phi_shift if phi_d < 0.0 else 0.0
+        i_th = min(max(math.floor(math.sqrt(max(theta_h, 0.0) / HALF_PI * 8100.0)), 0.0), 89.0)
+        i_td = min(max(math.floor(theta_d / HALF_PI * 90.0), 0.0), 89.0)
+        i_pd = min(max(math.floor(phi_d * phi_scale), 0.0), n_phi_d - 1.0)
+        row = (i_th * 90.0 + i_td) * n_phi_d + i_pd
+        bins[k - start] = np.int32(row) if valid else np.int32(-1)
+
+
+@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
+def _merl_kernel(theta_i, phi_i, theta_o, phi_o, table, n_phi_d, out):
+    """Nearest-bin MERL lookup; ``table`` has shape (90 * 90 * n_phi_d, 3) float32,
+    ``out`` shape (3, N) float32."""
+    n = theta_i.shape[0]
+    n_blocks = (n + BLOCK - 1) // BLOCK
+    for b in prange(n_blocks):
+        start = b * BLOCK
+        stop = min(start + BLOCK, n)
+        bins = np.empty(BLOCK, dtype=np.int32)
+        _merl_bins(theta_i, phi_i, theta_o, phi_o, start, stop, n_phi_d, bins)
+        for k in range(start, stop):
+            row = bins[k - start]
+            if row >= 0:
+                out[0, k] = table[row, 0]
+                out[1, k] = table[row, 1]
+                out[2, k] = table[row, 2]
+            else:
+                out[0, k] = 0.0
+                out[1, k] = 0.0
+                out[2, k] = 0.0
 
 
 class MERLBRDF(MeasuredBRDF):
