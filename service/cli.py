@@ -210,8 +210,9 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(f"brdfdiff: error: {exc}", file=sys.stderr)
         return 2
-    except (ValueError, OSError) as exc:
-        msg = str(exc) or exc.__class__.__name__
+    except (ValueError, OSError, LookupError) as exc:
+        msg = (exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)) or \
+            exc.__class__.__name__
         if isinstance(exc, OSError) and exc.filename:
             msg = f"{exc.filename}: {exc.strerror}"
         print(f"brdfdiff: error: {msg.splitlines()[0]}", file=sys.stderr)

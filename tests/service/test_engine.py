@@ -1,0 +1,85 @@
+"""The engine's compare() and render() on real tables built in a temporary store."""
+
+import numpy as np
+import pytest
+
+from service.brdf import parse_material
+from service.engine import TableStore, compare, render
+
+SIZE = (160, 120)
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    return TableStore(directory=tmp_path_factory.mktemp("store"))
+
+
+def ggx(ax, ay=0.3, f0=0.04):
+    return parse_material({"model": "ggx", "params": {"alpha_x": ax, "alpha_y": ay, "f0": f0}})
+
+
+def test_identical_brdfs_are_perfect(store):
+    ref = ggx(0.1)
+    r = compare(ref, ggx(0.1), surfaces=["surface2", "sphere"], resolution=SIZE,
+                metrics=["rmse", "psnr", "delta_e2000", "ssim", "c_ssim", "flip"], store=store)
+    for s in r.surfaces.values():
+        m = s.metrics
+        assert m["rmse"] == 0 and m["delta_e2000"] == 0 and m["flip"] == 0
+        assert m["ssim"] == pytest.approx(1.0) and m["c_ssim"] == pytest.approx(0.0)
+    js = r.to_json()
+    assert js["surfaces"]["surface2"]["metrics"]["psnr"] == "inf"
+
+
+def test_metrics_grow_with_the_difference(store):
+    ref = ggx(0.1)
+    previous = None
+    for ax in (0.11, 0.15, 0.25):
+        m = compare(ref, ggx(ax), surfaces=["surface2"], resolution=SIZE,
+                    store=store).surfaces["surface2"].metrics
+        if previous:
+            assert m["delta_e2000"] > previous["delta_e2000"]
+            assert m["rmse"] > previous["rmse"]
+            assert m["ssim"] < previous["ssim"]
+            assert m["c_ssim"] > previous["c_ssim"]
+        previous = m
+
+
+def test_reproducibility_record(store):
+    r = compare(ggx(0.1), ggx(0.2), surfaces=["surface1"], resolution=SIZE, store=store)
+    rep = r.to_json()["reproducibility"]
+    table = rep["tables"]["surface1"]
+    assert table["width"] == 160 and len(table["content_digest"]) == 64
+    assert rep["display"]["percentile"] == 99.0
+    info = rep["metrics"]["surface1"]["metrics"]["ssim"]
+    assert info["implementation"] and info["version"] and info["data_range"] == 1.0
+    assert r.reference["model"] == "ggx"
+
+
+def test_maps_and_renders(store):
+    r = compare(ggx(0.1), ggx(0.2), surfaces=["surface3"], resolution=SIZE,
+                maps=["delta_e2000", "ssim", "flip", "abs_diff"], store=store)
+    s = r.surfaces["surface3"]
+    assert set(s.maps) == {"delta_e2000", "ssim", "flip", "abs_diff"}
+    for m in s.maps.values():
+        assert m.shape == (120, 160)
+    image, st = render(ggx(0.1), "surface3", SIZE, store=store)
+    np.testing.assert_array_equal(image, s.reference_linear)
+
+
+def test_errors_name_the_problem(store):
+    with pytest.raises(LookupError, match="teapot"):
+        compare(ggx(0.1), ggx(0.2), surfaces=["teapot"], store=store)
+    with pytest.raises(ValueError, match="unknown metric 'nope'"):
+        compare(ggx(0.1), ggx(0.2), surfaces=["sphere"], metrics=["nope"], resolution=SIZE,
+                store=store)
+    with pytest.raises(ValueError, match="resolution"):
+        compare(ggx(0.1), ggx(0.2), surfaces=["sphere"], resolution=(0, 10), store=store)
+
+
+def test_store_writes_tables_once(store):
+    store.get("blob", SIZE)
+    path = store.path("blob", SIZE)
+    assert path.name == "blob@160x120.h5" and path.is_file()
+    mtime = path.stat().st_mtime_ns
+    TableStore(directory=store.directory).get("blob", SIZE)
+    assert path.stat().st_mtime_ns == mtime
