@@ -1,7 +1,8 @@
 """Benchmark BRDF evaluation at 307,200 random directions (one 640 x 480 direction table).
 
 Prints median-of-N wall times of ``evaluate()`` for (a) anisotropic GGX, (b) a UTIA table,
-(c) a MERL table (written with our writers into a temporary directory), and a plain-numpy
+(c) a MERL table (written with our writers into a temporary directory), an RGL ``.bsdf``
+tabulation (informative, no target), and a plain-numpy
 anisotropic GGX as the baseline, for float64 and float32 angle arrays.
 
 Usage: ``PYTHONPATH=. python bench/bench_brdf.py [--repeats 30] [--seed 0]``
@@ -18,7 +19,8 @@ import time
 
 import numpy as np
 
-from service.brdf import parse_material, read_merl, read_utia, write_merl, write_utia
+from service.brdf import (parse_material, read_merl, read_rgl, read_utia,
+                          tabulate_microfacet_rgl, write_merl, write_utia)
 
 N = 640 * 480
 
@@ -69,8 +71,10 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as tmp:
         write_utia(os.path.join(tmp, "aniso.bin"), ggx)
         write_merl(os.path.join(tmp, "iso.binary"), iso)
+        tabulate_microfacet_rgl(os.path.join(tmp, "ggx_rgb.bsdf"), iso, 0.2, 0.2)
         utia = read_utia(os.path.join(tmp, "aniso.bin"))
         merl = read_merl(os.path.join(tmp, "iso.binary"))
+        rgl = read_rgl(os.path.join(tmp, "ggx_rgb.bsdf"))
 
     try:
         import numba
@@ -83,7 +87,8 @@ def main(argv=None):
                                                                       [0.9, 0.6, 0.3])),
              ("(a) anisotropic GGX (numba)", lambda a: ggx.evaluate(*a)),
              ("(b) UTIA table", lambda a: utia.evaluate(*a)),
-             ("(c) MERL table", lambda a: merl.evaluate(*a))]
+             ("(c) MERL table", lambda a: merl.evaluate(*a)),
+             ("(extra) RGL .bsdf (no target)", lambda a: rgl.evaluate(*a))]
     for label, func in cases:
         for dtype, angles in (("float64", angles64), ("float32", angles32)):
             med, best = median_ms(lambda f=func, a=angles: f(a), args.repeats)

@@ -292,7 +292,7 @@ def _bilinear(grid, ux, uy):
             + fy * ((1.0 - fx) * grid[py + 1, px] + fx * grid[py + 1, px + 1]))
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
 def _rgl_kernel(theta_i, phi_i, theta_o, phi_o, vdata, vcond, vmarg, rgb, ndf, sigma,
                 phi_values, theta_values, isotropic, out):
     two_pi = 2.0 * math.pi
