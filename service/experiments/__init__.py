@@ -1,0 +1,1 @@
+"""Experiments reproducing parts of Havran, Filip & Myszkowski 2016 (see :mod:`.sensitivity`)."""

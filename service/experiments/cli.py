@@ -1,0 +1,90 @@
+"""``brdfdiff experiment sensitivity``: the HFM16 metric-sensitivity experiment (Fig. 15)."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+
+__all__ = ["register"]
+
+
+def _list(text: str) -> list[str]:
+    return [v.strip() for v in text.split(",") if v.strip()]
+
+
+def _cmd_sensitivity(args) -> int:
+    from service.engine import TableStore
+
+    from . import sensitivity as sx
+
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"{out}: cannot create output directory ({exc.strerror})") from None
+    surfaces = None
+    if args.surfaces:
+        surfaces = [s for item in args.surfaces for s in _list(item)]
+    metrics = [m for item in args.metrics for m in _list(item)] if args.metrics else None
+    materials = _list(args.materials) if args.materials else None
+    filters = _list(args.filters) if args.filters else None
+    store = TableStore(log=lambda line: print(line, flush=True))
+    try:
+        result = sx.run_experiment(
+            surfaces=surfaces, metrics=metrics, materials=materials, filters=filters,
+            n_levels=args.levels, resolution=args.resolution, workers=args.workers,
+            store=store, log=lambda line: print(line, flush=True))
+    except LookupError as exc:
+        raise ValueError(str(exc).strip("'\"")) from None
+    command = "brdfdiff " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    csv_path = sx.write_csv(out / "sensitivity.csv", result["rows"])
+    summary = sx.sensitivity_ratios(result["rows"], result["metrics"], result["surfaces"])
+    png = sx.write_plot(
+        out / "sensitivity.png", result["rows"], result["metrics"], result["filters"],
+        result["surfaces"],
+        title=f"metric vs filter level, mean over materials "
+              f"({result['resolution'][0]}x{result['resolution'][1]})")
+    jpath, mpath = sx.write_summary(out, result, summary, command)
+    if sx.BASELINE_SURFACE in result["surfaces"]:
+        print(sx.summary_markdown(summary, result["surfaces"]))
+    print(f"{result['tasks']} tasks in {result['seconds']:.1f} s -> {csv_path}, {png}, "
+          f"{jpath}, {mpath}")
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``experiment sensitivity`` to the top-level subparsers ``sub``."""
+    from service.commands import parse_resolution
+
+    from .sensitivity import FILTER_LEVELS, MATERIALS
+
+    exp = sub.add_parser("experiment", help="reproduce experiments of HFM16")
+    # same parser class as the top level, so usage errors exit 2 with one line
+    esub = exp.add_subparsers(dest="experiment_command", required=True,
+                              parser_class=sub._parser_class)
+    s = esub.add_parser(
+        "sensitivity",
+        help="metric response to BRDF degradations per surface (HFM16 Fig. 15)",
+        description="Tabulate six analytic materials (3 isotropic, 3 anisotropic) in the UTIA "
+        "layout, degrade them with the Section 5.1 filters (smoothing 4..20 samples, "
+        "flattening 0.2..1 on anisotropic materials, resampling 15..75 deg), compare "
+        "reference vs degraded on each surface with every available metric and write "
+        "sensitivity.csv, sensitivity.png, summary.json and summary.md into DIR.",
+    )
+    s.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    s.add_argument("--resolution", type=parse_resolution, metavar="WxH",
+                   help="table size (default: the recipes', 640x480)")
+    s.add_argument("--surfaces", nargs="+", metavar="NAME",
+                   help="surfaces (names or a comma list; default: all five shipped)")
+    s.add_argument("--metrics", nargs="+", metavar="NAME",
+                   help="metrics (names or a comma list; default: every available one)")
+    s.add_argument("--materials", metavar="LIST",
+                   help=f"comma list from {', '.join(MATERIALS)} (default all)")
+    s.add_argument("--filters", metavar="LIST",
+                   help=f"comma list from {', '.join(FILTER_LEVELS)} (default all)")
+    s.add_argument("--levels", type=int, metavar="N",
+                   help="use level 0 and the first N paper levels of each filter (default 5)")
+    s.add_argument("--workers", type=int, default=1, metavar="K",
+                   help="worker processes over (material, filter, level) (default 1)")
+    s.set_defaults(func=_cmd_sensitivity)
