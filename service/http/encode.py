@@ -1,0 +1,79 @@
+"""PNG / EXR / CSV bytes for HTTP responses (in memory; the writers of :mod:`service.imageio`)."""
+
+from __future__ import annotations
+
+import io
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from service import imageio
+from service import maps as maps_module
+
+__all__ = ["to_uint8", "png_bytes", "exr_bytes", "heatmap_png", "directions_csv"]
+
+
+def to_uint8(display: np.ndarray) -> np.ndarray:
+    """Quantise a display image in [0, 1] as :func:`service.imageio.write_png` does."""
+    return np.rint(np.clip(np.asarray(display, np.float32), 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+def png_bytes(image: np.ndarray) -> bytes:
+    """8-bit PNG of a uint8 image, or of a float display image in [0, 1].
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3) or (H, W)
+    """
+    from PIL import Image
+
+    arr = np.asarray(image)
+    if arr.dtype != np.uint8:
+        arr = to_uint8(arr)
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(arr), mode="L" if arr.ndim == 2 else "RGB").save(
+        buf, format="PNG", compress_level=1)
+    return buf.getvalue()
+
+
+def exr_bytes(image: np.ndarray) -> bytes:
+    """Float32 OpenEXR file content (RGB, or channel ``Y`` for a 2-D map)."""
+    with tempfile.TemporaryDirectory(prefix="brdfdiff-exr-") as tmp:
+        path = Path(tmp) / "image.exr"
+        imageio.write_exr(path, image)
+        return path.read_bytes()
+
+
+def heatmap_png(name: str, values: np.ndarray) -> bytes:
+    """The heat-map PNG of difference map ``name`` (as ``brdfdiff compare --maps`` writes)."""
+    vmin, vmax = maps_module.MAP_RANGES.get(name, (None, None))
+    cmap = getattr(maps_module, "_CMAPS", {}).get(name, "inferno")
+    return png_bytes(maps_module.heatmap_rgb(values, vmin, vmax, cmap, name))
+
+
+def directions_csv(table) -> bytes:
+    """The per-pixel direction list of a table as CSV (as ``brdfdiff tables export``).
+
+    Parameters
+    ----------
+    table : precompute.tables.LoadedTable
+
+    Returns
+    -------
+    bytes
+        A ``#`` comment line, the header ``x,y,mask,theta_i,phi_i,theta_v,phi_v`` and one row
+        per surface pixel (angles in degrees).
+    """
+    mask = table["mask"]
+    rows, cols = np.nonzero(mask)
+    deg = [np.degrees(table[k][rows, cols].astype(np.float64))
+           for k in ("theta_i", "phi_i", "theta_v", "phi_v")]
+    body = np.column_stack([cols, rows, mask[rows, cols], *deg])
+    buf = io.StringIO()
+    buf.write(f"# brdfdiff direction list: {table.name} {table.width}x{table.height}; "
+              "x = column, y = row (0 = top); mask 1 lit, 2 shadowed, 3 facing away; "
+              "angles in degrees in the local frame (z = normal, x = tangent)\n")
+    buf.write("x,y,mask,theta_i,phi_i,theta_v,phi_v\n")
+    np.savetxt(buf, body, delimiter=",", fmt=["%d", "%d", "%d"] + ["%.6f"] * 4)
+    return buf.getvalue().encode()
