@@ -13,6 +13,7 @@ import secrets
 import threading
 from contextlib import asynccontextmanager
 from pathlib import Path
+from typing import Annotated
 
 from fastapi import Depends, FastAPI, Query, Request
 from fastapi import Path as PathParam
@@ -203,7 +204,9 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
     # ---------------------------------------------------------------------------- helpers
     bearer = HTTPBearer(auto_error=False, description="BRDFDIFF_TOKEN, when the server has one")
 
-    def require_token(creds: HTTPAuthorizationCredentials | None = Depends(bearer)) -> None:
+    def require_token(
+        creds: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)],
+    ) -> None:
         if not settings.token:
             return
         if creds is None or not secrets.compare_digest(creds.credentials.encode(),
