@@ -176,13 +176,16 @@ def _safe_step(g, dg, k, mq):
 
 
 @numba.njit(cache=True)
-def _refine(kind, p, ox, oy, oz, dx, dy, dz, a, b):
+def _refine(kind, p, ox, oy, oz, dx, dy, dz, a, b, ga, dga):
     """Root of g in [a, b] with g(a) > 0 >= g(b): safeguarded Newton-bisection (rtsafe).
 
     Stops when the bracket is narrower than 1e-12 m or ``|g| < 1e-12`` m, so the returned t
     is within 1e-12 m of a root (or, where f has a jump, of the jump).
     """
-    t = 0.5 * (a + b)
+    # First guess: the Newton step from the known point a (g(a) = ga > 0, slope dga).
+    t = a - ga / dga if dga < 0.0 else 0.5 * (a + b)
+    if not (a < t < b):
+        t = 0.5 * (a + b)
     for it in range(160):
         g, dg, inside = _g(kind, p, ox, oy, oz, dx, dy, dz, t)
         if not inside:
@@ -292,6 +295,8 @@ def _trace_one(
     # State: the last point known to be above the surface inside the domain.
     have_above = False
     t_above = 0.0
+    g_above = 0.0  # g and slope at t_above when it was evaluated (slope 0: unknown)
+    dg_above = 0.0
     steps = 0
     tc = t0
     while tc < t1 and 0 <= ix < n and 0 <= iy < n:
@@ -306,6 +311,7 @@ def _trace_one(
                 # Entirely above the surface in this cell: g > 0 on the whole segment.
                 have_above = True
                 t_above = tcell_end
+                dg_above = 0.0
             else:
                 k = adz + hxy * gmax[ix, iy]
                 mq = hxy * hxy * hmax[ix, iy]
@@ -320,11 +326,15 @@ def _trace_one(
                             if have_above:
                                 if shadow:
                                     return t
-                                return _refine(kind, p, ox, oy, oz, dx, dy, dz, t_above, t)
+                                return _refine(
+                                    kind, p, ox, oy, oz, dx, dy, dz, t_above, t, g_above, dg_above
+                                )
                             step = _safe_step(-g, -dg, k, mq)
                         else:
                             have_above = True
                             t_above = t
+                            g_above = g
+                            dg_above = dg
                             if g < _NEWTON_EPS and dg < 0.0:
                                 tn = t + 1.5 * g / (-dg)
                                 if tn <= tcell_end:
@@ -332,12 +342,15 @@ def _trace_one(
                                     if insn and gn <= 0.0:
                                         if shadow:
                                             return tn
-                                        return _refine(kind, p, ox, oy, oz, dx, dy, dz, t, tn)
+                                        return _refine(
+                                            kind, p, ox, oy, oz, dx, dy, dz, t, tn, g, dg
+                                        )
                             step = _safe_step(g, dg, k, mq)
                         # Above the cell bound for the rest of the cell: skip it.
                         if dz >= 0.0 and oz + t * dz > cmax and g > 0.0:
                             have_above = True
                             t_above = tcell_end
+                            dg_above = 0.0
                             break
                     else:
                         have_above = False
@@ -353,6 +366,7 @@ def _trace_one(
                         if inside and g > 0.0:
                             have_above = True
                             t_above = tcell_end
+                            dg_above = 0.0
                         break
                     t += step
         else:

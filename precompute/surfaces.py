@@ -41,6 +41,8 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from ._fastmath import atan2_fast, sincos
+
 __all__ = [
     "SURFACES",
     "SurfaceSpec",
@@ -252,14 +254,14 @@ def _cap(R, r):
 @numba.njit(cache=True)
 def _surface1(p, r, phi):
     s, nr, na, R = p[0], p[1], p[2], p[3]
-    a = math.sin(na * phi)
-    c = math.cos(nr * math.pi * r)
+    a, ca = sincos(na * phi)
+    sr, c = sincos(nr * math.pi * r)
     b = (r + 1.0) * c
     cap, dcap = _cap(R, r)
     f = s * a * b + cap
-    db = c - (r + 1.0) * nr * math.pi * math.sin(nr * math.pi * r)
+    db = c - (r + 1.0) * nr * math.pi * sr
     fr = s * a * db + dcap
-    fphi = s * na * math.cos(na * phi) * b
+    fphi = s * na * ca * b
     return f, fr, fphi
 
 
@@ -270,20 +272,20 @@ def _surface2(p, r, phi):
     t1 = 1.0 * k
     t2 = 1.5 * k
     t, dt = _tx(r, t1, t2)
-    pa = math.sin(2.0 * na * phi)
+    pa, cpa = sincos(2.0 * na * phi)
     if r >= t1:
         m = ((r - t1) * nr + 0.25) * math.pi
         dm = nr * math.pi
     else:
         m = 0.0
         dm = 0.0
-    cm = math.cos(m)
+    sm, cm = sincos(m)
     h, dh = _hs(r)
     w = s if hs_scaled > 0.5 else 1.0
     cap, dcap = _cap(R, r)
     f = s * t * pa * cm + w * h * (1.0 - t) + cap
-    fr = s * pa * (dt * cm - t * math.sin(m) * dm) + w * (dh * (1.0 - t) - h * dt) + dcap
-    fphi = s * t * 2.0 * na * math.cos(2.0 * na * phi) * cm
+    fr = s * pa * (dt * cm - t * sm * dm) + w * (dh * (1.0 - t) - h * dt) + dcap
+    fphi = s * t * 2.0 * na * cpa * cm
     return f, fr, fphi
 
 
@@ -296,14 +298,16 @@ def _surface3(p, r, phi):
     else:
         m = r
         dm = 1.0
-    arg = na * phi + math.sin(nr * math.pi * m)
-    darg_dm = math.cos(nr * math.pi * m) * nr * math.pi
+    snm, cnm = sincos(nr * math.pi * m)
+    arg = na * phi + snm
+    darg_dm = cnm * nr * math.pi
     q = math.sqrt(R * R - m * m)
     h, dh = _hs(r)
-    f = s * (10.0 * m * m * math.sin(arg) + q) + h
-    dfdm = s * (20.0 * m * math.sin(arg) + 10.0 * m * m * math.cos(arg) * darg_dm - m / q)
+    sa, ca = sincos(arg)
+    f = s * (10.0 * m * m * sa + q) + h
+    dfdm = s * (20.0 * m * sa + 10.0 * m * m * ca * darg_dm - m / q)
     fr = dfdm * dm + dh
-    fphi = s * 10.0 * m * m * math.cos(arg) * na
+    fphi = s * 10.0 * m * m * ca * na
     return f, fr, fphi
 
 
@@ -359,7 +363,7 @@ def height_and_gradient(kind, p, x, y):
         False where (x, y) lies outside the surface's domain (no surface there).
     """
     r = math.sqrt(x * x + y * y)
-    phi = math.atan2(y, x)
+    phi = atan2_fast(y, x)
     if phi < 0.0:
         phi += 2.0 * math.pi
     if kind == KIND_SPHERE:

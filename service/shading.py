@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 __all__ = ["ShadingTable", "shade"]
@@ -96,5 +97,17 @@ def shade(brdf, table: ShadingTable, intensity: float = 1.0) -> np.ndarray:
     image = np.zeros((h * w, 3), np.float32)
     if table.index.size:
         f = brdf.evaluate(table.theta_i, table.phi_i, table.theta_v, table.phi_v)
-        image[table.index] = f * (table.geometry * np.float32(intensity))[:, None]
+        _scatter(image, table.index, np.ascontiguousarray(f, np.float32), table.geometry,
+                 np.float32(intensity))
     return image.reshape(h, w, 3)
+
+
+@numba.njit(cache=True, parallel=True)
+def _scatter(image, index, f, geometry, intensity):
+    """image[index[k]] = f[k] * geometry[k] * intensity."""
+    for k in numba.prange(index.shape[0]):
+        s = geometry[k] * intensity
+        j = index[k]
+        image[j, 0] = f[k, 0] * s
+        image[j, 1] = f[k, 1] * s
+        image[j, 2] = f[k, 2] * s

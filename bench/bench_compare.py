@@ -1,0 +1,73 @@
+"""Shading and full-compare timings on the shipped surface2 table at 640 x 480.
+
+    python bench/bench_compare.py [--repeat 15]
+
+Prints the median time to shade the table with (a) anisotropic GGX, (b) a UTIA table,
+(c) a MERL table, beside Lambert shading (the cost floor: gather, one multiply, scatter), and
+the median time of a full compare (shade both BRDFs, then rmse, psnr, delta_e2000, ssim,
+c_ssim), with its parts.  Measured BRDF files are written with our own writers into a
+temporary directory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+
+from service.brdf import parse_material, read_merl, read_utia, write_merl, write_utia
+from service.engine import TableStore, compare
+from service.shading import shade
+
+GGX = {"model": "ggx", "params": {"alpha_x": 0.08, "alpha_y": 0.3, "f0": 0.9}}
+GGX_B = {"model": "ggx", "params": {"alpha_x": 0.1, "alpha_y": 0.3, "f0": 0.9}}
+ISO = {"lobes": [{"model": "lambert", "params": {"albedo": [0.3, 0.2, 0.1]}},
+                 {"model": "ggx", "params": {"alpha_x": 0.15, "alpha_y": 0.15, "f0": 0.04}}]}
+
+
+def median_ms(fn, repeat):
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--repeat", type=int, default=15)
+    args = ap.parse_args()
+    store = TableStore()
+    st = store.shading("surface2")
+    print(f"surface2 {st.shape[1]}x{st.shape[0]}, {st.index.size} lit pixels, "
+          f"{numba.get_num_threads()} threads, median of {args.repeat}")
+    with tempfile.TemporaryDirectory() as tmp:
+        aniso = parse_material(GGX)
+        utia_path = Path(tmp) / "aniso.bin"
+        write_utia(utia_path, aniso)
+        merl_path = Path(tmp) / "iso.binary"
+        write_merl(merl_path, parse_material(ISO))
+        brdfs = {
+            "lambert (floor)": parse_material({"model": "lambert", "params": {"albedo": 0.5}}),
+            "(a) ggx anisotropic": aniso,
+            "(b) UTIA table": read_utia(utia_path),
+            "(c) MERL table": read_merl(merl_path),
+        }
+        for label, b in brdfs.items():
+            print(f"shade {label:22s} {median_ms(lambda b=b: shade(b, st), args.repeat):7.2f} ms")
+    ref, test = parse_material(GGX), parse_material(GGX_B)
+    total = median_ms(lambda: compare(ref, test, surfaces=["surface2"], store=store), args.repeat)
+    parts = compare(ref, test, surfaces=["surface2"], store=store).surfaces["surface2"]
+    print(f"full compare (shade x2 + rmse, psnr, delta_e2000, ssim, c_ssim): {total:.1f} ms")
+    print("  last run parts (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in
+                                             parts.timings_ms.items()))
+
+
+if __name__ == "__main__":
+    main()
