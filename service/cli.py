@@ -189,6 +189,14 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", required=True, metavar="PNG")
     pl.set_defaults(func=_cmd_tables_plot)
 
+    try:  # `tables optimize` lives in its own module
+        from service import optimize_cli
+    except ModuleNotFoundError as exc:
+        if exc.name != "service.optimize_cli":
+            raise
+    else:
+        optimize_cli.register(tsub)
+
     _register_more(sub)
     return parser
 
