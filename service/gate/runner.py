@@ -1,0 +1,365 @@
+"""Run a gate: compare every pair (through an :class:`~service.gate.executor.Executor`), apply the
+rules and the baseline, and collect a :class:`GateReport`.
+
+The worker function :func:`run_pair` is self-contained and picklable: it loads both BRDFs, calls
+:func:`service.engine.compare`, evaluates every rule of its pair and returns a
+:class:`PairOutcome` holding plain data only (images only for failing surfaces, and only when
+the HTML report or the maps were asked for).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .config import BaselineSettings, GateConfig, PairSpec
+from .rules import Check, evaluate_baseline, evaluate_metrics, evaluate_pixels, status_of
+
+__all__ = ["PairTask", "SurfaceOutcome", "PairOutcome", "GateReport", "GateInputError",
+           "run_pair", "run_gate"]
+
+
+class GateInputError(ValueError):
+    """Bad input found while running (unreadable BRDF file, ...): exit code 2."""
+
+
+@dataclass(frozen=True)
+class PairTask:
+    """Everything a worker needs for one pair (picklable)."""
+
+    index: int
+    pair: PairSpec
+    metrics: tuple
+    maps: tuple
+    baseline: dict | None  # this pair's stored entry, or None
+    baseline_settings: BaselineSettings | None  # None: no baseline comparison
+    want_images: bool
+    want_all_maps: bool
+    tables_dir: str | None
+
+
+@dataclass
+class SurfaceOutcome:
+    """The verdict on one surface of one pair.
+
+    Attributes
+    ----------
+    surface : str
+    status : {"pass", "warn", "fail"}
+    metrics : dict of str -> float
+    checks : list of Check
+    pixel : dict
+        Per-pixel statistics (:func:`~service.gate.rules.evaluate_pixels`), empty without pixel
+        rules.
+    images : dict
+        Only for failing surfaces when images were requested: ``reference_display``,
+        ``test_display`` (uint8 (H, W, 3)), ``reference_linear``, ``test_linear`` (float32) and
+        ``maps`` (name -> float32 (H, W)).
+    """
+
+    surface: str
+    status: str
+    metrics: dict
+    checks: list
+    pixel: dict = field(default_factory=dict)
+    images: dict = field(default_factory=dict)
+
+    @property
+    def failures(self) -> list:
+        """Checks that failed (severity fail)."""
+        return [c for c in self.checks if not c.passed and c.severity == "fail"]
+
+    @property
+    def warnings(self) -> list:
+        """Checks that did not pass with severity warn."""
+        return [c for c in self.checks if not c.passed and c.severity == "warn"]
+
+
+@dataclass
+class PairOutcome:
+    """The result of :func:`run_pair`: the compare JSON plus one :class:`SurfaceOutcome` per
+    surface, or an input error."""
+
+    index: int
+    pair: PairSpec
+    surfaces: list = field(default_factory=list)
+    result: dict | None = None
+    seconds: float = 0.0
+    error: str | None = None
+
+    @property
+    def status(self) -> str:
+        """Worst surface status."""
+        st = [s.status for s in self.surfaces]
+        return "fail" if "fail" in st else "warn" if "warn" in st else "pass"
+
+
+@dataclass
+class GateReport:
+    """A whole gate run.
+
+    Attributes
+    ----------
+    config : GateConfig
+    pairs : list of PairOutcome
+        In pair order.
+    seconds : float
+        Wall time.
+    workers : int
+    no_fail : bool
+        ``--no-fail``: report failures but exit 0.
+    baseline_written : pathlib.Path or None
+    """
+
+    config: GateConfig
+    pairs: list
+    seconds: float
+    workers: int = 1
+    no_fail: bool = False
+    baseline_written: Path | None = None
+
+    def cases(self):
+        """``(pair outcome, surface outcome)`` in report order (pair order, then surface)."""
+        for p in self.pairs:
+            for s in p.surfaces:
+                yield p, s
+
+    def counts(self) -> dict:
+        """Number of pair-surface cases per status, and in total."""
+        c = {"pass": 0, "warn": 0, "fail": 0}
+        for _, s in self.cases():
+            c[s.status] += 1
+        c["total"] = sum(c.values())
+        return c
+
+    @property
+    def status(self) -> str:
+        """``"fail"`` if any case failed, ``"warn"`` if any warned, else ``"pass"``."""
+        c = self.counts()
+        return "fail" if c["fail"] else "warn" if c["warn"] else "pass"
+
+    @property
+    def exit_code(self) -> int:
+        """0 pass (warnings allowed) or ``--no-fail``; 1 a threshold or baseline failed."""
+        return 1 if self.status == "fail" and not self.no_fail else 0
+
+
+# ------------------------------------------------------------------------------------- worker
+_STORES: dict = {}
+
+
+def _store(directory: str | None):
+    from service.engine import TableStore
+
+    key = directory or ""
+    if key not in _STORES:
+        _STORES[key] = TableStore(directory=directory, build_missing=True)
+    return _STORES[key]
+
+
+def _first_line(exc: BaseException) -> str:
+    msg = str(exc) or exc.__class__.__name__
+    if isinstance(exc, OSError) and exc.filename:
+        msg = f"{exc.filename}: {exc.strerror}"
+    if isinstance(exc, LookupError) and msg.startswith(("'", '"')):
+        msg = msg[1:-1]
+    return msg.splitlines()[0]
+
+
+def run_pair(task: PairTask) -> PairOutcome:
+    """Compare one pair and evaluate its rules (the worker function of the executor).
+
+    Parameters
+    ----------
+    task : PairTask
+
+    Returns
+    -------
+    PairOutcome
+        With ``error`` set (and no surfaces) when an input could not be read.
+    """
+    from service.commands import load_brdf_arg
+    from service.engine import compare
+
+    t0 = time.perf_counter()
+    pair = task.pair
+    try:
+        ref = load_brdf_arg(pair.reference, "REF")
+        test = load_brdf_arg(pair.test, "TEST")
+        store = _store(task.tables_dir)
+        result = compare(ref, test, surfaces=list(pair.surfaces), metrics=list(task.metrics),
+                         maps=list(task.maps), resolution=pair.resolution, region=pair.region,
+                         store=store)
+    except (ValueError, OSError, LookupError) as exc:
+        return PairOutcome(task.index, pair, error=f"pair {pair.name!r}: {_first_line(exc)}",
+                           seconds=time.perf_counter() - t0)
+    surfaces = []
+    for name, s in result.surfaces.items():
+        skipped = result.reproducibility["metrics"][name].get("skipped", {})
+        checks: list[Check] = evaluate_metrics(s.metrics, pair.rules, skipped)
+        pixel: dict = {}
+        lit = store.shading(name, pair.resolution).lit_mask
+        if pair.rules.has_pixel_rules:
+            pchecks, pixel = evaluate_pixels(s.maps["delta_e2000"], lit, pair.rules)
+            checks.extend(pchecks)
+        if task.baseline_settings is not None:
+            checks.extend(_baseline_checks(task, name, s.metrics))
+        status = status_of(checks)
+        images = {}
+        if task.want_images and status == "fail":
+            images = _images(s, lit, pair, task.want_all_maps)
+        surfaces.append(SurfaceOutcome(name, status, dict(s.metrics), checks, pixel, images))
+    return PairOutcome(task.index, pair, surfaces, result.to_json(),
+                       seconds=time.perf_counter() - t0)
+
+
+def _baseline_checks(task: PairTask, surface: str, values: dict) -> list:
+    bs = task.baseline_settings
+    entry = task.baseline
+    pair = task.pair
+    if entry is not None:
+        same = (entry.get("resolution") == (tuple(pair.resolution) if pair.resolution else None)
+                and entry.get("region", "image") == pair.region)
+        if not same:
+            res = entry.get("resolution")
+            rec = f"{res[0]}x{res[1]}" if res else "recipe size"
+            return [Check("baseline_settings", "*", float("nan"), float("nan"), "fail", False,
+                          f"baseline recorded at {rec}, region {entry.get('region')}; this run "
+                          "differs (update the baseline)")]
+    stored = entry["surfaces"].get(surface) if entry is not None else None
+    return evaluate_baseline(values, stored, bs.tolerance, bs.epsilon, bs.metrics)
+
+
+def _images(s, lit, pair: PairSpec, all_maps: bool) -> dict:
+    from service.display import DisplaySettings
+    from service.maps import MAP_NAMES, difference_maps
+    from service.metrics import MetricContext
+
+    maps = dict(s.maps)
+    missing = [m for m in (MAP_NAMES if all_maps else ("delta_e2000",)) if m not in maps]
+    if missing:
+        ctx = MetricContext(s.reference_linear, s.test_linear, lit, pair.region,
+                            DisplaySettings())
+        maps.update(difference_maps(ctx, missing))
+
+    def u8(img):
+        return np.rint(np.clip(np.asarray(img, np.float32), 0, 1) * 255).astype(np.uint8)
+
+    return {
+        "reference_display": u8(s.reference_display),
+        "test_display": u8(s.test_display),
+        "reference_linear": np.asarray(s.reference_linear, np.float32),
+        "test_linear": np.asarray(s.test_linear, np.float32),
+        "maps": {k: np.asarray(v, np.float32) for k, v in maps.items()},
+    }
+
+
+# ------------------------------------------------------------------------------------- runner
+def _check_inputs(pairs) -> None:
+    """Fail fast (exit 2) on missing input files before any work is dispatched."""
+    for p in pairs:
+        for label, src in (("REF", p.reference), ("TEST", p.test)):
+            if src.lstrip().startswith("{"):
+                continue
+            path = Path(src[1:] if src.startswith("@") else src)
+            if not path.exists():
+                raise GateInputError(f"pair {p.name!r}: {label}: {path}: no such file")
+            if path.is_dir():
+                raise GateInputError(f"pair {p.name!r}: {label}: {path}: is a directory")
+
+
+def _prebuild_tables(pairs, tables_dir) -> None:
+    """Build missing tables once in this process, so workers never race to build them."""
+    store = _store(tables_dir)
+    seen = set()
+    for p in pairs:
+        for s in p.surfaces:
+            key = (s, p.resolution)
+            if key in seen:
+                continue
+            seen.add(key)
+            if not store.path(s, p.resolution).is_file():
+                store.get(s, p.resolution)
+
+
+def run_gate(config: GateConfig, executor=None, *, no_fail: bool = False,
+             want_images: bool = False, want_all_maps: bool = False,
+             tables_dir: str | None = None, on_done=None, log=None) -> GateReport:
+    """Run every pair of ``config`` and evaluate thresholds, pixel rules and the baseline.
+
+    Parameters
+    ----------
+    config : GateConfig
+    executor : Executor, optional
+        Default :class:`~service.gate.executor.SerialExecutor`.
+    no_fail : bool
+        Report failures but give exit code 0.
+    want_images : bool
+        Return renders and the ΔE2000 map of failing surfaces (HTML report, maps).
+    want_all_maps : bool
+        Also every other difference map of failing surfaces (``--maps``).
+    tables_dir : str, optional
+        Direction-table directory (default ``$BRDFDIFF_TABLES`` or the repository's tables/).
+    on_done : callable, optional
+        Called once per finished pair (progress bar).
+    log : callable, optional
+        Receives progress lines (table builds).
+
+    Returns
+    -------
+    GateReport
+
+    Raises
+    ------
+    ValueError
+        Bad input (:class:`GateInputError`): missing or invalid BRDF file, bad baseline file.
+    """
+    from service.engine import DEFAULT_METRICS
+
+    from .baseline import baseline_entry, load_baseline, read_raw_pairs, write_baseline
+    from .executor import SerialExecutor
+
+    t0 = time.perf_counter()
+    executor = executor or SerialExecutor()
+    pairs = list(config.pairs)
+    if not pairs:
+        raise GateInputError(f"{config.source}: no pairs to check")
+    bs = config.baseline
+    if bs.update and bs.file is None:
+        raise GateInputError("--update-baseline needs --baseline FILE")
+    _check_inputs(pairs)
+    stored: dict = {}
+    compare_baseline = bs.file is not None and not bs.update
+    if compare_baseline:
+        stored = load_baseline(bs.file)
+    elif bs.update:
+        read_raw_pairs(bs.file)  # a corrupt existing file is an input error, not overwritten
+    _prebuild_tables(pairs, tables_dir)
+    if log:
+        log(f"checking {len(pairs)} pair(s) with {getattr(executor, 'workers', 1)} worker(s)")
+    tasks = []
+    for i, p in enumerate(pairs):
+        metrics = list(p.metrics or DEFAULT_METRICS)
+        metrics += [m for m in p.rules.metrics_needed() if m not in metrics]
+        if compare_baseline and bs.metrics:
+            from .config import base_metric
+
+            metrics += [b for b in map(base_metric, bs.metrics) if b not in metrics]
+        maps = ("delta_e2000",) if p.rules.has_pixel_rules else ()
+        tasks.append(PairTask(i, p, tuple(metrics), maps, stored.get(p.name),
+                              bs if compare_baseline else None, want_images, want_all_maps,
+                              tables_dir))
+    outcomes = executor.map(run_pair, tasks, on_done)
+    for o in outcomes:
+        if o.error:
+            raise GateInputError(o.error)
+    report = GateReport(config, list(outcomes), time.perf_counter() - t0,
+                        workers=getattr(executor, "workers", 1), no_fail=no_fail)
+    if bs.update:
+        entries = {o.pair.name: baseline_entry(o.pair, {s.surface: s.metrics for s in o.surfaces})
+                   for o in outcomes}
+        report.baseline_written = write_baseline(bs.file, entries, read_raw_pairs(bs.file))
+    return report
