@@ -7,6 +7,7 @@ stderr, no traceback).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
@@ -190,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(func=_cmd_tables_plot)
 
     try:  # `tables optimize` lives in its own module
-        from service import optimize_cli
+        optimize_cli = importlib.import_module("service.optimize_cli")
     except ModuleNotFoundError as exc:
         if exc.name != "service.optimize_cli":
             raise
