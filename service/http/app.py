@@ -24,7 +24,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from fastapi.staticfiles import StaticFiles
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
-from starlette.formparsers import MultiPartException, MultiPartParser
+from starlette.formparsers import FormParser, MultiPartException, MultiPartParser
 from starlette.requests import ClientDisconnect
 
 from service.engine import MAP_NAMES, TableStore, version
@@ -52,6 +52,8 @@ log = logging.getLogger("brdfdiff.http")
 WEB_DIR = Path(__file__).resolve().parent.parent / "web"
 RENDERS = ("reference", "test")
 _UNRECOGNISED = "unrecognised BRDF format"
+_BEARER = HTTPBearer(auto_error=False, description="BRDFDIFF_TOKEN, when the server has one")
+BearerCredentials = Annotated[HTTPAuthorizationCredentials | None, Depends(_BEARER)]
 
 
 class ApiError(Exception):
@@ -202,11 +204,7 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
         return JSONResponse({"detail": "internal server error"}, status_code=500)
 
     # ---------------------------------------------------------------------------- helpers
-    bearer = HTTPBearer(auto_error=False, description="BRDFDIFF_TOKEN, when the server has one")
-
-    def require_token(
-        creds: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)],
-    ) -> None:
+    def require_token(creds: BearerCredentials) -> None:
         if not settings.token:
             return
         if creds is None or not secrets.compare_digest(creds.credentials.encode(),
@@ -260,6 +258,37 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
                 raise ApiError(413, f"{what}: request body over {cap} bytes")
             yield chunk
 
+    async def form_fields(form, brdf_parts):
+        """Options and BRDF parts of a parsed form."""
+        known = set(brdf_parts) | {"options"}
+        for key in form.keys():
+            if key not in known:
+                raise ApiError(422, f"{key}: unknown form part (expected "
+                               f"{', '.join(sorted(known))})")
+        options: dict = {}
+        raw = form.get("options")
+        if raw is not None:
+            if not isinstance(raw, str):
+                raise ApiError(422, "options: expected a JSON text part, got a file")
+            options = _loads(raw, "options")
+            if not isinstance(options, dict):
+                raise ApiError(422, "options: expected a JSON object")
+        brdfs = {}
+        for part in brdf_parts:
+            value = form.get(part)
+            if value is None:
+                value = options.pop(part, None)
+                if value is None:
+                    raise ApiError(422, f"{part}: form part required (a file or a "
+                                   "JSON spec)")
+            elif isinstance(value, str):
+                value = _loads(value, part)
+            else:
+                name = value.filename or part
+                value = (name, await value.read())
+            brdfs[part] = value
+        return options, brdfs
+
     async def read_body(request: Request, brdf_parts: tuple[str, ...]):
         """``(options dict, {part: spec dict | (filename, bytes)})`` of a JSON or form body."""
         mime = request.headers.get("content-type", "").split(";")[0].strip().lower()
@@ -290,36 +319,14 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
             except MultiPartException as exc:
                 raise ApiError(422, f"multipart body: {exc.message}") from None
             try:
-                known = set(brdf_parts) | {"options"}
-                for key in form.keys():
-                    if key not in known:
-                        raise ApiError(422, f"{key}: unknown form part (expected "
-                                       f"{', '.join(sorted(known))})")
-                options: dict = {}
-                raw = form.get("options")
-                if raw is not None:
-                    if not isinstance(raw, str):
-                        raise ApiError(422, "options: expected a JSON text part, got a file")
-                    options = _loads(raw, "options")
-                    if not isinstance(options, dict):
-                        raise ApiError(422, "options: expected a JSON object")
-                brdfs = {}
-                for part in brdf_parts:
-                    value = form.get(part)
-                    if value is None:
-                        value = options.pop(part, None)
-                        if value is None:
-                            raise ApiError(422, f"{part}: form part required (a file or a "
-                                           "JSON spec)")
-                    elif isinstance(value, str):
-                        value = _loads(value, part)
-                    else:
-                        name = value.filename or part
-                        value = (name, await value.read())
-                    brdfs[part] = value
-                return options, brdfs
+                return await form_fields(form, brdf_parts)
             finally:
                 await form.close()
+        if mime == "application/x-www-form-urlencoded":
+            form = await FormParser(request.headers,
+                                    limited_stream(request, settings.max_json_bytes,
+                                                   "form body")).parse()
+            return await form_fields(form, brdf_parts)
         raise ApiError(415, f"body: content type {mime or 'missing'!r} not supported; send "
                        "application/json or multipart/form-data")
 
@@ -401,12 +408,6 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
             })
         return out
 
-    @app.api_route(
-        "/v1/tables/{name}", methods=["GET", "HEAD"], tags=["tables"],
-        response_class=Response, responses={
-            200: {"description": "The HDF5 table (tables/FORMAT.md) or the CSV direction list",
-                  "content": {"application/x-hdf5": {}, "text/csv": {}}},
-            **_err(304, 404, 422, 503)})
     async def table_file(
         request: Request, name: str,
         format: str = Query("hdf5", pattern="^(hdf5|csv)$",
@@ -442,6 +443,14 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
             headers["Content-Length"] = str(len(data))
             return Response(b"", media_type="text/csv", headers=headers)
         return Response(data, media_type="text/csv", headers=headers)
+
+    for method in ("GET", "HEAD"):
+        app.add_api_route(
+            "/v1/tables/{name}", table_file, methods=[method], tags=["tables"],
+            operation_id=f"{method.lower()}_table", response_class=Response, responses={
+                200: {"description": "The HDF5 table (tables/FORMAT.md) or the CSV direction "
+                      "list", "content": {"application/x-hdf5": {}, "text/csv": {}}},
+                **_err(304, 404, 422, 503)})
 
     @app.get("/v1/models", response_model=list[ModelSchema], tags=["materials"])
     async def models():

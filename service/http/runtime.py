@@ -96,7 +96,7 @@ class StoredResult:
     id: str
     document: dict
     surfaces: dict[str, StoredSurface]
-    created: float = field(default_factory=time.monotonic)
+    created: float = field(default_factory=lambda: time.monotonic())
     encoded: dict = field(default_factory=dict)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
