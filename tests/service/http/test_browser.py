@@ -1,0 +1,95 @@
+"""The web viewer in headless Chromium (Playwright): compare two materials end to end."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import threading
+
+import pytest
+from _http_support import free_port, wait_ready
+
+CHROMIUM = shutil.which("chromium") or (
+    "/usr/bin/chromium" if os.path.exists("/usr/bin/chromium") else None)
+pytestmark = pytest.mark.skipif(
+    CHROMIUM is None,
+    reason="chromium is not installed (CI installs it via .ci/run: apt-get install -y chromium)")
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+        "--disable-component-update", "--disable-sync", "--no-first-run"]
+
+
+class _Alive:
+    @staticmethod
+    def poll():
+        return None
+
+
+@pytest.fixture(scope="module")
+def server_url(http_settings):
+    import uvicorn
+
+    from service.http import create_app
+
+    port = free_port()
+    config = uvicorn.Config(create_app(http_settings), host="127.0.0.1", port=port,
+                            log_level="warning")
+    server = uvicorn.Server(config)
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    base = f"http://127.0.0.1:{port}"
+    try:
+        wait_ready(base, _Alive())
+        yield base
+    finally:
+        server.should_exit = True
+        thread.join(timeout=15)
+
+
+@pytest.fixture(scope="module")
+def page(server_url):
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+        try:
+            pg = browser.new_page()
+            pg.set_default_timeout(30_000)
+            yield pg
+        finally:
+            browser.close()
+
+
+def test_viewer_compares_two_materials(page, server_url):
+    page.goto(server_url + "/")
+    page.wait_for_selector("#compare:not([disabled])")
+    # the forms come from /v1/models: switch the test BRDF to Beckmann and set its roughness
+    page.select_option("#test-model", "beckmann")
+    page.wait_for_selector("#test-alpha_x")
+    page.fill("#test-alpha_x", "0.4")
+    page.fill("#test-alpha_y", "0.4")
+    assert page.is_checked("#surface-surface2")
+    page.click("#compare")
+    page.wait_for_selector('#metric-table tbody tr[data-metric="rmse"]')
+    header = page.inner_text("#metric-table thead")
+    assert "surface2" in header
+    rows = page.locator("#metric-table tbody tr").count()
+    assert rows >= 5
+    rmse = page.inner_text('#metric-table tbody tr[data-metric="rmse"] td:nth-child(2)')
+    assert float(rmse) > 0
+    page.wait_for_function(
+        "() => { const i = document.querySelector('img.map[alt=\"surface2 flip\"]');"
+        " return i && i.complete && i.naturalWidth > 0; }")
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('img.render')]"
+        ".every(i => i.complete && i.naturalWidth > 0)")
+    assert page.locator("img.map").count() == 4
+    assert page.is_hidden("#error")
+
+
+def test_viewer_shows_errors_in_words(page, server_url):
+    page.goto(server_url + "/")
+    page.wait_for_selector("#compare:not([disabled])")
+    page.fill("#reference-alpha_x", "5")
+    page.click("#compare")
+    page.wait_for_selector("#error:not([hidden])")
+    text = page.inner_text("#error")
+    assert "Invalid input" in text and "reference: params.alpha_x" in text
