@@ -1,0 +1,152 @@
+"""Load test of the HTTP service over loopback against a real ``brdfdiff serve``.
+
+16 concurrent clients post an analytic GGX pair on surface2 at 640x480 with the default
+metrics for 30 s; prints throughput, p50 / p99 latency and the error count.  Targets:
+>= 20 req/s, p99 <= 500 ms, zero errors.
+
+Usage::
+
+    python bench/bench_load.py [--clients 16] [--duration 30] [--tables DIR] [--url URL]
+
+Without ``--url`` a server is started (``brdfdiff serve --port <free>``) and stopped at the end;
+its tables come from ``--tables`` (default ``BRDFDIFF_TABLES`` or ``tables/``, missing ones are
+built first).  The clients run in this process (one asyncio loop), so on a small machine they
+share the CPU with the server.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import httpx
+import numpy as np
+
+BODY = {
+    "reference": {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2, "f0": 0.04}},
+    "test": {"model": "ggx", "params": {"alpha_x": 0.3, "alpha_y": 0.25, "f0": 0.05}},
+    "surfaces": ["surface2"],
+    "resolution": [640, 480],
+}
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(tables: str | None, workers: int | None):
+    """Start ``brdfdiff serve`` on a free loopback port; return (process, base URL)."""
+    port = _free_port()
+    exe = shutil.which("brdfdiff")
+    cmd = [exe] if exe else [sys.executable, "-m", "service.cli"]
+    cmd += ["serve", "--host", "127.0.0.1", "--port", str(port)]
+    if tables:
+        cmd += ["--tables", tables]
+    if workers:
+        cmd += ["--workers", str(workers)]
+    env = dict(os.environ)
+    env.pop("BRDFDIFF_DEFAULT_RESOLUTION", None)
+    env.pop("BRDFDIFF_TOKEN", None)
+    proc = subprocess.Popen(cmd, env=env)
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise SystemExit(f"server exited with {proc.returncode}")
+        try:
+            if httpx.get(base + "/v1/health", timeout=1).status_code == 200:
+                return proc, base
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.2)
+    proc.kill()
+    raise SystemExit("server did not become ready")
+
+
+async def run_load(base: str, clients: int, duration: float, headers: dict):
+    """``clients`` loops posting BODY until ``duration`` s; returns (latencies, errors, wall)."""
+    latencies: list[float] = []
+    errors: dict[str, int] = {}
+    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
+    async with httpx.AsyncClient(base_url=base, timeout=60, limits=limits,
+                                 headers=headers) as client:
+        for _ in range(3):  # warm-up: JIT, table cache
+            r = await client.post("/v1/compare", json=BODY)
+            r.raise_for_status()
+        t_end = time.perf_counter() + duration
+
+        async def worker():
+            while time.perf_counter() < t_end:
+                t0 = time.perf_counter()
+                try:
+                    r = await client.post("/v1/compare", json=BODY)
+                    ok = r.status_code == 200
+                    key = str(r.status_code)
+                except httpx.HTTPError as exc:
+                    ok, key = False, type(exc).__name__
+                if ok:
+                    latencies.append(time.perf_counter() - t0)
+                else:
+                    errors[key] = errors.get(key, 0) + 1
+
+        t0 = time.perf_counter()
+        await asyncio.gather(*(worker() for _ in range(clients)))
+        wall = time.perf_counter() - t0
+    return latencies, errors, wall
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--clients", type=int, default=16)
+    ap.add_argument("--duration", type=float, default=30.0)
+    ap.add_argument("--tables", help="table directory for the started server")
+    ap.add_argument("--workers", type=int, help="server worker threads (default: cores)")
+    ap.add_argument("--url", help="use a running server instead of starting one")
+    args = ap.parse_args(argv)
+    headers = {"Authorization": f"Bearer {os.environ['BRDFDIFF_TOKEN']}"} if (
+        args.url and os.environ.get("BRDFDIFF_TOKEN")) else {}
+    proc = None
+    if args.url:
+        base = args.url.rstrip("/")
+    else:
+        proc, base = start_server(args.tables, args.workers)
+    try:
+        health = httpx.get(base + "/v1/health", timeout=10).json()
+        lat, errors, wall = asyncio.run(run_load(base, args.clients, args.duration, headers))
+    finally:
+        if proc is not None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    n_err = sum(errors.values())
+    lat_ms = np.array(lat) * 1e3
+    rps = len(lat) / wall
+    p50 = float(np.percentile(lat_ms, 50)) if lat else float("nan")
+    p99 = float(np.percentile(lat_ms, 99)) if lat else float("nan")
+    print(f"server {base}: {health['workers']} worker thread(s), {os.cpu_count()} CPU(s) "
+          f"visible (clients share them)")
+    print(f"{args.clients} clients x {wall:.1f} s, GGX pair on surface2 640x480, default "
+          "metrics")
+    print(f"requests ok   {len(lat)}")
+    print(f"throughput    {rps:.2f} req/s   (target >= 20)")
+    print(f"latency p50   {p50:.0f} ms")
+    print(f"latency p99   {p99:.0f} ms   (target <= 500)")
+    print(f"errors        {n_err}   {errors if errors else ''}(target 0)")
+    met = rps >= 20 and p99 <= 500 and n_err == 0
+    print("targets       " + ("met" if met else "NOT met"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
