@@ -35,6 +35,7 @@ from .surfaces import (
     KIND_SURFACE3,
     height_and_gradient,
 )
+from ._fastmath import atan2_fast
 
 __all__ = ["DirectionImage", "render_directions", "cell_bounds", "trace_rays", "TANGENT_FIELDS"]
 
@@ -383,31 +384,28 @@ def _trace_one(
 
 @numba.njit(cache=True, inline="always")
 def _local_angles(vx, vy, vz, tx, ty, tz, bx, by, bz, nx, ny, nz):
-    """theta, phi (radians, phi in [0, 2 pi)) of a world unit vector in the frame (t, b, n)."""
+    """theta, phi (radians, phi in [0, 2 pi)) and the local (x, y, z) of a world unit vector
+    in the frame (t, b, n)."""
     x = vx * tx + vy * ty + vz * tz
     y = vx * bx + vy * by + vz * bz
     z = vx * nx + vy * ny + vz * nz
     theta = math.acos(min(max(z, -1.0), 1.0))
-    phi = math.atan2(y, x)
+    phi = atan2_fast(y, x)
     if phi < 0.0:
         phi += 2.0 * math.pi
     if phi >= 2.0 * math.pi:
         phi = 0.0
-    return theta, phi
+    return theta, phi, x, y, z
 
 
 @numba.njit(cache=True, inline="always")
-def _onion_bin_of(theta, phi):
-    """Onion-slice bins (beta, alpha) of (theta, phi); see :mod:`precompute.coverage`."""
-    st = math.sin(theta)
-    x = st * math.cos(phi)
-    y = st * math.sin(phi)
-    z = math.cos(theta)
+def _onion_bins_xyz(x, y, z):
+    """Onion-slice bins (beta, alpha) of a local unit vector; see :mod:`precompute.coverage`."""
     beta = math.degrees(math.asin(min(max(x, -1.0), 1.0)))
-    alpha = math.degrees(math.atan2(y, z))
+    alpha = math.degrees(atan2_fast(y, z))
     kb = min(max(int(math.floor((beta + 90.0) / 15.0 + 0.5)), 0), 12)
     ka = min(max(int(math.floor((alpha + 90.0) / 15.0 + 0.5)), 0), 12)
-    return kb, ka, x, y, z
+    return kb, ka
 
 
 @numba.njit(cache=True, parallel=True)
@@ -497,8 +495,8 @@ def _render_kernel(
             vx /= vd
             vy /= vd
             vz /= vd
-            a_ti, a_pi = _local_angles(lx, ly, lz, tx, ty, tz, bx, by, bz, nx, ny, nz)
-            a_tv, a_pv = _local_angles(vx, vy, vz, tx, ty, tz, bx, by, bz, nx, ny, nz)
+            a_ti, a_pi, xi, yi, zi = _local_angles(lx, ly, lz, tx, ty, tz, bx, by, bz, nx, ny, nz)
+            a_tv, a_pv, xv, yv, zv = _local_angles(vx, vy, vz, tx, ty, tz, bx, by, bz, nx, ny, nz)
             th_i[row, col] = a_ti
             ph_i[row, col] = a_pi
             th_v[row, col] = a_tv
@@ -516,13 +514,10 @@ def _render_kernel(
                 mask[row, col] = 2
                 continue
             mask[row, col] = 1
-            # Histogram bins from the stored (float32) angles, as a reader would recompute them.
-            kbi, kai, xi, yi, zi = _onion_bin_of(
-                np.float64(th_i[row, col]), np.float64(ph_i[row, col])
-            )
-            kbv, kav, xv, yv, zv = _onion_bin_of(
-                np.float64(th_v[row, col]), np.float64(ph_v[row, col])
-            )
+            # Histogram bins from the local vectors (float64); they agree with bins recomputed
+            # from the stored float32 angles except within float32 rounding of a bin edge.
+            kbi, kai = _onion_bins_xyz(xi, yi, zi)
+            kbv, kav = _onion_bins_xyz(xv, yv, zv)
             onion_bin[row, col] = ((kbi * 13 + kai) * 13 + kbv) * 13 + kav
             hx = xi + xv
             hy = yi + yv
