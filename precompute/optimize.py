@@ -1,0 +1,685 @@
+"""Simulated annealing of surface and scene parameters for direction coverage (HFM16 Section 4).
+
+The search space of a family is the four surface parameters of the paper (s, R, nr, na; for
+surface2/3 the ranges of :data:`precompute.surfaces.SURFACES`) plus the six scene parameters
+(:data:`precompute.scene.SCENE_RANGES`); sphere and blob have only the six scene parameters.
+``na`` is integer-valued (rounded) so that the surface stays continuous at phi = 0.  Option
+flags (surface2 ``hs_scaled``, surface3 ``m2_threshold``) and the sphere/blob radius are held at
+the values of the family's shipped baseline recipe.
+
+Design (see ``docs/optimizer.md``):
+
+* Internally a state is a vector ``u`` in the unit cube; :meth:`ParamSpace.values` maps it to
+  parameter values that are always inside their ranges (reflection at the bounds, wrap-around
+  for the azimuths, rounding for integer dimensions).  :func:`evaluate` re-checks every value
+  and raises ``ValueError`` before rendering anything out of range.
+* ``chains`` independent annealing chains (seeds spawned from the run seed with
+  :class:`numpy.random.SeedSequence`) advance in lock-step rounds; one round evaluates one
+  proposal per chain through an :class:`Executor` (``map(fn, items) -> results in order``).
+  All random numbers are drawn in the parent, so the result depends on the seed and the number
+  of chains, never on the number of worker processes.
+* Every ``sync_every`` rounds the chain with the worst current state jumps to the global best
+  (deterministic).
+* Constraint: a state with ``dark_fraction > max_dark`` is infeasible.  Infeasible proposals are
+  rejected from a feasible state; an infeasible chain accepts any proposal with less dark.  The
+  reported best is only ever updated by feasible states.
+* A checkpoint (JSON, written atomically) holds the complete state: every chain's RNG state
+  (``bit_generator.state``), current point and score, the best, counters, the log and the
+  elapsed time.  A run restarted from it continues exactly as the uninterrupted run would.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+from collections.abc import Callable, Iterable, Sequence
+
+import numpy as np
+
+from .build import Recipe, build_table
+from .coverage import N_NODES
+from .scene import SCENE_RANGES, Scene
+from .surfaces import resolve_surface_params, surface_spec
+
+__all__ = [
+    "Dim",
+    "ParamSpace",
+    "param_space",
+    "OBJECTIVES",
+    "Executor",
+    "SerialExecutor",
+    "ProcessExecutor",
+    "make_executor",
+    "OptimizeConfig",
+    "OptimizeResult",
+    "evaluate",
+    "optimize",
+    "write_json_atomic",
+    "CHECKPOINT_VERSION",
+]
+
+CHECKPOINT_VERSION = 1
+N_BINS = N_NODES**4
+
+#: Surface parameters that are option flags or fixed sizes, not searched.
+FIXED_SURFACE_PARAMS = {"hs_scaled", "m2_threshold", "rho"}
+#: Integer-valued parameters (continuity of the surface at phi = 0).
+INTEGER_PARAMS = {"na"}
+#: Periodic scene parameters (degrees).
+PERIODIC_PARAMS = {"phi_v", "phi_i"}
+#: Digits kept in every evaluated value (so a recipe reproduces the evaluation exactly).
+DIGITS = 5
+
+
+# ----------------------------------------------------------------------------- search space
+@dataclass(frozen=True)
+class Dim:
+    """One searched parameter: closed range, group (surface or scene) and its kind."""
+
+    name: str
+    low: float
+    high: float
+    group: str
+    integer: bool = False
+    periodic: bool = False
+
+    def value(self, u: float) -> float:
+        """Value for the unit coordinate ``u`` (always inside [low, high])."""
+        u = min(max(float(u), 0.0), 1.0)
+        v = self.low + u * (self.high - self.low)
+        if self.integer:
+            v = float(min(max(round(v), math.ceil(self.low)), math.floor(self.high)))
+        else:
+            v = min(max(round(v, DIGITS), self.low), self.high)
+        return v
+
+    def unit(self, v: float) -> float:
+        return (float(v) - self.low) / (self.high - self.low)
+
+
+@dataclass(frozen=True)
+class ParamSpace:
+    """The searched dimensions of a family plus its fixed surface parameters."""
+
+    family: str
+    dims: tuple[Dim, ...]
+    fixed: dict
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(d.name for d in self.dims)
+
+    def values(self, u: Sequence[float]) -> tuple[dict, dict]:
+        """(surface_params, scene dict) for the unit vector ``u``."""
+        surface = dict(self.fixed)
+        scene = {}
+        for d, x in zip(self.dims, u, strict=True):
+            (surface if d.group == "surface" else scene)[d.name] = d.value(x)
+        return surface, scene
+
+    def unit(self, surface: dict, scene: dict) -> np.ndarray:
+        return np.array(
+            [d.unit((surface if d.group == "surface" else scene)[d.name]) for d in self.dims]
+        )
+
+    def check(self, surface: dict, scene: dict) -> None:
+        """Raise ``ValueError`` naming the first searched value outside its range."""
+        for d in self.dims:
+            v = (surface if d.group == "surface" else scene).get(d.name)
+            if v is None or not math.isfinite(v) or not (d.low <= v <= d.high):
+                raise ValueError(
+                    f"{self.family}: parameter {d.name}={v} outside [{d.low:g}, {d.high:g}]"
+                )
+            if d.integer and v != round(v):
+                raise ValueError(f"{self.family}: parameter {d.name}={v} must be an integer")
+        resolve_surface_params(self.family, surface)
+        Scene(**scene).validate()
+
+    def random_unit(self, rng: np.random.Generator) -> np.ndarray:
+        return rng.random(len(self.dims))
+
+    def propose(self, rng: np.random.Generator, u: np.ndarray, sigma: float) -> np.ndarray:
+        """Gaussian step on a random subset of the dimensions, reflected (or wrapped) into [0, 1].
+
+        Always draws the same number of random values, whatever the outcome.
+        """
+        n = len(self.dims)
+        pick = rng.random(n) < max(1.0 / n, 0.3)
+        pick[rng.integers(n)] = True
+        step = rng.normal(0.0, sigma, n)
+        out = np.array(u, dtype=np.float64)
+        out[pick] += step[pick]
+        for k, d in enumerate(self.dims):
+            if d.periodic:
+                out[k] = out[k] % 1.0
+            else:
+                x = out[k] % 2.0
+                out[k] = 2.0 - x if x > 1.0 else x
+        return out
+
+
+def baseline_recipe(family: str) -> Recipe | None:
+    """The shipped paper/baseline recipe of ``family`` (None when absent)."""
+    from .recipes import load_recipe, recipes_dir
+
+    path = recipes_dir() / f"{family}.json"
+    return load_recipe(path) if path.is_file() else None
+
+
+@functools.cache
+def param_space(family: str) -> ParamSpace:
+    """Searched dimensions of ``family``: 4 surface + 6 scene (sphere, blob: 6 scene)."""
+    spec = surface_spec(family)
+    base = baseline_recipe(family)
+    base_params = dict(base.surface_params) if base else {}
+    dims = []
+    fixed = {}
+    for p in spec.params:
+        if p.name in FIXED_SURFACE_PARAMS:
+            fixed[p.name] = float(base_params.get(p.name, p.default))
+            continue
+        dims.append(Dim(p.name, p.low, p.high, "surface", integer=p.name in INTEGER_PARAMS))
+    for name, (lo, hi) in SCENE_RANGES.items():
+        dims.append(Dim(name, lo, hi, "scene", periodic=name in PERIODIC_PARAMS))
+    return ParamSpace(family, tuple(dims), fixed)
+
+
+# ----------------------------------------------------------------------------- objectives
+def _score_coverage(hist: np.ndarray) -> float:
+    return float(np.count_nonzero(hist)) / hist.size
+
+
+def _probabilities(hist: np.ndarray) -> np.ndarray:
+    h = hist.astype(np.float64).ravel()
+    total = h.sum()
+    return h / total if total > 0 else np.full(h.size, 0.0)
+
+
+def _score_variance(hist: np.ndarray) -> float:
+    p = _probabilities(hist)
+    return -float(np.var(p)) * p.size * p.size  # variance relative to the uniform 1/N
+
+
+def _score_total_variation(hist: np.ndarray) -> float:
+    p = _probabilities(hist)
+    return -0.5 * float(np.abs(p - 1.0 / p.size).sum())
+
+
+def _score_hellinger(hist: np.ndarray) -> float:
+    p = _probabilities(hist)
+    bc = float(np.sqrt(p / p.size).sum())
+    return -math.sqrt(max(0.0, 1.0 - bc))
+
+
+#: Objective name -> score to MAXIMISE from the (13,13,13,13) onion histogram.
+OBJECTIVES: dict[str, Callable[[np.ndarray], float]] = {
+    "coverage": _score_coverage,
+    "variance": _score_variance,
+    "total-variation": _score_total_variation,
+    "hellinger": _score_hellinger,
+}
+
+
+# ----------------------------------------------------------------------------- execution seam
+class Executor(Protocol):
+    """The one execution seam: ``map(fn, items)`` returns ``[fn(x) for x in items]`` in order."""
+
+    def map(self, fn: Callable, items: Iterable) -> list: ...
+
+    def close(self) -> None: ...
+
+
+class SerialExecutor:
+    """Evaluate in this process."""
+
+    workers = 1
+
+    def map(self, fn, items):
+        return [fn(x) for x in items]
+
+    def close(self):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _init_worker(threads: int) -> None:
+    try:
+        import numba
+
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    except Exception:  # pragma: no cover - numba always present here
+        pass
+
+
+class ProcessExecutor:
+    """K worker processes (spawned; numba threads split between them)."""
+
+    def __init__(self, workers: int, threads_per_worker: int | None = None):
+        import multiprocessing as mp
+
+        self.workers = int(workers)
+        cores = os.cpu_count() or 1
+        threads = threads_per_worker or max(1, cores // self.workers)
+        self._pool = ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=mp.get_context("spawn"),
+            initializer=_init_worker,
+            initargs=(threads,),
+        )
+
+    def map(self, fn, items):
+        return list(self._pool.map(fn, list(items)))
+
+    def close(self):
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def make_executor(workers: int | None = None):
+    """``workers`` processes (default: all cores); 1 means in-process."""
+    workers = int(workers or os.cpu_count() or 1)
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
+
+
+# ----------------------------------------------------------------------------- one evaluation
+@dataclass(frozen=True)
+class Task:
+    """One evaluation: picklable, self-contained."""
+
+    family: str
+    surface_params: dict
+    scene: dict
+    width: int
+    height: int
+    objective: str = "coverage"
+    grid: int = 128
+    fov_deg: float = 50.0
+    want_bins: bool = False
+
+
+def evaluate(task: Task) -> dict:
+    """Render one candidate at the task size and score it.
+
+    Raises
+    ------
+    ValueError
+        Before rendering, when any searched parameter lies outside its range.
+    """
+    space = param_space(task.family)
+    space.check(task.surface_params, task.scene)
+    recipe = Recipe("candidate", task.family, dict(task.surface_params), Scene(**task.scene),
+                    task.width, task.height, fov_deg=task.fov_deg)
+    table = build_table(recipe, grid=task.grid)
+    out = {
+        "score": OBJECTIVES[task.objective](table.onion_histogram),
+        "coverage": table.coverage_4d,
+        "dark": table.dark_fraction,
+    }
+    if task.want_bins:
+        img = table.image
+        out["bins"] = np.unique(img.onion_bin[img.mask == 1]).astype(np.int32)
+    return out
+
+
+# ----------------------------------------------------------------------------- annealing
+@dataclass
+class OptimizeConfig:
+    """Everything that determines the result of a run (workers does not)."""
+
+    family: str
+    evaluations: int
+    seed: int = 0
+    width: int = 160
+    height: int = 120
+    objective: str = "coverage"
+    max_dark: float = 0.10
+    chains: int = 4
+    grid: int = 128
+    t0: float = 0.05
+    t_end: float = 0.0005
+    sigma0: float = 0.2
+    sigma_min: float = 0.01
+    sync_every: int = 25
+    start: str = "baseline"
+    fov_deg: float = 50.0
+
+    def validate(self) -> None:
+        surface_spec(self.family)
+        if self.evaluations < 1:
+            raise ValueError(f"evaluations must be >= 1, got {self.evaluations}")
+        if self.objective not in OBJECTIVES:
+            raise ValueError(
+                f"objective {self.objective!r} not one of {', '.join(OBJECTIVES)}"
+            )
+        if not (0.0 <= self.max_dark <= 1.0):
+            raise ValueError(f"max_dark={self.max_dark} outside [0, 1]")
+        if self.chains < 1:
+            raise ValueError(f"chains must be >= 1, got {self.chains}")
+        if self.width < 1 or self.height < 1:
+            raise ValueError("width and height must be positive")
+        if self.start not in ("baseline", "random"):
+            raise ValueError(f"start {self.start!r} not one of baseline, random")
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class OptimizeResult:
+    config: OptimizeConfig
+    best: dict | None  # {"surface_params", "scene", "score", "coverage", "dark", "evaluation"}
+    evaluations: int
+    log: list
+    wall_s: float
+    resumed: bool = False
+
+    @property
+    def evals_per_s(self) -> float:
+        return self.evaluations / self.wall_s if self.wall_s > 0 else float("nan")
+
+    def fingerprint(self) -> dict:
+        """The deterministic part of the result (no wall times)."""
+        return {"best": self.best, "evaluations": self.evaluations, "log": self.log}
+
+    def log_json(self) -> dict:
+        return {
+            "config": self.config.to_json(),
+            "best": self.best,
+            "evaluations": self.evaluations,
+            "wall_s": self.wall_s,
+            "evals_per_s": self.evals_per_s,
+            "resumed": self.resumed,
+            "trace_fields": TRACE_FIELDS,
+            "trace": self.log,
+        }
+
+
+#: Columns of one log (trace) row: one row per evaluation.
+TRACE_FIELDS = ["evaluation", "chain", "round", "score", "coverage", "dark", "accepted",
+                "best_score", "best_coverage"]
+
+
+def write_json_atomic(path: str | os.PathLike, data: Any) -> Path:
+    """Write JSON to ``path`` via a temporary file in the same directory and ``os.replace``."""
+    final = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(data, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, final)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return final
+
+
+def _temperature(cfg: OptimizeConfig, k: int, rounds: int) -> float:
+    if rounds <= 1:
+        return cfg.t_end
+    return cfg.t0 * (cfg.t_end / cfg.t0) ** (k / (rounds - 1))
+
+
+def _sigma(cfg: OptimizeConfig, temp: float) -> float:
+    return max(cfg.sigma_min, cfg.sigma0 * math.sqrt(temp / cfg.t0))
+
+
+def _better(a: dict | None, b: dict | None) -> bool:
+    """Chain state ``a`` is strictly better than ``b`` (feasible first, then score / dark)."""
+    if b is None:
+        return True
+    if a["feasible"] != b["feasible"]:
+        return a["feasible"]
+    if a["feasible"]:
+        return a["score"] > b["score"]
+    return a["dark"] < b["dark"]
+
+
+class _Run:
+    """Mutable state of one annealing run (what the checkpoint holds)."""
+
+    def __init__(self, cfg: OptimizeConfig):
+        self.cfg = cfg
+        self.space = param_space(cfg.family)
+        seqs = np.random.SeedSequence(cfg.seed).spawn(cfg.chains)
+        self.rngs = [np.random.Generator(np.random.PCG64(s)) for s in seqs]
+        self.chains: list[dict | None] = [None] * cfg.chains
+        self.best: dict | None = None
+        self.round = 0
+        self.evaluations = 0
+        self.log: list = []
+        self.elapsed = 0.0
+
+    @property
+    def rounds(self) -> int:
+        return math.ceil(self.cfg.evaluations / self.cfg.chains)
+
+    # -- checkpoint
+    def state(self) -> dict:
+        return {
+            "version": CHECKPOINT_VERSION,
+            "config": self.cfg.to_json(),
+            "rng": [r.bit_generator.state for r in self.rngs],
+            "chains": self.chains,
+            "best": self.best,
+            "round": self.round,
+            "evaluations": self.evaluations,
+            "log": self.log,
+            "elapsed_s": self.elapsed,
+        }
+
+    def restore(self, state: dict) -> None:
+        if state.get("version") != CHECKPOINT_VERSION:
+            raise ValueError(f"checkpoint version {state.get('version')} is not supported")
+        mine = self.cfg.to_json()
+        for k, v in mine.items():
+            if state["config"].get(k) != v:
+                raise ValueError(
+                    f"checkpoint was written for {k}={state['config'].get(k)!r}, "
+                    f"this run has {k}={v!r}"
+                )
+        for r, s in zip(self.rngs, state["rng"], strict=True):
+            r.bit_generator.state = s
+        self.chains = state["chains"]
+        self.best = state["best"]
+        self.round = int(state["round"])
+        self.evaluations = int(state["evaluations"])
+        self.log = state["log"]
+        self.elapsed = float(state["elapsed_s"])
+
+    # -- one round
+    def _task(self, u) -> Task:
+        surface, scene = self.space.values(u)
+        c = self.cfg
+        return Task(c.family, surface, scene, c.width, c.height, c.objective, c.grid, c.fov_deg)
+
+    def _initial_unit(self, c: int) -> np.ndarray:
+        rng = self.rngs[c]
+        u = self.space.random_unit(rng)  # always drawn, so chain 0's stream matches others'
+        if c == 0 and self.cfg.start == "baseline":
+            base = baseline_recipe(self.cfg.family)
+            if base is not None:
+                try:
+                    scene = base.scene.to_json()
+                    self.space.check(dict(base.surface_params), scene)
+                    u = self.space.unit(dict(base.surface_params), scene)
+                except ValueError:
+                    pass
+        return u
+
+    def step(self, executor) -> None:
+        cfg = self.cfg
+        k = self.round
+        active = min(cfg.chains, cfg.evaluations - self.evaluations)
+        temp = _temperature(cfg, k, self.rounds)
+        sigma = _sigma(cfg, temp)
+        units, coins = [], []
+        for c in range(active):
+            if self.chains[c] is None:
+                units.append(self._initial_unit(c))
+            else:
+                units.append(self.space.propose(self.rngs[c], np.array(self.chains[c]["u"]),
+                                                sigma))
+            coins.append(float(self.rngs[c].random()))
+        tasks = [self._task(u) for u in units]
+        results = executor.map(evaluate, tasks)
+        for c, (u, task, res, coin) in enumerate(zip(units, tasks, results, coins, strict=False)):
+            cand = {
+                "u": [float(x) for x in u],
+                "surface_params": task.surface_params,
+                "scene": task.scene,
+                "score": float(res["score"]),
+                "coverage": float(res["coverage"]),
+                "dark": float(res["dark"]),
+                "feasible": bool(res["dark"] <= cfg.max_dark),
+            }
+            cur = self.chains[c]
+            if cur is None:
+                accept = True
+            elif cand["feasible"] and not cur["feasible"]:
+                accept = True
+            elif not cand["feasible"]:
+                accept = (not cur["feasible"]) and cand["dark"] < cur["dark"]
+            else:
+                delta = cand["score"] - cur["score"]
+                scale = max(abs(cur["score"]), 1e-12)
+                accept = delta >= 0 or coin < math.exp(delta / (temp * scale))
+            self.evaluations += 1
+            if accept:
+                self.chains[c] = cand
+            if cand["feasible"] and (self.best is None or cand["score"] > self.best["score"]):
+                self.best = {kk: cand[kk] for kk in
+                             ("surface_params", "scene", "score", "coverage", "dark")}
+                self.best["evaluation"] = self.evaluations
+            b = self.best
+            self.log.append([
+                self.evaluations, c, k, cand["score"], cand["coverage"], cand["dark"],
+                bool(accept), b["score"] if b else None, b["coverage"] if b else None,
+            ])
+        self.round += 1
+        if cfg.sync_every and self.round % cfg.sync_every == 0 and cfg.chains > 1:
+            present = [c for c in range(cfg.chains) if self.chains[c] is not None]
+            best_c = present[0]
+            worst_c = present[0]
+            for c in present[1:]:
+                if _better(self.chains[c], self.chains[best_c]):
+                    best_c = c
+                if _better(self.chains[worst_c], self.chains[c]):
+                    worst_c = c
+            if worst_c != best_c:
+                self.chains[worst_c] = dict(self.chains[best_c])
+
+
+def optimize(
+    cfg: OptimizeConfig,
+    executor=None,
+    checkpoint: str | os.PathLike | None = None,
+    checkpoint_every: int = 50,
+    progress: bool = True,
+    stop_after: int | None = None,
+) -> OptimizeResult:
+    """Run (or resume from ``checkpoint``) the annealing described by ``cfg``.
+
+    Parameters
+    ----------
+    executor : Executor, optional
+        Evaluation seam (default in-process).  Does not influence the result.
+    checkpoint : path, optional
+        Resumed from when it exists; rewritten atomically every ``checkpoint_every``
+        evaluations (at the end of the round that reaches the multiple) and at the end.
+    stop_after : int, optional
+        Stop (after writing the checkpoint) once this many evaluations are done (tests).
+    """
+    cfg.validate()
+    run = _Run(cfg)
+    resumed = False
+    ckpt = Path(checkpoint) if checkpoint else None
+    if ckpt is not None and ckpt.is_file():
+        try:
+            state = json.loads(ckpt.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{ckpt}: checkpoint is not valid JSON ({exc.msg})") from None
+        run.restore(state)
+        resumed = True
+    own = executor is None
+    executor = executor or SerialExecutor()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=cfg.evaluations, initial=run.evaluations, file=sys.stderr,
+                   unit="eval", dynamic_ncols=True, desc=f"optimize {cfg.family}")
+    t_start = time.perf_counter()
+    elapsed0 = run.elapsed
+    last_ckpt = run.evaluations
+    try:
+        while run.evaluations < cfg.evaluations:
+            before = run.evaluations
+            run.step(executor)
+            run.elapsed = elapsed0 + time.perf_counter() - t_start
+            if bar is not None:
+                bar.update(run.evaluations - before)
+                if run.best:
+                    bar.set_postfix_str(
+                        f"best {100 * run.best['coverage']:.2f} % dark {run.best['dark']:.3f}",
+                        refresh=False,
+                    )
+            done = run.evaluations >= cfg.evaluations
+            if ckpt is not None and (
+                done or run.evaluations // checkpoint_every > last_ckpt // checkpoint_every
+            ):
+                write_json_atomic(ckpt, run.state())
+                last_ckpt = run.evaluations
+            if stop_after is not None and run.evaluations >= stop_after:
+                break
+    finally:
+        if bar is not None:
+            bar.close()
+        if own:
+            executor.close()
+    return OptimizeResult(cfg, run.best, run.evaluations, run.log, run.elapsed, resumed)
+
+
+def best_recipe(result: OptimizeResult, name: str, width: int = 640, height: int = 480,
+                description: str | None = None) -> Recipe:
+    """The best feasible point of ``result`` as a recipe (``ValueError`` when none is)."""
+    if result.best is None:
+        raise ValueError(
+            f"no evaluated point satisfied dark <= {result.config.max_dark:g}; "
+            "try more evaluations or a larger --max-dark"
+        )
+    c = result.config
+    b = result.best
+    desc = description or (
+        f"tables optimize --family {c.family} --evaluations {c.evaluations} --seed {c.seed} "
+        f"--width {c.width} --height {c.height} --objective {c.objective} "
+        f"--max-dark {c.max_dark:g}; coverage_4d {100 * b['coverage']:.2f} % at "
+        f"{c.width}x{c.height}"
+    )
+    recipe = Recipe(name, c.family, dict(b["surface_params"]), Scene(**b["scene"]), width,
+                    height, fov_deg=c.fov_deg, description=desc)
+    recipe.validate()
+    return recipe
