@@ -34,7 +34,7 @@ def _cmd_sensitivity(args) -> int:
         result = sx.run_experiment(
             surfaces=surfaces, metrics=metrics, materials=materials, filters=filters,
             n_levels=args.levels, resolution=args.resolution, workers=args.workers,
-            store=store, log=lambda line: print(line, flush=True))
+            store=store, region=args.region, log=lambda line: print(line, flush=True))
     except LookupError as exc:
         raise ValueError(str(exc).strip("'\"")) from None
     command = "brdfdiff " + " ".join(shlex.quote(a) for a in sys.argv[1:])
@@ -44,7 +44,8 @@ def _cmd_sensitivity(args) -> int:
         out / "sensitivity.png", result["rows"], result["metrics"], result["filters"],
         result["surfaces"],
         title=f"metric vs filter level, mean over materials "
-              f"({result['resolution'][0]}x{result['resolution'][1]})")
+              f"({result['resolution'][0]}x{result['resolution'][1]}, region "
+              f"{result['region']})")
     jpath, mpath = sx.write_summary(out, result, summary, command)
     if sx.BASELINE_SURFACE in result["surfaces"]:
         print(sx.summary_markdown(summary, result["surfaces"]))
@@ -87,4 +88,6 @@ def register(sub) -> None:
                    help="use level 0 and the first N paper levels of each filter (default 5)")
     s.add_argument("--workers", type=int, default=1, metavar="K",
                    help="worker processes over (material, filter, level) (default 1)")
+    s.add_argument("--region", choices=("image", "lit"), default="image",
+                   help="metrics over the whole image (default, as the paper) or lit pixels")
     s.set_defaults(func=_cmd_sensitivity)

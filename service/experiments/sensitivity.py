@@ -279,7 +279,8 @@ def _init_worker(tables_dir: str, single_thread: bool) -> None:
     _WORKER["store"] = TableStore(tables_dir, build_missing=False)
 
 
-def run_task(task: Task, surfaces, metrics, resolution, store=None) -> list[tuple]:
+def run_task(task: Task, surfaces, metrics, resolution, store=None,
+             region: str = "image") -> list[tuple]:
     """Compare the reference and the degraded version of one task on every surface.
 
     Parameters
@@ -289,6 +290,8 @@ def run_task(task: Task, surfaces, metrics, resolution, store=None) -> list[tupl
     resolution : (W, H) or None
     store : service.engine.TableStore, optional
         Default: the worker's store (set by the pool initializer).
+    region : {"image", "lit"}
+        Metrics over the whole image (as the paper) or over the lit pixels only.
 
     Returns
     -------
@@ -307,7 +310,7 @@ def run_task(task: Task, surfaces, metrics, resolution, store=None) -> list[tupl
     ref = _utia_brdf(ref_values, f"{task.material}.bin")
     test = _utia_brdf(test_values, f"{task.material}_{task.filter}{task.level:g}.bin")
     result = compare(ref, test, surfaces=list(surfaces), metrics=list(metrics),
-                     resolution=resolution, store=store)
+                     resolution=resolution, region=region, store=store)
     kind = MATERIALS[task.material][0]
     rows = []
     for s in surfaces:
@@ -318,7 +321,7 @@ def run_task(task: Task, surfaces, metrics, resolution, store=None) -> list[tupl
 
 def run_experiment(surfaces=None, metrics=None, materials=None, filters=None,
                    n_levels=None, resolution=None, workers: int = 1, store=None,
-                   log=None) -> dict:
+                   region: str = "image", log=None) -> dict:
     """Run the whole experiment.
 
     Parameters
@@ -336,6 +339,8 @@ def run_experiment(surfaces=None, metrics=None, materials=None, filters=None,
     store : service.engine.TableStore, optional
         Where tables are read or built (default ``TableStore()``); they are built here, before
         the workers start, which then only read them.
+    region : {"image", "lit"}
+        See :func:`run_task`.
     log : callable, optional
         Progress lines.
 
@@ -357,6 +362,8 @@ def run_experiment(surfaces=None, metrics=None, materials=None, filters=None,
     tasks = make_tasks(materials, filters, n_levels)
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
+    if region not in ("image", "lit"):
+        raise ValueError(f"region must be 'image' or 'lit', got {region!r}")
     size = tuple(int(v) for v in resolution) if resolution else None
     res = list(size or store.default_size(surfaces[0]))
     metrics, skipped = available_metrics(metrics, res)
@@ -379,7 +386,7 @@ def run_experiment(surfaces=None, metrics=None, materials=None, filters=None,
 
     if workers == 1:
         for task in tasks:
-            rows.extend(run_task(task, surfaces, metrics, size, store))
+            rows.extend(run_task(task, surfaces, metrics, size, store, region))
             _progress(task)
     else:
         import multiprocessing
@@ -388,14 +395,15 @@ def run_experiment(surfaces=None, metrics=None, materials=None, filters=None,
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
                                  initargs=(str(store.directory), True)) as pool:
-            futures = [pool.submit(run_task, t, surfaces, metrics, size) for t in tasks]
+            futures = [pool.submit(run_task, t, surfaces, metrics, size, None, region)
+                       for t in tasks]
             for task, fut in zip(tasks, futures, strict=True):
                 rows.extend(fut.result())
                 _progress(task)
     return {"rows": rows, "metrics": metrics, "skipped": skipped, "surfaces": surfaces,
             "materials": list(dict.fromkeys(t.material for t in tasks)),
             "filters": list(dict.fromkeys(t.filter for t in tasks)),
-            "tasks": len(tasks), "resolution": res, "workers": workers,
+            "tasks": len(tasks), "resolution": res, "workers": workers, "region": region,
             "seconds": time.perf_counter() - t_start}
 
 
@@ -566,6 +574,7 @@ def write_summary(out_dir, result: dict, summary: dict, command: str = "") -> tu
         "brdfdiff": version(),
         "command": command,
         "resolution": result["resolution"],
+        "region": result.get("region", "image"),
         "surfaces": surfaces,
         "materials": {m: {"kind": MATERIALS[m][0], "spec": MATERIALS[m][1]}
                       for m in result["materials"]},
@@ -588,7 +597,8 @@ def write_summary(out_dir, result: dict, summary: dict, command: str = "") -> tu
         md += [f"Command: `{command}`", ""]
     md += [f"Resolution {result['resolution'][0]}x{result['resolution'][1]}, "
            f"{result['tasks']} (material, filter, level) tasks, {len(result['metrics'])} metrics, "
-           f"{result['seconds']:.0f} s with {result['workers']} worker(s).", "",
+           f"{result['seconds']:.0f} s with {result['workers']} worker(s), metrics over "
+           f"{'the lit pixels' if result.get('region') == 'lit' else 'the whole image'}.", "",
            doc["definition"] + ".", "", summary_markdown(summary, surfaces), ""]
     if result["skipped"]:
         md += ["Skipped metrics: " + "; ".join(f"{k} ({v})" for k, v in
