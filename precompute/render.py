@@ -42,7 +42,7 @@ __all__ = ["DirectionImage", "render_directions", "cell_bounds", "trace_rays", "
 #: Tangent fields: radial/azimuthal reference directions or world +x, projected on the plane.
 TANGENT_FIELDS = {"radial": 0, "azimuthal": 1, "fixed": 2}
 
-_SUBSAMPLES = 4  # samples per cell edge used for the cell bounds
+_SUBSAMPLES = 3  # samples per cell edge used for the cell bounds
 _SAFETY = 1.5  # factor on sampled gradient bounds
 _NEWTON_EPS = 1e-4  # g below which a Newton bracket is tried (m)
 _MAX_STEPS = 200_000  # per ray, guards singular points (surface1's pole)
