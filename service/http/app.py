@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import secrets
 import threading
 from contextlib import asynccontextmanager
@@ -150,7 +151,8 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
         "Compare BRDFs by shading them from precomputed per-pixel direction tables "
         "(Havran, Filip & Myszkowski 2016) and computing image metrics.\n\n"
         f"* Results of POST /v1/compare are kept in memory for "
-        f"{settings.result_ttl_s:g} s, at most {settings.result_capacity} of them (oldest "
+        f"{settings.result_ttl_s:g} s ({settings.result_ttl_s / 60:g} min), at most "
+        f"{settings.result_capacity} of them (oldest "
         "evicted first); their images are at GET /v1/results/{id}/{image}.png|.exr.\n"
         f"* Request bodies are capped at {settings.max_upload_bytes // (1024 * 1024)} MiB "
         "(413), JSON bodies and parts at "
@@ -462,14 +464,17 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
     @app.get("/v1/metrics", response_model=MetricsInfo, tags=["materials"])
     async def metrics():
         """Metric registry (direction, range, input domain) and difference-map names."""
-        from service.engine import _json_safe
-        from service.metrics import DEFAULT_METRICS, METRICS
+        from service.metrics import DEFAULT_METRICS
 
-        items = [{"name": n, "direction": s.direction, "range": list(s.value_range),
+        def bound(v):
+            v = float(v)
+            return v if math.isfinite(v) else ("inf" if v > 0 else "-inf")
+
+        items = [{"name": n, "direction": s.direction, "range": [bound(v) for v in s.value_range],
                   "input": s.input, "reference": s.reference,
                   "extra": [f"{n}_{k}" for k in s.stats]} for n, s in METRICS.items()]
-        return _json_safe({"metrics": items, "default_metrics": list(DEFAULT_METRICS),
-                           "maps": list(MAP_NAMES)})
+        return {"metrics": items, "default_metrics": list(DEFAULT_METRICS),
+                "maps": list(MAP_NAMES)}
 
     @app.post("/v1/compare", tags=["compare"], response_model=CompareResponse,
               responses=_err(401, 404, 413, 415, 422, 503),
