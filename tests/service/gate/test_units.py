@@ -220,3 +220,21 @@ def test_executors_keep_task_order():
     assert isinstance(make_executor(1, 10), SerialExecutor)
     assert isinstance(make_executor(4, 1), SerialExecutor)
     assert make_executor(2, 10).workers == 2
+
+
+def test_documented_example_config_parses(tmp_path):
+    from pathlib import Path
+
+    example = Path(__file__).parents[3] / "docs" / "brdfdiff.toml.example"
+    (tmp_path / "brdfdiff.toml").write_text(example.read_text())
+    for n in ("brushed", "satin", "wood"):
+        _touch(tmp_path / "materials" / "reference" / f"{n}.bin")
+        _touch(tmp_path / "materials" / "compressed" / f"{n}_q8.bin")
+    _touch(tmp_path / "materials" / "compressed" / "satin_q16.bin")
+    cfg = load_config(tmp_path / "brdfdiff.toml")
+    assert [p.name for p in cfg.pairs] == ["codec-q8[brushed]", "codec-q8[satin]",
+                                           "codec-q8[wood]", "hero-material", "ggx-fit"]
+    hero = cfg.pairs[3]
+    assert hero.rules.fail_above == {"delta_e2000": 0.6, "delta_e2000_p95": 3.0}
+    assert hero.rules.pixel_hardfail == 25.0 and hero.resolution == (320, 240)
+    assert cfg.baseline.file == tmp_path / "brdfdiff-baseline.json"
