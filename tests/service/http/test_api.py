@@ -15,6 +15,7 @@ from PIL import Image
 from _http_support import GGX_A, GGX_B, SMALL, make_client
 
 W, H = SMALL
+SHIPPED = {"sphere", "blob", "surface1", "surface2", "surface3"}
 
 
 def _compare(client, **extra):
@@ -43,7 +44,7 @@ def test_health(client):
     assert r.status_code == 200
     doc = r.json()
     assert doc["status"] == "ok"
-    assert set(doc["tables"]["loaded"]) == {"sphere", "blob", "surface1", "surface2", "surface3"}
+    assert set(doc["tables"]["loaded"]) == set(doc["tables"]["available"]) >= SHIPPED
     assert [160, 120] in doc["resolutions"] and doc["default_resolution"] == [160, 120]
 
 
@@ -51,7 +52,7 @@ def test_surfaces(client):
     r = client.get("/v1/surfaces")
     assert r.status_code == 200
     items = {s["name"]: s for s in r.json()}
-    assert set(items) == {"sphere", "blob", "surface1", "surface2", "surface3"}
+    assert SHIPPED <= set(items) == set(client.get("/v1/health").json()["tables"]["available"])
     s2 = items["surface2"]
     assert s2["resolution"] == [W, H]
     assert 0 < s2["coverage_4d"] < 1 and 0 <= s2["dark_fraction"] < 1

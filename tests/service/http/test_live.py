@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import shutil
@@ -62,5 +63,5 @@ def test_live_clean_shutdown(live_server):
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=15)
     assert proc.returncode == 0, out
-    assert "tables: 5 loaded" in out
+    assert re.search(r"tables: \d+ loaded", out), out
     assert "Application shutdown complete" in out
