@@ -182,8 +182,13 @@ def optimize_stack(cfg: StackConfig, executor=None, progress: bool = True) -> St
         for c in range(cfg.chains):
             if chains[c] is None:
                 units = [rngs[c].random(6) for _ in range(K)]
-                if c == 0:
-                    units[0] = base_u
+                if c == 0:  # the base scene turned about z by 360 k / K degrees
+                    for j in range(K):
+                        u = base_u.copy()
+                        for i, d in enumerate(_SCENE_DIMS):
+                            if d.periodic:
+                                u[i] = (u[i] + j / K) % 1.0
+                        units[j] = u
                 jobs.append((c, None, units, float(rngs[c].random())))
             else:
                 j = int(rngs[c].integers(K))

@@ -1,0 +1,308 @@
+"""tables optimize: reproducibility, SIGKILL resume, dark constraint, ranges, workers, stacks."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import precompute.optimize as opt
+from precompute.build import build_table
+from precompute.optimize import (
+    OBJECTIVES,
+    OptimizeConfig,
+    ProcessExecutor,
+    SerialExecutor,
+    Task,
+    best_recipe,
+    evaluate,
+    optimize,
+    param_space,
+)
+from precompute.recipes import shipped_recipes
+from precompute.scene import SCENE_RANGES
+
+REPO = Path(__file__).resolve().parents[2]
+TINY = dict(width=48, height=36)
+
+
+def _cfg(**kw):
+    base = dict(family="surface1", evaluations=16, seed=3, chains=2, **TINY)
+    base.update(kw)
+    return OptimizeConfig(**base)
+
+
+# ------------------------------------------------------------------ ranges
+@pytest.mark.parametrize("family", ["sphere", "blob", "surface1", "surface2", "surface3"])
+def test_space_values_always_in_range(family):
+    space = param_space(family)
+    n_surface = sum(d.group == "surface" for d in space.dims)
+    assert n_surface == (0 if family in ("sphere", "blob") else 4)
+    assert len(space.dims) - n_surface == 6
+    rng = np.random.default_rng(0)
+    u = np.zeros(len(space.dims))
+    for i in range(600):
+        if i % 100 == 0:  # restart at the corners and at random points
+            u = [np.zeros(len(space.dims)), np.ones(len(space.dims)), rng.random(len(space.dims))][
+                (i // 100) % 3]
+        u = space.propose(rng, u, sigma=0.7)
+        assert np.all((u >= 0) & (u <= 1))
+        surface, scene = space.values(u)
+        space.check(surface, scene)  # raises on anything out of range
+        for name, (lo, hi) in SCENE_RANGES.items():
+            assert lo <= scene[name] <= hi
+        if "na" in surface:
+            assert surface["na"] == round(surface["na"])
+
+
+def test_evaluate_refuses_out_of_range_before_rendering(monkeypatch):
+    def boom(*a, **k):
+        raise AssertionError("rendered an out-of-range candidate")
+
+    monkeypatch.setattr(opt, "build_table", boom)
+    space = param_space("surface1")
+    surface, scene = space.values([0.5] * len(space.dims))
+    bad = [
+        ({**surface, "s": 0.2}, scene, "s"),
+        ({**surface, "nr": 1.0}, scene, "nr"),
+        ({**surface, "na": 7.5}, scene, "na"),
+        ({**surface, "R": 13.0}, scene, "R"),
+        (surface, {**scene, "rv": 0.9}, "rv"),
+        (surface, {**scene, "theta_i": 95.0}, "theta_i"),
+        (surface, {**scene, "ri": float("nan")}, "ri"),
+    ]
+    for s, sc, name in bad:
+        with pytest.raises(ValueError, match=name):
+            evaluate(Task("surface1", s, sc, 8, 6))
+
+
+def test_run_only_evaluates_in_range(monkeypatch):
+    seen = []
+    real = opt.evaluate
+
+    def spy(task):
+        param_space(task.family).check(task.surface_params, task.scene)
+        seen.append(task)
+        return real(task)
+
+    monkeypatch.setattr(opt, "evaluate", spy)
+    optimize(_cfg(family="surface3", evaluations=12, sigma0=0.9), progress=False)
+    assert len(seen) == 12
+
+
+# ------------------------------------------------------------------ reproducibility
+def test_same_seed_same_result_different_seed_differs():
+    a = optimize(_cfg(), progress=False)
+    b = optimize(_cfg(), progress=False)
+    c = optimize(_cfg(seed=4), progress=False)
+    assert a.fingerprint() == b.fingerprint()
+    assert a.fingerprint() != c.fingerprint()
+    assert a.evaluations == len(a.log) == 16
+    assert a.best is not None
+
+
+def test_result_independent_of_workers():
+    cfg = _cfg(evaluations=12, chains=3)
+    serial = optimize(cfg, SerialExecutor(), progress=False)
+    with ProcessExecutor(2) as ex:
+        parallel = optimize(cfg, ex, progress=False)
+    assert serial.fingerprint() == parallel.fingerprint()
+
+
+# ------------------------------------------------------------------ checkpoint / SIGKILL
+_CHILD = textwrap.dedent(
+    """
+    import sys
+    from precompute.optimize import OptimizeConfig, optimize
+    cfg = OptimizeConfig(family="surface2", evaluations=int(sys.argv[2]), seed=11, chains=2,
+                         width=48, height=36)
+    optimize(cfg, checkpoint=sys.argv[1], checkpoint_every=2, progress=False)
+    """
+)
+
+
+def test_resume_after_sigkill_is_identical(tmp_path):
+    n = 80
+    ckpt = tmp_path / "run.ckpt.json"
+    child = subprocess.Popen([sys.executable, "-c", _CHILD, str(ckpt), str(n)], cwd=REPO)
+    try:
+        deadline = time.monotonic() + 120
+        done = 0
+        while time.monotonic() < deadline and child.poll() is None:
+            if ckpt.is_file():
+                try:
+                    done = json.loads(ckpt.read_text())["evaluations"]
+                except (json.JSONDecodeError, KeyError):
+                    done = 0
+                if done >= 10:
+                    break
+            time.sleep(0.02)
+        assert child.poll() is None, "child finished before it could be killed"
+        os.kill(child.pid, signal.SIGKILL)
+        child.wait()
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+    assert child.returncode == -signal.SIGKILL
+    state = json.loads(ckpt.read_text())  # atomic writes: always a complete file
+    assert 10 <= state["evaluations"] < n
+    assert not list(tmp_path.glob("*.tmp"))
+
+    cfg = OptimizeConfig(family="surface2", evaluations=n, seed=11, chains=2, width=48,
+                         height=36)
+    resumed = optimize(cfg, checkpoint=ckpt, checkpoint_every=2, progress=False)
+    assert resumed.resumed
+    straight = optimize(cfg, progress=False)
+    assert resumed.fingerprint() == straight.fingerprint()
+
+
+def test_checkpoint_for_other_config_is_refused(tmp_path):
+    ckpt = tmp_path / "c.json"
+    optimize(_cfg(evaluations=4), checkpoint=ckpt, checkpoint_every=2, progress=False)
+    with pytest.raises(ValueError, match="seed"):
+        optimize(_cfg(evaluations=4, seed=99), checkpoint=ckpt, progress=False)
+
+
+def test_in_process_stop_and_resume(tmp_path):
+    ckpt = tmp_path / "c.json"
+    cfg = _cfg(evaluations=14, chains=3)
+    optimize(cfg, checkpoint=ckpt, checkpoint_every=3, progress=False, stop_after=6)
+    resumed = optimize(cfg, checkpoint=ckpt, checkpoint_every=3, progress=False)
+    assert resumed.fingerprint() == optimize(cfg, progress=False).fingerprint()
+
+
+# ------------------------------------------------------------------ dark constraint
+def test_best_never_violates_dark_constraint_synthetic(monkeypatch):
+    """Synthetic evaluator where high scores are mostly dark: best must stay feasible."""
+
+    def fake(task):
+        space = param_space(task.family)
+        u = space.unit(task.surface_params, task.scene)
+        score = float(u.sum())
+        dark = float((u[0] + 0.3 * np.sin(40 * u[1])) % 1.0)
+        return {"score": score, "coverage": score / 10, "dark": dark}
+
+    monkeypatch.setattr(opt, "evaluate", fake)
+    res = optimize(_cfg(evaluations=400, chains=4, max_dark=0.1, start="random"),
+                   progress=False)
+    assert res.best is not None and res.best["dark"] <= 0.1
+    feasible = [row for row in res.log if row[5] <= 0.1]
+    assert res.best["score"] == max(row[3] for row in feasible)
+    assert any(row[5] > 0.1 and row[3] > res.best["score"] for row in res.log)
+    for row in res.log:  # the best reported at every step is a feasible evaluation
+        if row[7] is not None:
+            assert row[7] in {r[3] for r in feasible if r[0] <= row[0]}
+
+
+def test_best_never_violates_dark_constraint_real():
+    res = optimize(_cfg(family="sphere", evaluations=16, max_dark=0.02, start="random",
+                        chains=4), progress=False)
+    assert any(row[5] > 0.02 for row in res.log)  # the constraint actually binds
+    if res.best is not None:
+        assert res.best["dark"] <= 0.02
+        r = best_recipe(res, "t", 48, 36)
+        assert build_table(r).dark_fraction == pytest.approx(res.best["dark"])
+
+
+def test_no_feasible_point_gives_no_recipe(monkeypatch):
+    monkeypatch.setattr(opt, "evaluate", lambda t: {"score": 1.0, "coverage": 0.1, "dark": 0.5})
+    res = optimize(_cfg(evaluations=6), progress=False)
+    assert res.best is None
+    with pytest.raises(ValueError, match="dark"):
+        best_recipe(res, "x")
+
+
+# ------------------------------------------------------------------ objectives
+def test_objectives_prefer_uniform():
+    uniform = np.ones((13, 13, 13, 13))
+    peaked = np.zeros((13, 13, 13, 13))
+    peaked[0, 0, 0, 0] = 5
+    peaked[1, 2, 3, 4] = 1
+    for name, fn in OBJECTIVES.items():
+        assert fn(uniform) > fn(peaked), name
+    assert OBJECTIVES["coverage"](uniform) == 1.0
+
+
+@pytest.mark.parametrize("objective", ["variance", "total-variation", "hellinger"])
+def test_other_objectives_run(objective):
+    res = optimize(_cfg(evaluations=6, objective=objective), progress=False)
+    assert res.best is not None and res.best["score"] <= 0.0
+
+
+# ------------------------------------------------------------------ CLI
+def test_cli_writes_recipe_table_and_log(tmp_path, capsys):
+    from precompute.recipes import load_recipe
+    from precompute.tables import read_table
+    from service.cli import main
+
+    rc = main(["tables", "optimize", "--family", "surface3", "--evaluations", "6", "--seed",
+               "2", "--width", "48", "--height", "36", "--workers", "1", "--out",
+               str(tmp_path), "--recipe-width", "64", "--recipe-height", "48", "--checkpoint",
+               str(tmp_path / "ck.json"), "--no-progress"])
+    assert rc == 0
+    recipe = load_recipe(tmp_path / "surface3-opt.json")
+    assert (recipe.width, recipe.height) == (64, 48)
+    table = read_table(tmp_path / "surface3-opt.h5")
+    assert table.width == 64
+    log = json.loads((tmp_path / "surface3-opt.log.json").read_text())
+    assert log["evaluations"] == 6 and len(log["trace"]) == 6
+    assert log["evals_per_s"] > 0 and log["wall_s"] > 0
+    assert "coverage_4d" in capsys.readouterr().out
+
+
+def test_cli_bad_input_exits_2(tmp_path, capsys):
+    from service.cli import main
+
+    assert main(["tables", "optimize", "--family", "surface1", "--max-dark", "1.5"]) == 2
+    assert main(["tables", "optimize", "--family", "torus"]) == 2
+    capsys.readouterr()
+
+
+# ------------------------------------------------------------------ stacks
+def test_stack_write_read_roundtrip(tmp_path):
+    from precompute.stacks import read_stack, stack_coverage, write_stack
+    from precompute.tables import TableError, read_table, write_table
+
+    base = shipped_recipes()["surface2"].with_size(40, 30)
+    other = type(base)(**{**base.__dict__, "scene": type(base.scene)(
+        **{**base.scene.__dict__, "phi_v": 10.0, "theta_i": 40.0})})
+    tables = [build_table(base), build_table(other)]
+    path = write_stack(tmp_path / "s.h5", tables, {"stack_name": "s"})
+    views = read_stack(path)
+    assert len(views) == 2
+    single = write_table(tmp_path / "v0.h5", tables[0])
+    ref = read_table(single)
+    assert views[0].digest == ref.digest
+    assert set(views[0].data) == set(ref.data)
+    assert views[1].attrs["stack_view"] == 1 and views[1].width == 40
+    union = stack_coverage(tables)
+    assert union >= max(t.coverage_4d for t in tables)
+    import h5py
+
+    with h5py.File(path) as f:
+        assert f.attrs["stack_size"] == 2
+        assert f.attrs["coverage_4d_union"] == pytest.approx(union)
+    with pytest.raises(TableError):
+        read_stack(single)
+
+
+def test_stack_optimisation_reproducible_and_feasible():
+    from precompute.stacks import StackConfig, optimize_stack
+
+    base = shipped_recipes()["surface2"]
+    cfg = StackConfig(base, views=2, evaluations=14, seed=5, width=40, height=30, chains=2)
+    a = optimize_stack(cfg, progress=False)
+    b = optimize_stack(cfg, progress=False)
+    assert a.scenes == b.scenes and a.log == b.log
+    assert a.evaluations == 14 and len(a.scenes) == 2
+    assert all(v["dark"] <= 0.1 for v in a.per_view)
+    assert a.coverage_union >= max(v["coverage"] for v in a.per_view)
