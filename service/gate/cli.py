@@ -177,6 +177,15 @@ def _check_outputs(args) -> None:
             raise ValueError(f"{value}: not a directory (--{opt})")
 
 
+def _logger(quiet: bool, bar):
+    """Progress lines to stderr (through the bar when there is one, so they do not garble it)."""
+    if quiet:
+        return None
+    if bar is not None:
+        return lambda line: bar.write(line, file=sys.stderr)
+    return lambda line: print(line, file=sys.stderr, flush=True)
+
+
 def _cmd_check(args) -> int:
     from .executor import make_executor
     from .reports import (format_text, write_failing_maps, write_html, write_json, write_junit,
@@ -194,8 +203,7 @@ def _cmd_check(args) -> int:
     try:
         report = run_gate(config, executor, no_fail=args.no_fail,
                           want_images=bool(args.html or args.maps), want_all_maps=bool(args.maps),
-                          on_done=bar.update if bar else None,
-                          log=None if args.quiet else lambda m: print(m, file=sys.stderr))
+                          on_done=bar.update if bar else None, log=_logger(args.quiet, bar))
     finally:
         if bar:
             bar.close()

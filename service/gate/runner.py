@@ -271,7 +271,7 @@ def _check_inputs(pairs) -> None:
                 raise GateInputError(f"pair {p.name!r}: {label}: {path}: is a directory")
 
 
-def _prebuild_tables(pairs, tables_dir) -> None:
+def _prebuild_tables(pairs, tables_dir, log=None) -> None:
     """Build missing tables once in this process, so workers never race to build them."""
     store = _store(tables_dir)
     seen = set()
@@ -282,6 +282,9 @@ def _prebuild_tables(pairs, tables_dir) -> None:
                 continue
             seen.add(key)
             if not store.path(s, p.resolution).is_file():
+                if log:
+                    w, h = p.resolution or store.default_size(s)
+                    log(f"building table {s} {w}x{h} -> {store.path(s, p.resolution)}")
                 store.get(s, p.resolution)
 
 
@@ -337,7 +340,7 @@ def run_gate(config: GateConfig, executor=None, *, no_fail: bool = False,
         stored = load_baseline(bs.file)
     elif bs.update:
         read_raw_pairs(bs.file)  # a corrupt existing file is an input error, not overwritten
-    _prebuild_tables(pairs, tables_dir)
+    _prebuild_tables(pairs, tables_dir, log)
     if log:
         log(f"checking {len(pairs)} pair(s) with {getattr(executor, 'workers', 1)} worker(s)")
     tasks = []
