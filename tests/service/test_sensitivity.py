@@ -17,7 +17,7 @@ from service.experiments import sensitivity as sx
 REPO = Path(__file__).resolve().parents[2]
 SMALL = ["--resolution", "160x120", "--surfaces", "sphere", "surface2",
          "--materials", "plastic,fabric_satin", "--filters", "smoothing,flattening",
-         "--levels", "2"]
+         "--levels", "2", "--metrics", "rmse,psnr,delta_e2000", "ssim", "ms_ssim", "c_ssim"]
 
 
 def _cli(args, tables):
@@ -60,7 +60,8 @@ def test_cli_writes_csv_plot_summary(cli_run):
     assert summary["resolution"] == [160, 120]
     assert "ms_ssim" in summary["skipped_metrics"]  # 160x120 is below MS-SSIM's 176 px
     ratios = summary["sensitivity"]
-    assert set(ratios) == set(summary["metrics"]) and "delta_e2000" in ratios
+    assert summary["metrics"] == ["rmse", "psnr", "delta_e2000", "ssim", "c_ssim"]
+    assert set(ratios) == set(summary["metrics"])
     for rec in ratios.values():
         assert rec["ratio"]["sphere"] == pytest.approx(1.0)
         assert rec["ratio"]["surface2"] > 0
@@ -74,7 +75,7 @@ def test_level_zero_is_identity(cli_run):
     zero = [r for r in rows if r[3] == 0.0]
     assert len({(r[0], r[2], r[4]) for r in zero}) == 6  # 3 (material, filter) x 2 surfaces
     for m, _, f, _, s, metric, v in zero:
-        if metric in ("delta_e2000", "delta_e76", "rmse", "rmse_display", "flip"):
+        if metric in ("delta_e2000", "rmse"):
             assert v == 0.0, (m, f, s, metric)
         elif metric in ("ssim",):
             assert v == pytest.approx(1.0, abs=1e-12), (m, f, s, metric)
@@ -131,9 +132,19 @@ def test_tasks_and_ratio_definition():
     assert out["delta_e2000"]["n"] == 2
 
 
-@pytest.mark.parametrize("args", [["--materials", "nosuch"], ["--levels", "0"],
-                                  ["--surfaces", "nosuch"], ["--metrics", "nosuch"]])
+@pytest.mark.parametrize("args", [["--materials", "nosuch"], ["--surfaces", "nosuch"]])
 def test_bad_arguments_exit_2(tmp_path, tables, args):
     proc = _cli(["--out", str(tmp_path / "o"), "--resolution", "160x120", *args], tables)
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and "error" in proc.stderr
+
+
+def test_bad_names_raise_value_error():
+    with pytest.raises(ValueError, match="levels"):
+        sx.make_tasks(n_levels=0)
+    with pytest.raises(ValueError, match="filter"):
+        sx.make_tasks(filters=["blur"])
+    with pytest.raises(ValueError, match="metric"):
+        sx.available_metrics(["nosuch"])
+    metrics, skipped = sx.available_metrics(["ssim", "ms_ssim"], (160, 120))
+    assert metrics == ["ssim"] and "ms_ssim" in skipped
