@@ -39,7 +39,7 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 from collections.abc import Callable, Iterable, Sequence
@@ -364,6 +364,7 @@ class OptimizeConfig:
     sync_every: int = 25
     start: str = "baseline"
     fov_deg: float = 50.0
+    keep_top: int = 8
 
     def validate(self) -> None:
         surface_spec(self.family)
@@ -394,6 +395,8 @@ class OptimizeResult:
     log: list
     wall_s: float
     resumed: bool = False
+    top: list = field(default_factory=list)
+    rerank: list | None = None
 
     @property
     def evals_per_s(self) -> float:
@@ -401,7 +404,8 @@ class OptimizeResult:
 
     def fingerprint(self) -> dict:
         """The deterministic part of the result (no wall times)."""
-        return {"best": self.best, "evaluations": self.evaluations, "log": self.log}
+        return {"best": self.best, "evaluations": self.evaluations, "log": self.log,
+                "top": self.top}
 
     def log_json(self) -> dict:
         return {
@@ -411,6 +415,8 @@ class OptimizeResult:
             "wall_s": self.wall_s,
             "evals_per_s": self.evals_per_s,
             "resumed": self.resumed,
+            "top": self.top,
+            "rerank": self.rerank,
             "trace_fields": TRACE_FIELDS,
             "trace": self.log,
         }
@@ -471,6 +477,7 @@ class _Run:
         self.round = 0
         self.evaluations = 0
         self.log: list = []
+        self.top: list = []  # the keep_top best distinct feasible evaluations
         self.elapsed = 0.0
 
     @property
@@ -488,6 +495,7 @@ class _Run:
             "round": self.round,
             "evaluations": self.evaluations,
             "log": self.log,
+            "top": self.top,
             "elapsed_s": self.elapsed,
         }
 
@@ -508,6 +516,7 @@ class _Run:
         self.round = int(state["round"])
         self.evaluations = int(state["evaluations"])
         self.log = state["log"]
+        self.top = state["top"]
         self.elapsed = float(state["elapsed_s"])
 
     # -- one round
@@ -529,6 +538,16 @@ class _Run:
                 except ValueError:
                     pass
         return u
+
+    def _keep(self, cand: dict) -> None:
+        entry = {kk: cand[kk] for kk in ("surface_params", "scene", "score", "coverage", "dark")}
+        entry["evaluation"] = self.evaluations
+        for t in self.top:
+            if t["surface_params"] == entry["surface_params"] and t["scene"] == entry["scene"]:
+                return
+        self.top.append(entry)
+        self.top.sort(key=lambda t: (-t["score"], t["evaluation"]))
+        del self.top[self.cfg.keep_top:]
 
     def step(self, executor) -> None:
         cfg = self.cfg
@@ -574,6 +593,8 @@ class _Run:
                 self.best = {kk: cand[kk] for kk in
                              ("surface_params", "scene", "score", "coverage", "dark")}
                 self.best["evaluation"] = self.evaluations
+            if cand["feasible"] and self.cfg.keep_top > 0:
+                self._keep(cand)
             b = self.best
             self.log.append([
                 self.evaluations, c, k, cand["score"], cand["coverage"], cand["dark"],
@@ -660,7 +681,43 @@ def optimize(
             bar.close()
         if own:
             executor.close()
-    return OptimizeResult(cfg, run.best, run.evaluations, run.log, run.elapsed, resumed)
+    return OptimizeResult(cfg, run.best, run.evaluations, run.log, run.elapsed, resumed,
+                          top=run.top)
+
+
+def rerank(result: OptimizeResult, width: int, height: int, executor=None,
+           grid: int = 256) -> OptimizeResult:
+    """Re-evaluate the kept best candidates at ``width`` x ``height`` and pick the best there.
+
+    Coverage grows with the pixel count and the ranking at the small search size is not
+    exactly the ranking at the recipe size; this deterministic step (no random numbers) makes
+    ``result.best`` the candidate with the best objective at the larger size among those that
+    stay feasible there.  ``result.rerank`` records every re-evaluation.
+    """
+    if not result.top:
+        return result
+    c = result.config
+    executor = executor or SerialExecutor()
+    tasks = [Task(c.family, t["surface_params"], t["scene"], width, height, c.objective, grid,
+                  c.fov_deg) for t in result.top]
+    out = executor.map(evaluate, tasks)
+    rows = []
+    best = None
+    for t, r in zip(result.top, out, strict=True):
+        row = {"evaluation": t["evaluation"], "search_score": t["score"],
+               "score": float(r["score"]), "coverage": float(r["coverage"]),
+               "dark": float(r["dark"]), "width": width, "height": height}
+        rows.append(row)
+        if r["dark"] <= c.max_dark and (best is None or r["score"] > best[0]["score"]):
+            best = (row, t)
+    result.rerank = rows
+    if best is not None:
+        row, t = best
+        result.best = {**{k: t[k] for k in ("surface_params", "scene", "evaluation")},
+                       "score": t["score"], "coverage": t["coverage"], "dark": t["dark"],
+                       "rerank": {k: row[k] for k in ("score", "coverage", "dark", "width",
+                                                     "height")}}
+    return result
 
 
 def best_recipe(result: OptimizeResult, name: str, width: int = 640, height: int = 480,

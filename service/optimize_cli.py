@@ -69,6 +69,13 @@ def register(tsub) -> None:
     o.add_argument("--name", help="recipe name (default FAMILY-opt, FAMILY-stackK)")
     o.add_argument("--recipe-width", type=_pos_int, default=640)
     o.add_argument("--recipe-height", type=_pos_int, default=480)
+    o.add_argument("--rerank", type=int, default=8, metavar="N",
+                   help="keep the N best distinct feasible candidates and pick the best of them "
+                   "re-evaluated at the rerank size (0: off; default 8)")
+    o.add_argument("--rerank-width", type=_pos_int, default=None,
+                   help="re-evaluation width (default --recipe-width)")
+    o.add_argument("--rerank-height", type=_pos_int, default=None,
+                   help="re-evaluation height (default --recipe-height)")
     o.add_argument("--stack", type=_pos_int, default=None, metavar="K",
                    help="optimise K views of one surface for the union coverage")
     o.add_argument("--surface-recipe", metavar="FILE",
@@ -100,19 +107,23 @@ def _cmd_optimize(args) -> int:
     if args.stack:
         return _cmd_stack(args)
     from precompute.build import build_table
-    from precompute.optimize import OptimizeConfig, best_recipe, make_executor, optimize
+    from precompute.optimize import OptimizeConfig, best_recipe, make_executor, optimize, rerank
     from precompute.optimize import write_json_atomic
     from precompute.tables import write_table
 
     name = args.name or f"{args.family}-opt"
     recipe_dir, table_dir, log_dir = _dirs(args, name)
     cfg = OptimizeConfig(args.family, args.evaluations, args.seed, args.width, args.height,
-                         args.objective, args.max_dark, args.chains)
+                         args.objective, args.max_dark, args.chains,
+                         keep_top=max(0, args.rerank))
     cfg.validate()
     with make_executor(args.workers) as ex:
         result = optimize(cfg, ex, checkpoint=args.checkpoint,
                           checkpoint_every=args.checkpoint_every,
                           progress=not args.no_progress)
+        if args.rerank > 0:
+            rerank(result, args.rerank_width or args.recipe_width,
+                   args.rerank_height or args.recipe_height, ex)
     recipe = best_recipe(result, name, args.recipe_width, args.recipe_height)
     t0 = time.perf_counter()
     table = build_table(recipe)

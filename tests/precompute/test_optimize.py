@@ -306,3 +306,19 @@ def test_stack_optimisation_reproducible_and_feasible():
     assert a.evaluations == 14 and len(a.scenes) == 2
     assert all(v["dark"] <= 0.1 for v in a.per_view)
     assert a.coverage_union >= max(v["coverage"] for v in a.per_view)
+
+
+def test_rerank_picks_feasible_best_at_larger_size():
+    from precompute.optimize import rerank
+
+    res = optimize(_cfg(evaluations=12, keep_top=4), progress=False)
+    assert 1 <= len(res.top) <= 4
+    scores = [t["score"] for t in res.top]
+    assert scores == sorted(scores, reverse=True) and scores[0] == res.best["score"]
+    rerank(res, 64, 48)
+    assert len(res.rerank) == len(res.top)
+    feasible = [r for r in res.rerank if r["dark"] <= 0.1]
+    assert res.best["rerank"]["coverage"] == max(r["coverage"] for r in feasible)
+    assert res.best["rerank"]["dark"] <= 0.1
+    r = best_recipe(res, "t", 64, 48)
+    assert build_table(r).coverage_4d == pytest.approx(res.best["rerank"]["coverage"])
