@@ -427,13 +427,15 @@ TRACE_FIELDS = ["evaluation", "chain", "round", "score", "coverage", "dark", "ac
                 "best_score", "best_coverage"]
 
 
-def write_json_atomic(path: str | os.PathLike, data: Any) -> Path:
+def write_json_atomic(path: str | os.PathLike, data: Any, indent: int | None = None) -> Path:
     """Write JSON to ``path`` via a temporary file in the same directory and ``os.replace``."""
     final = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
     try:
         with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh)
+            json.dump(data, fh, indent=indent)
+            if indent is not None:
+                fh.write("\n")
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, final)

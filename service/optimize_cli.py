@@ -128,7 +128,7 @@ def _cmd_optimize(args) -> int:
     t0 = time.perf_counter()
     table = build_table(recipe)
     build_s = time.perf_counter() - t0
-    rpath = write_json_atomic(recipe_dir / f"{name}.json", recipe.to_json())
+    rpath = write_json_atomic(recipe_dir / f"{name}.json", recipe.to_json(), indent=2)
     tpath = write_table(table_dir / f"{name}.h5", table)
     log = result.log_json()
     log["recipe"] = recipe.to_json()
