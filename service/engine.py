@@ -11,6 +11,7 @@ memory.
 
 from __future__ import annotations
 
+import hashlib
 import platform
 import threading
 import time
@@ -18,10 +19,12 @@ from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 from precompute.build import build_table
-from precompute.recipes import shipped_recipes, tables_dir
+from precompute.recipes import StackRecipe, shipped_recipes, shipped_stacks, tables_dir
+from precompute.stacks import read_stack, write_stack
 from precompute.tables import LoadedTable, TableError, read_table, write_table
 
 from .display import DisplaySettings
@@ -31,6 +34,7 @@ from .shading import ShadingTable, shade
 
 __all__ = [
     "TableStore",
+    "StackTable",
     "SurfaceResult",
     "CompareResult",
     "compare",
@@ -55,6 +59,67 @@ def version() -> str:
         return "0+source"
 
 
+_TILED_KEYS = ("theta_i", "phi_i", "theta_v", "phi_v", "mask", "light_distance")
+
+
+class StackTable:
+    """A view stack read from disk (``tables/FORMAT.md``, "Stacked tables").
+
+    Offers what a :class:`~precompute.tables.LoadedTable` offers (``name``, ``width``,
+    ``height`` of one view, ``attrs``, ``digest``, ``path``, ``data``) so that listings and
+    downloads treat stacks like tables.  ``data`` holds the views stacked vertically (view k
+    occupies rows ``k H .. (k + 1) H - 1``); ``attrs["coverage_4d"]`` is the union coverage and
+    ``attrs["dark_fraction"]`` the mean over the views; ``attrs["scene"]`` is the first view's
+    scene and ``attrs["scenes"]`` lists all of them.
+    """
+
+    def __init__(self, path: Path, name: str, views: list[LoadedTable]):
+        self.path = Path(path)
+        self.views = views
+        self._name = name
+        first = views[0].attrs
+        with h5py.File(self.path, "r") as f:
+            union = float(f.attrs["coverage_4d_union"])
+        self.attrs = {
+            "name": name,
+            "surface": first["surface"],
+            "surface_params": first["surface_params"],
+            "width": views[0].width,
+            "height": views[0].height,
+            "stack_size": len(views),
+            "coverage_4d": union,
+            "coverage_4d_views": [float(v.attrs["coverage_4d"]) for v in views],
+            "dark_fraction": float(np.mean([float(v.attrs["dark_fraction"]) for v in views])),
+            "dark_fraction_views": [float(v.attrs["dark_fraction"]) for v in views],
+            "scene": views[0].attrs.get("scene"),
+            "scenes": [v.attrs.get("scene") for v in views],
+        }
+        self.digest = hashlib.sha256("".join(v.digest for v in views).encode()).hexdigest()
+        self._data = None
+
+    @property
+    def name(self) -> str:
+        return self._name
+
+    @property
+    def width(self) -> int:
+        return self.views[0].width
+
+    @property
+    def height(self) -> int:
+        return self.views[0].height
+
+    @property
+    def data(self) -> dict:
+        if self._data is None:
+            self._data = {k: np.concatenate([v.data[k] for v in self.views], axis=0)
+                          for k in _TILED_KEYS}
+        return self._data
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.data[key]
+
+
 class TableStore:
     """Direction tables by name and size, built from the recipes when missing.
 
@@ -74,21 +139,28 @@ class TableStore:
         self.build_missing = build_missing
         self.log = log
         self._recipes = shipped_recipes()
+        self._stacks = shipped_stacks()
         self._lock = threading.Lock()
-        self._tables: dict[tuple[str, int, int], LoadedTable] = {}
+        self._tables: dict[tuple[str, int, int], LoadedTable | StackTable] = {}
         self._shading: dict[tuple[str, int, int], ShadingTable] = {}
+        self._view_shading: dict[tuple[str, int, int], list[ShadingTable]] = {}
 
     def names(self) -> list[str]:
-        """Names of every table the store can provide (one per recipe)."""
-        return list(self._recipes)
+        """Names of every table the store can provide: one per recipe, then the stacks."""
+        return list(self._recipes) + list(self._stacks)
+
+    def is_stack(self, name: str) -> bool:
+        return name in self._stacks
 
     def recipe(self, name: str):
-        try:
+        """The :class:`~precompute.build.Recipe` (or :class:`StackRecipe`) named ``name``."""
+        if name in self._recipes:
             return self._recipes[name]
-        except KeyError:
-            raise LookupError(
-                f"unknown surface {name!r}; available: {', '.join(self._recipes)}"
-            ) from None
+        if name in self._stacks:
+            return self._stacks[name]
+        raise LookupError(
+            f"unknown surface {name!r}; available: {', '.join(self.names())}"
+        )
 
     def default_size(self, name: str) -> tuple[int, int]:
         r = self.recipe(name)
@@ -120,16 +192,32 @@ class TableStore:
             return table
 
     def shading(self, name: str, size: tuple[int, int] | None = None) -> ShadingTable:
+        """Lit pixels of the table, ready to shade (a stack: its views stacked vertically)."""
         key = self._key(name, size)
         table = self.get(name, size)
         with self._lock:
             st = self._shading.get(key)
             if st is None:
-                st = ShadingTable.from_table(table)
+                st = ShadingTable.from_arrays(table.data, name=table.name, digest=table.digest)
                 self._shading[key] = st
             return st
 
-    def _load_or_build(self, name: str, w: int, h: int) -> LoadedTable:
+    def view_shadings(self, name: str, size: tuple[int, int] | None = None) -> list[ShadingTable]:
+        """One :class:`ShadingTable` per view: ``[shading(name)]`` for a single table."""
+        if not self.is_stack(name):
+            return [self.shading(name, size)]
+        key = self._key(name, size)
+        table = self.get(name, size)
+        with self._lock:
+            views = self._view_shading.get(key)
+            if views is None:
+                views = [ShadingTable.from_table(v) for v in table.views]
+                self._view_shading[key] = views
+            return views
+
+    def _load_or_build(self, name: str, w: int, h: int) -> LoadedTable | StackTable:
+        if self.is_stack(name):
+            return self._load_or_build_stack(name, w, h)
         path = self.path(name, (w, h))
         if path.is_file():
             try:
@@ -149,6 +237,28 @@ class TableStore:
             self.log(f"built table {name} {w}x{h} in {time.perf_counter() - t0:.2f} s -> {path}")
         return read_table(path)
 
+    def _load_or_build_stack(self, name: str, w: int, h: int) -> StackTable:
+        path = self.path(name, (w, h))
+        if path.is_file():
+            try:
+                views = read_stack(path)
+                if (views[0].width, views[0].height) == (w, h):
+                    return StackTable(path, name, views)
+            except (TableError, KeyError, OSError):
+                pass
+        if not self.build_missing:
+            raise LookupError(f"stack {name} {w}x{h} is not built ({path})")
+        stack: StackRecipe = self._stacks[name].with_size(w, h)
+        t0 = time.perf_counter()
+        tables = [build_table(v) for v in stack.views]
+        self.directory.mkdir(parents=True, exist_ok=True)
+        write_stack(path, tables, extra_attrs={"stack_name": name,
+                                              "recipes": [v.to_json() for v in stack.views]})
+        if self.log:
+            self.log(f"built stack {name} ({len(tables)} views) {w}x{h} in "
+                     f"{time.perf_counter() - t0:.2f} s -> {path}")
+        return StackTable(path, name, read_stack(path))
+
     def ensure_all(self) -> None:
         """Load or build every shipped table at its recipe size."""
         for name in self._recipes:
@@ -157,7 +267,9 @@ class TableStore:
 
 @dataclass
 class SurfaceResult:
-    """Everything computed for one surface."""
+    """Everything computed for one surface (for a view stack: metrics are the mean over the
+    views, ``views`` holds each view's values, and images and maps are the views stacked
+    vertically)."""
 
     name: str
     metrics: dict[str, float]
@@ -169,14 +281,17 @@ class SurfaceResult:
     test_display: np.ndarray
     timings_ms: dict[str, float]
     table: dict
-    per_pixel: dict = field(default_factory=dict)
+    views: list[dict] = field(default_factory=list)
 
     def to_json(self) -> dict:
-        return {
+        out = {
             "metrics": {k: _json_float(v) for k, v in self.metrics.items()},
             "table": self.table,
             "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
         }
+        if self.views:
+            out["views"] = [{k: _json_float(v) for k, v in m.items()} for m in self.views]
+        return out
 
 
 @dataclass
@@ -309,22 +424,13 @@ def compare(
     for name in surfaces:
         timings = {}
         t0 = time.perf_counter()
-        st = store.shading(name, size)
+        views = store.view_shadings(name, size)
         table = store.get(name, size)
         timings["table"] = 1e3 * (time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        ref_img = shade(reference, st)
-        test_img = shade(test, st)
-        timings["shade"] = 1e3 * (time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        ctx = MetricContext(ref_img, test_img, st.lit_mask, region, display)
-        out = compute_metrics(ref_img, test_img, st.lit_mask, metrics, region, display,
-                              context=ctx)
-        timings["metrics"] = 1e3 * (time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        map_arrays = difference_maps(ctx, maps) if maps else {}
-        ref_disp, test_disp, _ = ctx.display
-        timings["maps"] = 1e3 * (time.perf_counter() - t0)
+        per_view = []
+        for st in views:
+            per_view.append(_compare_view(reference, test, st, metrics, maps, region, display,
+                                          timings))
         record = {
             "name": name,
             "width": table.width,
@@ -332,15 +438,29 @@ def compare(
             "content_digest": table.digest,
             "coverage_4d": float(table.attrs["coverage_4d"]),
             "dark_fraction": float(table.attrs["dark_fraction"]),
-            "lit_pixels": int(st.index.size),
+            "lit_pixels": int(sum(st.index.size for st in views)),
         }
+        if len(views) > 1:
+            record["views"] = len(views)
+            record["aggregate"] = "mean over the views of each metric"
         tables_record[name] = record
-        metric_records[name] = {"metrics": out["metrics"], "display": out["display"],
-                                "skipped": out["skipped"]}
+        first = per_view[0]["out"]
+        metric_records[name] = {"metrics": first["metrics"], "display": first["display"],
+                                "skipped": first["skipped"]}
+        if len(views) > 1:
+            metric_records[name]["display_views"] = [v["out"]["display"] for v in per_view]
+        values = {k: float(np.mean([v["out"]["values"][k] for v in per_view]))
+                  for k in first["values"]}
+
+        tiled = {key: np.concatenate([v[key] for v in per_view], axis=0)
+                 for key in ("ref", "test", "ref_disp", "test_disp")}
         results[name] = SurfaceResult(
-            name=name, metrics=out["values"], metric_info=out["metrics"], maps=map_arrays,
-            reference_linear=ref_img, test_linear=test_img, reference_display=ref_disp,
-            test_display=test_disp, timings_ms=timings, table=record,
+            name=name, metrics=values, metric_info=first["metrics"],
+            maps={m: np.concatenate([v["maps"][m] for v in per_view], axis=0) for m in maps},
+            reference_linear=tiled["ref"], test_linear=tiled["test"],
+            reference_display=tiled["ref_disp"], test_display=tiled["test_disp"],
+            timings_ms=timings, table=record,
+            views=[v["out"]["values"] for v in per_view] if len(views) > 1 else [],
         )
     repro = {
         "brdfdiff": version(),
@@ -356,6 +476,24 @@ def compare(
         reference=_describe(reference), test=_describe(test), surfaces=results,
         reproducibility=repro,
     )
+
+
+def _compare_view(reference, test, st, metrics, maps, region, display, timings) -> dict:
+    """Shade both BRDFs on one view and compute its metrics and maps (timings accumulate)."""
+    t0 = time.perf_counter()
+    ref_img = shade(reference, st)
+    test_img = shade(test, st)
+    timings["shade"] = timings.get("shade", 0.0) + 1e3 * (time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    ctx = MetricContext(ref_img, test_img, st.lit_mask, region, display)
+    out = compute_metrics(ref_img, test_img, st.lit_mask, metrics, region, display, context=ctx)
+    timings["metrics"] = timings.get("metrics", 0.0) + 1e3 * (time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    map_arrays = difference_maps(ctx, maps) if maps else {}
+    ref_disp, test_disp, _ = ctx.display
+    timings["maps"] = timings.get("maps", 0.0) + 1e3 * (time.perf_counter() - t0)
+    return {"ref": ref_img, "test": test_img, "ref_disp": ref_disp, "test_disp": test_disp,
+            "maps": map_arrays, "out": out}
 
 
 def _describe(brdf) -> dict:

@@ -83,3 +83,26 @@ def test_store_writes_tables_once(store):
     mtime = path.stat().st_mtime_ns
     TableStore(directory=store.directory).get("blob", SIZE)
     assert path.stat().st_mtime_ns == mtime
+
+
+def test_stack_metrics_are_the_mean_over_views(store):
+    from service.metrics import compute_metrics
+    from service.shading import shade
+
+    ref, test = ggx(0.1), ggx(0.2)
+    r = compare(ref, test, surfaces=["surface2-stack2"], resolution=SIZE, maps=["abs_diff"],
+                store=store)
+    s = r.surfaces["surface2-stack2"]
+    views = store.view_shadings("surface2-stack2", SIZE)
+    assert len(views) == 2 and len(s.views) == 2
+    independent = [compute_metrics(shade(ref, st), shade(test, st), st.lit_mask)["values"]
+                   for st in views]
+    for key in ("delta_e2000", "ssim", "rmse"):
+        assert s.metrics[key] == pytest.approx(np.mean([v[key] for v in independent]))
+        assert [v[key] for v in s.views] == pytest.approx([v[key] for v in independent])
+    assert s.reference_linear.shape == (240, 160, 3) and s.maps["abs_diff"].shape == (240, 160)
+    table = store.get("surface2-stack2", SIZE)
+    assert table.attrs["stack_size"] == 2
+    # The union of two views covers more bins than either view alone.
+    assert table.attrs["coverage_4d"] > max(table.attrs["coverage_4d_views"])
+    assert r.to_json()["surfaces"]["surface2-stack2"]["table"]["aggregate"].startswith("mean")
