@@ -38,11 +38,10 @@ import os
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
-from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -59,6 +58,7 @@ __all__ = [
     "Executor",
     "SerialExecutor",
     "ProcessExecutor",
+    "DaskExecutor",
     "make_executor",
     "OptimizeConfig",
     "OptimizeResult",
@@ -231,76 +231,16 @@ OBJECTIVES: dict[str, Callable[[np.ndarray], float]] = {
 
 
 # ----------------------------------------------------------------------------- execution seam
-class Executor(Protocol):
-    """The one execution seam: ``map(fn, items)`` returns ``[fn(x) for x in items]`` in order."""
-
-    def map(self, fn: Callable, items: Iterable) -> list: ...
-
-    def close(self) -> None: ...
-
-
-class SerialExecutor:
-    """Evaluate in this process."""
-
-    workers = 1
-
-    def map(self, fn, items):
-        return [fn(x) for x in items]
-
-    def close(self):
-        pass
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-
-def _init_worker(threads: int) -> None:
-    try:
-        import numba
-
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-    except Exception:  # pragma: no cover - numba always present here
-        pass
-
-
-class ProcessExecutor:
-    """K worker processes (spawned; numba threads split between them)."""
-
-    def __init__(self, workers: int, threads_per_worker: int | None = None):
-        import multiprocessing as mp
-
-        self.workers = int(workers)
-        cores = os.cpu_count() or 1
-        threads = threads_per_worker or max(1, cores // self.workers)
-        self._pool = ProcessPoolExecutor(
-            max_workers=self.workers,
-            mp_context=mp.get_context("spawn"),
-            initializer=_init_worker,
-            initargs=(threads,),
-        )
-
-    def map(self, fn, items):
-        return list(self._pool.map(fn, list(items)))
-
-    def close(self):
-        self._pool.shutdown(wait=True, cancel_futures=True)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-
-def make_executor(workers: int | None = None):
-    """``workers`` processes (default: all cores); 1 means in-process."""
-    workers = int(workers or os.cpu_count() or 1)
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
-    return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
+# The one execution seam (serial, local processes, Dask) lives in precompute.execution; these
+# names are re-exported for existing callers.  evaluate() is pure, so a task rerun after a lost
+# worker gives the same result, and every random number is drawn in the parent.
+from .execution import (  # noqa: E402
+    DaskExecutor,
+    Executor,
+    ProcessExecutor,
+    SerialExecutor,
+    make_executor,
+)
 
 
 # ----------------------------------------------------------------------------- one evaluation

@@ -61,6 +61,9 @@ def register(tsub) -> None:
     o.add_argument("--checkpoint-every", type=_pos_int, default=50, metavar="M")
     o.add_argument("--workers", type=_pos_int, default=None, metavar="K",
                    help="worker processes (default: all cores); never changes the result")
+    o.add_argument("--scheduler", metavar="ADDRESS",
+                   help="evaluate on a Dask cluster (tcp://HOST:PORT; needs brdfdiff[dask]; "
+                   "see docs/scale.md); never changes the result; --workers is then ignored")
     o.add_argument("--chains", type=_pos_int, default=4, metavar="C",
                    help="annealing chains (part of the result, default 4)")
     o.add_argument("--out", metavar="DIR",
@@ -117,7 +120,8 @@ def _cmd_optimize(args) -> int:
                          args.objective, args.max_dark, args.chains,
                          keep_top=max(0, args.rerank))
     cfg.validate()
-    with make_executor(args.workers) as ex:
+    with make_executor(args.workers, scheduler=args.scheduler) as ex:
+        workers = getattr(ex, "workers", 1)
         result = optimize(cfg, ex, checkpoint=args.checkpoint,
                           checkpoint_every=args.checkpoint_every,
                           progress=not args.no_progress)
@@ -134,7 +138,8 @@ def _cmd_optimize(args) -> int:
     log["recipe"] = recipe.to_json()
     log["recipe_size_coverage_4d"] = table.coverage_4d
     log["recipe_size_dark_fraction"] = table.dark_fraction
-    log["workers"] = getattr(ex, "workers", 1)
+    log["workers"] = workers
+    log["scheduler"] = args.scheduler
     lpath = write_json_atomic(log_dir / f"{name}.log.json", log)
     b = result.best
     print(
@@ -167,7 +172,7 @@ def _cmd_stack(args) -> int:
     _, table_dir, log_dir = _dirs(args, name)
     cfg = StackConfig(base, K, args.evaluations, args.seed, args.width, args.height,
                       args.max_dark, args.chains)
-    with make_executor(args.workers) as ex:
+    with make_executor(args.workers, scheduler=args.scheduler) as ex:
         result = optimize_stack(cfg, ex, progress=not args.no_progress)
     recipes = result.recipes(name, args.recipe_width, args.recipe_height)
     tables = [build_table(r) for r in recipes]

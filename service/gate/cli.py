@@ -105,6 +105,9 @@ def register(sub) -> None:
     x = c.add_argument_group("execution")
     x.add_argument("--workers", type=_workers, metavar="K",
                    help="worker processes (default: all cores)")
+    x.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the pairs on a Dask cluster (tcp://HOST:PORT; needs "
+                        "brdfdiff[dask]; see docs/scale.md); --workers is then ignored")
     x.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(func=_cmd_check)
 
@@ -194,7 +197,7 @@ def _cmd_check(args) -> int:
 
     config = _build_config(args)
     _check_outputs(args)
-    executor = make_executor(args.workers, len(config.pairs))
+    executor = make_executor(args.workers, len(config.pairs), scheduler=args.scheduler)
     bar = None
     if not args.quiet and sys.stderr.isatty():
         from tqdm import tqdm
@@ -207,6 +210,7 @@ def _cmd_check(args) -> int:
     finally:
         if bar:
             bar.close()
+        executor.close()
     print(format_text(report))
     written = []
     if args.junit:

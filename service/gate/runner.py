@@ -1,15 +1,20 @@
-"""Run a gate: compare every pair (through an :class:`~service.gate.executor.Executor`), apply the
-rules and the baseline, and collect a :class:`GateReport`.
+"""Run a gate: compare every pair (through the execution seam,
+:mod:`precompute.execution`), apply the rules and the baseline, and collect a
+:class:`GateReport`.
 
-The worker function :func:`run_pair` is self-contained and picklable: it loads both BRDFs, calls
-:func:`service.engine.compare`, evaluates every rule of its pair and returns a
-:class:`PairOutcome` holding plain data only (images only for failing surfaces, and only when
-the HTML report or the maps were asked for).
+The worker function :func:`run_pair` is picklable and pure: it takes both BRDFs and the
+direction tables from the run's :class:`GateShared` (loaded once in the calling process and
+shipped once to every worker: the process pool's initializer, or ``client.scatter(...,
+broadcast=True)`` on Dask), calls :func:`service.engine.compare`, evaluates every rule of its
+pair and returns a :class:`PairOutcome` holding plain data only (images only for failing
+surfaces, and only when the HTML report or the maps were asked for).  Called without shared
+data it reads the files itself (per-process table cache).
 """
 
 from __future__ import annotations
 
 import time
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,7 +24,7 @@ from .config import BaselineSettings, GateConfig, PairSpec
 from .rules import Check, evaluate_baseline, evaluate_metrics, evaluate_pixels, status_of
 
 __all__ = ["PairTask", "SurfaceOutcome", "PairOutcome", "GateReport", "GateInputError",
-           "run_pair", "run_gate"]
+           "GateShared", "run_pair", "run_gate"]
 
 
 class GateInputError(ValueError):
@@ -147,8 +152,49 @@ class GateReport:
         return 1 if self.status == "fail" and not self.no_fail else 0
 
 
+@dataclass
+class GateShared:
+    """What every pair of a run reads, loaded once in the calling process.
+
+    Attributes
+    ----------
+    token : str
+        Identifies this run's data (a worker keeps one table store per token).
+    tables_dir : str or None
+    tables : dict
+        ``(recipe name, width, height) -> LoadedTable`` for every surface and size of the run.
+    brdfs : dict
+        BRDF argument (path or spec text) -> loaded BRDF.
+    """
+
+    token: str
+    tables_dir: str | None
+    tables: dict
+    brdfs: dict
+
+
 # ------------------------------------------------------------------------------------- worker
 _STORES: dict = {}
+_SHARED_STORES: dict = {}
+
+
+def _shared_store(shared: GateShared):
+    """A per-process :class:`~service.engine.TableStore` serving the shipped tables."""
+    store = _SHARED_STORES.get(shared.token)
+    if store is None:
+        from service.engine import TableStore
+
+        class _ShippedStore(TableStore):
+            def _load_or_build(self, name, w, h):
+                try:
+                    return shared.tables[(name, w, h)]
+                except KeyError:  # not shipped (cannot happen for the run's pairs)
+                    return super()._load_or_build(name, w, h)
+
+        _SHARED_STORES.clear()  # one run at a time per worker: drop older runs' tables
+        store = _SHARED_STORES[shared.token] = _ShippedStore(directory=shared.tables_dir,
+                                                             build_missing=True)
+    return store
 
 
 def _store(directory: str | None):
@@ -169,12 +215,14 @@ def _first_line(exc: BaseException) -> str:
     return msg.splitlines()[0]
 
 
-def run_pair(task: PairTask) -> PairOutcome:
+def run_pair(task: PairTask, shared: GateShared | None = None) -> PairOutcome:
     """Compare one pair and evaluate its rules (the worker function of the executor).
 
     Parameters
     ----------
     task : PairTask
+    shared : GateShared, optional
+        The run's loaded BRDFs and tables; without it, read from the files.
 
     Returns
     -------
@@ -187,9 +235,13 @@ def run_pair(task: PairTask) -> PairOutcome:
     t0 = time.perf_counter()
     pair = task.pair
     try:
-        ref = load_brdf_arg(pair.reference, "REF")
-        test = load_brdf_arg(pair.test, "TEST")
-        store = _store(task.tables_dir)
+        if shared is not None:
+            ref, test = shared.brdfs[pair.reference], shared.brdfs[pair.test]
+            store = _shared_store(shared)
+        else:
+            ref = load_brdf_arg(pair.reference, "REF")
+            test = load_brdf_arg(pair.test, "TEST")
+            store = _store(task.tables_dir)
         result = compare(ref, test, surfaces=list(pair.surfaces), metrics=list(task.metrics),
                          maps=list(task.maps), resolution=pair.resolution, region=pair.region,
                          store=store)
@@ -271,21 +323,37 @@ def _check_inputs(pairs) -> None:
                 raise GateInputError(f"pair {p.name!r}: {label}: {path}: is a directory")
 
 
-def _prebuild_tables(pairs, tables_dir, log=None) -> None:
-    """Build missing tables once in this process, so workers never race to build them."""
+def _prebuild_tables(pairs, tables_dir, log=None) -> dict:
+    """Build missing tables once in this process, so workers never race to build them; return
+    every table of the run, ``(recipe name, width, height) -> LoadedTable``."""
     store = _store(tables_dir)
-    seen = set()
+    tables = {}
     for p in pairs:
         for s in p.surfaces:
-            key = (s, p.resolution)
-            if key in seen:
+            key = store._key(s, p.resolution)
+            if key in tables:
                 continue
-            seen.add(key)
-            if not store.path(s, p.resolution).is_file():
-                if log:
-                    w, h = p.resolution or store.default_size(s)
-                    log(f"building table {s} {w}x{h} -> {store.path(s, p.resolution)}")
-                store.get(s, p.resolution)
+            if not store.path(s, p.resolution).is_file() and log:
+                w, h = p.resolution or store.default_size(s)
+                log(f"building table {s} {w}x{h} -> {store.path(s, p.resolution)}")
+            tables[key] = store.get(s, p.resolution)
+    return tables
+
+
+def _load_brdfs(pairs) -> dict:
+    """Every BRDF of the run, read once: argument text -> BRDF (bad input: GateInputError)."""
+    from service.commands import load_brdf_arg
+
+    out: dict = {}
+    for p in pairs:
+        for label, src in (("REF", p.reference), ("TEST", p.test)):
+            if src in out:
+                continue
+            try:
+                out[src] = load_brdf_arg(src, label)
+            except (ValueError, OSError, LookupError) as exc:
+                raise GateInputError(f"pair {p.name!r}: {_first_line(exc)}") from None
+    return out
 
 
 def run_gate(config: GateConfig, executor=None, *, no_fail: bool = False,
@@ -297,7 +365,8 @@ def run_gate(config: GateConfig, executor=None, *, no_fail: bool = False,
     ----------
     config : GateConfig
     executor : Executor, optional
-        Default :class:`~service.gate.executor.SerialExecutor`.
+        :mod:`precompute.execution` executor (serial, local processes, Dask); default
+        :class:`~precompute.execution.SerialExecutor`.
     no_fail : bool
         Report failures but give exit code 0.
     want_images : bool
@@ -323,7 +392,7 @@ def run_gate(config: GateConfig, executor=None, *, no_fail: bool = False,
     from service.engine import DEFAULT_METRICS
 
     from .baseline import baseline_entry, load_baseline, read_raw_pairs, write_baseline
-    from .executor import SerialExecutor
+    from precompute.execution import SerialExecutor
 
     t0 = time.perf_counter()
     executor = executor or SerialExecutor()
@@ -340,7 +409,8 @@ def run_gate(config: GateConfig, executor=None, *, no_fail: bool = False,
         stored = load_baseline(bs.file)
     elif bs.update:
         read_raw_pairs(bs.file)  # a corrupt existing file is an input error, not overwritten
-    _prebuild_tables(pairs, tables_dir, log)
+    tables = _prebuild_tables(pairs, tables_dir, log)
+    shared = GateShared(uuid.uuid4().hex, tables_dir, tables, _load_brdfs(pairs))
     if log:
         log(f"checking {len(pairs)} pair(s) with {getattr(executor, 'workers', 1)} worker(s)")
     tasks = []
@@ -355,7 +425,7 @@ def run_gate(config: GateConfig, executor=None, *, no_fail: bool = False,
         tasks.append(PairTask(i, p, tuple(metrics), maps, stored.get(p.name),
                               bs if compare_baseline else None, want_images, want_all_maps,
                               tables_dir))
-    outcomes = executor.map(run_pair, tasks, on_done)
+    outcomes = executor.map(run_pair, tasks, on_done, shared=shared)
     for o in outcomes:
         if o.error:
             raise GateInputError(o.error)
