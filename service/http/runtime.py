@@ -25,6 +25,22 @@ class Saturated(Exception):
         self.retry_after = retry_after
 
 
+def _share_cores(workers: int) -> None:
+    """Give each worker thread its share of the cores for numba's parallel kernels.
+
+    Without this, ``workers`` concurrent jobs each start a team of all-core OpenMP threads and
+    the oversubscribed teams spin against each other (measured: a 2-thread compare takes twice
+    its single-thread time when another runs beside it).  ``numba.set_num_threads`` is
+    per calling thread.
+    """
+    import os
+
+    import numba
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    numba.set_num_threads(max(1, min(numba.config.NUMBA_NUM_THREADS, (cores or 1) // workers)))
+
+
 class WorkPool:
     """CPU work off the event loop: ``workers`` threads and at most ``max_queue`` waiting jobs.
 
@@ -45,7 +61,8 @@ class WorkPool:
         self.capacity = workers + max_queue
         self.pending = 0
         self._mean_s = 0.2
-        self._executor = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="brdfdiff")
+        self._executor = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="brdfdiff",
+                                            initializer=_share_cores, initargs=(workers,))
 
     async def run(self, fn, *args, **kwargs):
         """Run ``fn(*args, **kwargs)`` in a worker thread and return its result.
