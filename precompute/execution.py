@@ -202,6 +202,28 @@ def _dask_call(task, fn=None, shared=None, threads=1):
     return fn(task) if shared is None else fn(task, shared)
 
 
+def _probe(address: str, timeout: float) -> None:
+    """Fail fast (``ValueError``) when nothing listens at a ``tcp://HOST:PORT`` address, instead
+    of waiting for the client's connection timeout."""
+    import socket
+    from urllib.parse import urlsplit
+
+    if not address.startswith("tcp://"):
+        return
+    try:
+        parts = urlsplit(address)
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        raise ValueError(f"--scheduler {address}: not a tcp://HOST:PORT address") from None
+    if not host or not port:
+        raise ValueError(f"--scheduler {address}: not a tcp://HOST:PORT address")
+    try:
+        socket.create_connection((host, port), timeout=min(timeout, 10.0)).close()
+    except OSError as exc:
+        raise ValueError(f"--scheduler {address}: cannot connect "
+                         f"({exc.strerror or exc.__class__.__name__})") from None
+
+
 class DaskExecutor(_Base):
     """The tasks on a Dask ``distributed`` cluster.
 
@@ -234,6 +256,7 @@ class DaskExecutor(_Base):
             self.client = scheduler
             self._own = False
         else:
+            _probe(str(scheduler), timeout)
             try:
                 self.client = distributed.Client(scheduler, timeout=timeout,
                                                  set_as_default=False)
@@ -264,7 +287,7 @@ class DaskExecutor(_Base):
         futures = client.map(_dask_call, tasks, fn=fn, shared=shared_f,
                              threads=self.threads_per_task, pure=True, retries=self.retries)
         try:
-            for f in as_completed(futures):
+            for f in as_completed(futures, loop=client.loop):
                 if f.status == "error":
                     f.result()  # raises the task's exception
                 if on_done:
