@@ -49,7 +49,7 @@ class Recipe:
         if not (math.isfinite(self.fov_deg) and 1.0 <= self.fov_deg <= 120.0):
             raise ValueError(f"fov_deg={self.fov_deg} outside [1, 120]")
 
-    def with_size(self, width: int, height: int) -> "Recipe":
+    def with_size(self, width: int, height: int) -> Recipe:
         return Recipe(
             self.name, self.surface, dict(self.surface_params), self.scene, width, height,
             self.tangent_field, self.fov_deg, self.description,
@@ -69,7 +69,7 @@ class Recipe:
         }
 
     @classmethod
-    def from_json(cls, data: dict) -> "Recipe":
+    def from_json(cls, data: dict) -> Recipe:
         try:
             scene = Scene(**{k: float(v) for k, v in data["scene"].items()})
             recipe = cls(

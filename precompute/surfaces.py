@@ -251,10 +251,41 @@ def _cap(R, r):
     return q - R, -r / q
 
 
+@numba.njit(cache=True, inline="always")
+def _angle(c, s):
+    """phi in [0, 2 pi) from (cos phi, sin phi)."""
+    phi = atan2_fast(s, c)
+    if phi < 0.0:
+        phi += 2.0 * math.pi
+    return phi
+
+
+@numba.njit(cache=True, inline="always")
+def _sincos_multiple(k, c, s):
+    """(sin k phi, cos k phi) from (cos phi, sin phi) = (c, s).
+
+    For an integer 0 < k <= 64 by binary powers of c + i s (de Moivre; about k ulp of error),
+    which saves an atan2 and a sin/cos per evaluation; otherwise through phi.
+    """
+    ki = int(k)
+    if ki == k and 0 < ki <= 64:
+        rr, ri = 1.0, 0.0
+        br, bi = c, s
+        n = ki
+        while n > 0:
+            if n & 1:
+                rr, ri = rr * br - ri * bi, rr * bi + ri * br
+            n >>= 1
+            if n:
+                br, bi = br * br - bi * bi, 2.0 * br * bi
+        return ri, rr
+    return sincos(k * _angle(c, s))
+
+
 @numba.njit(cache=True)
-def _surface1(p, r, phi):
+def _surface1(p, r, c0, s0):
     s, nr, na, R = p[0], p[1], p[2], p[3]
-    a, ca = sincos(na * phi)
+    a, ca = _sincos_multiple(na, c0, s0)
     sr, c = sincos(nr * math.pi * r)
     b = (r + 1.0) * c
     cap, dcap = _cap(R, r)
@@ -266,13 +297,13 @@ def _surface1(p, r, phi):
 
 
 @numba.njit(cache=True)
-def _surface2(p, r, phi):
+def _surface2(p, r, c0, s0):
     s, nr, na, R, hs_scaled = p[0], p[1], p[2], p[3], p[4]
     k = HS_RADIUS
     t1 = 1.0 * k
     t2 = 1.5 * k
     t, dt = _tx(r, t1, t2)
-    pa, cpa = sincos(2.0 * na * phi)
+    pa, cpa = _sincos_multiple(2.0 * na, c0, s0)
     if r >= t1:
         m = ((r - t1) * nr + 0.25) * math.pi
         dm = nr * math.pi
@@ -290,7 +321,7 @@ def _surface2(p, r, phi):
 
 
 @numba.njit(cache=True)
-def _surface3(p, r, phi):
+def _surface3(p, r, c0, s0):
     s, nr, na, R, thr = p[0], p[1], p[2], p[3], p[4]
     if r <= thr:
         m = 0.0
@@ -299,11 +330,14 @@ def _surface3(p, r, phi):
         m = r
         dm = 1.0
     snm, cnm = sincos(nr * math.pi * m)
-    arg = na * phi + snm
     darg_dm = cnm * nr * math.pi
     q = math.sqrt(R * R - m * m)
     h, dh = _hs(r)
-    sa, ca = sincos(arg)
+    # sin/cos of arg = na phi + sin(nr pi m) by the angle-addition formulas.
+    sn_a, cs_a = _sincos_multiple(na, c0, s0)
+    sn_b, cs_b = sincos(snm)
+    sa = sn_a * cs_b + cs_a * sn_b
+    ca = cs_a * cs_b - sn_a * sn_b
     f = s * (10.0 * m * m * sa + q) + h
     dfdm = s * (20.0 * m * sa + 10.0 * m * m * ca * darg_dm - m / q)
     fr = dfdm * dm + dh
@@ -313,7 +347,9 @@ def _surface3(p, r, phi):
 
 @numba.njit(cache=True)
 def _blob_rim(rho0, phi):
-    rim = rho0 * (1.0 + _BLOB_A3 * math.cos(3.0 * phi) + _BLOB_A2 * math.sin(2.0 * phi + _BLOB_PHASE2))
+    rim = rho0 * (
+        1.0 + _BLOB_A3 * math.cos(3.0 * phi) + _BLOB_A2 * math.sin(2.0 * phi + _BLOB_PHASE2)
+    )
     drim = rho0 * (
         -3.0 * _BLOB_A3 * math.sin(3.0 * phi) + 2.0 * _BLOB_A2 * math.cos(2.0 * phi + _BLOB_PHASE2)
     )
@@ -363,9 +399,12 @@ def height_and_gradient(kind, p, x, y):
         False where (x, y) lies outside the surface's domain (no surface there).
     """
     r = math.sqrt(x * x + y * y)
-    phi = atan2_fast(y, x)
-    if phi < 0.0:
-        phi += 2.0 * math.pi
+    if r > 1e-12:
+        c = x / r
+        sn = y / r
+    else:
+        c = 1.0
+        sn = 0.0
     if kind == KIND_SPHERE:
         rho = p[0]
         if r >= rho:
@@ -373,21 +412,19 @@ def height_and_gradient(kind, p, x, y):
         z = math.sqrt(rho * rho - r * r)
         return z, -x / z, -y / z, True
     if kind == KIND_BLOB:
-        f, fr, fphi, inside = _blob(p, r, phi)
+        f, fr, fphi, inside = _blob(p, r, _angle(c, sn))
         if not inside:
             return 0.0, 0.0, 0.0, False
     else:
         if r >= 1.0:
             return 0.0, 0.0, 0.0, False
         if kind == KIND_SURFACE1:
-            f, fr, fphi = _surface1(p, r, phi)
+            f, fr, fphi = _surface1(p, r, c, sn)
         elif kind == KIND_SURFACE2:
-            f, fr, fphi = _surface2(p, r, phi)
+            f, fr, fphi = _surface2(p, r, c, sn)
         else:
-            f, fr, fphi = _surface3(p, r, phi)
+            f, fr, fphi = _surface3(p, r, c, sn)
     if r > 1e-12:
-        c = x / r
-        sn = y / r
         fx = fr * c - fphi * sn / r
         fy = fr * sn + fphi * c / r
     else:
@@ -410,7 +447,9 @@ def _evaluate_many(kind, p, x, y, out):
             out[i, 2] = np.nan
 
 
-def evaluate_surface(name: str, params: dict | None, x, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def evaluate_surface(
+    name: str, params: dict | None, x, y
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vectorised height and gradient, NaN outside the domain.
 
     Parameters
