@@ -109,15 +109,52 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     Returns
     -------
     ndarray, float32
-        Encoded values ``12.92 L`` (L <= 0.0031308) or ``1.055 L^(1/2.4) - 0.055``.
+        Encoded values ``12.92 L`` (L <= 0.0031308) or ``1.055 L^(1/2.4) - 0.055``
+        (absolute error < 2e-7 against float64).
     """
     x = np.array(linear, dtype=np.float32, ndmin=1)  # copy
-    np.clip(x, 0.0, 1.0, out=x)
-    v = np.power(x, np.float32(1.0 / 2.4))
-    v *= np.float32(1.055)
-    v -= np.float32(0.055)
-    np.multiply(x, np.float32(12.92), out=v, where=x <= np.float32(0.0031308))
-    return v.reshape(np.shape(linear))
+    flat = x.reshape(-1)
+    _encode_scaled(flat, np.float32(1.0), flat)
+    return flat.reshape(np.shape(linear))
+
+
+#: Cube-root table on [0, 1] (the start of one Newton step in :func:`_srgb_enc1`).
+_LUT_N = 4096
+_CBRT_LUT = np.cbrt(np.linspace(0.0, 1.0, _LUT_N + 1)).astype(np.float32)
+
+
+@nb.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
+def _srgb_enc1(x):
+    """sRGB encoding of one clipped linear value x in [0, 1] (float32).
+
+    ``L^(1/2.4) = y * y^(1/4)`` with ``y = L^(1/3)`` (table + one Newton step,
+    relative error ~ 1e-7), so the loop vectorises (sqrt instead of powf; the
+    table is a global constant, so the gathers cannot alias the output).
+    """
+    t = x * np.float32(_LUT_N)
+    i = min(int(t), _LUT_N - 1)
+    f = t - np.float32(i)
+    y = _CBRT_LUT[i] + (_CBRT_LUT[i + 1] - _CBRT_LUT[i]) * f
+    y = y - (y * y * y - x) / (np.float32(3.0) * y * y + np.float32(1e-30))
+    v = np.float32(1.055) * (y * np.sqrt(np.sqrt(y))) - np.float32(0.055)
+    return v if x > np.float32(0.0031308) else x * np.float32(12.92)
+
+
+@nb.njit(cache=True, inline="always", fastmath=True)
+def _clip01(x):
+    return min(max(x, np.float32(0.0)), np.float32(1.0))
+
+
+@nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")
+def _encode_scaled(src, s, out):
+    # out = srgb_encode(clip(s * src, 0, 1)), flat float32 arrays, in chunks
+    n = src.shape[0]
+    nchunk = (n + 4095) // 4096
+    for c in nb.prange(nchunk):
+        lo = c * 4096
+        hi = min(lo + 4096, n)
+        for p in range(lo, hi):
+            out[p] = _srgb_enc1(_clip01(src[p] * s))
 
 
 def srgb_decode(encoded: np.ndarray) -> np.ndarray:
@@ -185,9 +222,8 @@ def exposure_scale(
             "percentile": None,
             "percentile_luminance": None,
         }
-    y = luminance(ref_linear)
-    sel = y[mask] if mask is not None else y.ravel()
-    yp = float(np.percentile(sel, settings.percentile)) if sel.size else 0.0
+    sel = _masked_luminance(ref_linear, mask)
+    yp = float(percentile_exact(sel, settings.percentile)) if sel.size else 0.0
     if yp > 0.0 and np.isfinite(yp):
         s, src = 1.0 / yp, "percentile"
     else:
@@ -233,10 +269,15 @@ def to_display(
     """
     ref, test, mask = _check_pair(ref_linear, test_linear, mask)
     s, info = exposure_scale(ref, mask, settings)
-    s32 = np.float32(s)
-    ref_srgb = srgb_encode(np.multiply(ref, s32, dtype=np.float32))
-    test_srgb = srgb_encode(np.multiply(test, s32, dtype=np.float32))
-    info.update(
+    ref_srgb = encode_scaled(ref, s)
+    test_srgb = encode_scaled(test, s)
+    info.update(display_info_extra())
+    return ref_srgb, test_srgb, info
+
+
+def display_info_extra() -> dict:
+    """The fixed part of the display-model description of :func:`to_display`."""
+    return dict(
         {
             "clip": [0.0, 1.0],
             "encoding": "sRGB IEC 61966-2-1",
@@ -244,4 +285,133 @@ def to_display(
             "exposure_from": "reference",
         }
     )
-    return ref_srgb, test_srgb, info
+
+
+def encode_scaled(linear: np.ndarray, s: float) -> np.ndarray:
+    """``srgb_encode(clip(float32(s) * linear, 0, 1))`` in one pass (float32)."""
+    a = np.ascontiguousarray(linear, dtype=np.float32)
+    out = np.empty(a.shape, np.float32)
+    _encode_scaled(a.reshape(-1), np.float32(s), out.reshape(-1))
+    return out
+
+
+
+# --- exact order statistics (radix selection) --------------------------------------------
+
+
+@nb.njit(parallel=True, cache=True, fastmath=True)
+def _masked_luma(rgb, mask, w, out):
+    # Rec.709 luminance of the masked pixels, compacted in pixel order
+    # (mask: uint8 (n,) or size 0 = all pixels); returns the count.
+    n = rgb.shape[0]
+    if mask.size == 0:
+        for p in nb.prange(n):
+            out[p] = w[0] * rgb[p, 0] + w[1] * rgb[p, 1] + w[2] * rgb[p, 2]
+        return n
+    k = 0
+    for p in range(n):
+        if mask[p]:
+            out[k] = w[0] * rgb[p, 0] + w[1] * rgb[p, 1] + w[2] * rgb[p, 2]
+            k += 1
+    return k
+
+
+def _masked_luminance(rgb: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+    """``luminance(rgb)[mask]`` (or all pixels), float32, same values as :func:`luminance`."""
+    a = np.ascontiguousarray(rgb, dtype=np.float32).reshape(-1, 3)
+    out = np.empty(a.shape[0], np.float32)
+    m = np.zeros(0, np.uint8) if mask is None else \
+        np.ascontiguousarray(mask, dtype=bool).reshape(-1).view(np.uint8)
+    k = _masked_luma(a, m, REC709_LUMA, out)
+    return out[:k]
+
+
+@nb.njit(cache=True, inline="always")
+def _fkey(b):
+    # IEEE-754 float32 bits -> unsigned key with the same order as the floats
+    if b & np.uint32(0x80000000):
+        return ~b
+    return b | np.uint32(0x80000000)
+
+
+@nb.njit(cache=True, inline="always")
+def _unkey(k):
+    if k & np.uint32(0x80000000):
+        return k & np.uint32(0x7FFFFFFF)
+    return ~k
+
+
+@nb.njit(cache=True)
+def _find_rank(hist, rank):
+    # bucket b holding the element of 0-based rank `rank`, and the rank within b
+    c = 0
+    for b in range(hist.shape[0]):
+        if c + hist[b] > rank:
+            return b, rank - c
+        c += hist[b]
+    return hist.shape[0] - 1, 0
+
+
+@nb.njit(cache=True)
+def order_stats2(vals, k0, k1):
+    """The k0-th and k1-th smallest (0-based) of float32 ``vals`` (exact, O(n)).
+
+    Two-level radix selection on the order-preserving 32-bit keys: a
+    histogram of the upper 16 bits, then of the lower 16 bits inside the
+    bucket(s) holding the ranks.  NaN-free input.
+    """
+    u = vals.view(np.uint32)
+    n = u.shape[0]
+    hist = np.zeros(65536, np.int64)
+    for p in range(n):
+        hist[_fkey(u[p]) >> np.uint32(16)] += 1
+    b0, r0 = _find_rank(hist, k0)
+    b1, r1 = _find_rank(hist, k1)
+    h0 = np.zeros(65536, np.int64)
+    h1 = np.zeros(65536, np.int64)
+    ub0 = np.uint32(b0)
+    ub1 = np.uint32(b1)
+    for p in range(n):
+        key = _fkey(u[p])
+        hb = key >> np.uint32(16)
+        if hb == ub0:
+            h0[key & np.uint32(0xFFFF)] += 1
+        if hb == ub1:
+            h1[key & np.uint32(0xFFFF)] += 1
+    l0, _ = _find_rank(h0, r0)
+    l1, _ = _find_rank(h1, r1)
+    res = np.empty(2, np.uint32)
+    res[0] = _unkey((ub0 << np.uint32(16)) | np.uint32(l0))
+    res[1] = _unkey((ub1 << np.uint32(16)) | np.uint32(l1))
+    f = res.view(np.float32)
+    return f[0], f[1]
+
+
+def percentile_exact(vals: np.ndarray, q: float, dtype=None):
+    """``np.percentile(vals, q)`` (method "linear") of a float32 1-D array, bit for bit.
+
+    The two neighbouring order statistics come from :func:`order_stats2`
+    (O(n), no sort/partition of a copy); the interpolation repeats numpy's
+    arithmetic (``a + (b - a) t``, or ``b - (b - a)(1 - t)`` for t >= 0.5).
+    ``dtype`` = float64 gives ``np.percentile(vals.astype(np.float64), q)``.
+    """
+    v = np.ascontiguousarray(vals, dtype=np.float32).reshape(-1)
+    n = v.shape[0]
+    if n == 0:
+        raise ValueError("percentile of an empty array")
+    dt = np.float32 if dtype is None else np.dtype(dtype).type
+    vi = (n - 1) * np.true_divide(np.float64(q), 100)
+    if vi >= n - 1:
+        k0 = k1 = n - 1
+    else:
+        k0 = int(np.floor(vi))
+        k1 = k0 + 1
+    a, b = order_stats2(v, k0, k1)
+    if k0 == k1:
+        return dt(b)
+    gamma = float(vi - np.floor(vi))
+    a, b = dt(a), dt(b)
+    d = b - a
+    if gamma >= 0.5:
+        return dt(b - d * dt(1 - gamma))
+    return dt(a + d * dt(gamma))

@@ -31,7 +31,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from service.display import DisplaySettings, luminance, to_display
+from service.display import DisplaySettings, display_info_extra, exposure_scale, luminance
 
 from . import color, flip, ssim
 
@@ -156,11 +156,19 @@ class MetricContext:
         return self._cache[key]
 
     def _disp(self):
-        return to_display(self.ref_linear, self.test_linear, self.mask, self.settings)
+        # = to_display(ref, test, mask, settings) (inputs already validated), fused with
+        # the display luma and CIELAB of both images (one pass per image)
+        s, info = exposure_scale(self.ref_linear, self.mask, self.settings)
+        info.update(display_info_extra())
+        r_srgb, r_luma, r_lab = color.display_lab(self.ref_linear, s)
+        t_srgb, t_luma, t_lab = color.display_lab(self.test_linear, s)
+        self._cache["luma"] = (r_luma, t_luma)
+        self._cache["lab"] = (r_lab, t_lab)
+        return r_srgb, t_srgb, info
 
     @property
     def display(self):
-        """(ref_srgb, test_srgb, info) from :func:`service.display.to_display`."""
+        """(ref_srgb, test_srgb, info), equal to :func:`service.display.to_display`."""
         return self._get("display", self._disp)
 
     @property
@@ -170,6 +178,8 @@ class MetricContext:
     @property
     def lab(self):
         """CIELAB (D65) of both display images, float32 (H, W, 3) each."""
+        if "lab" not in self._cache:
+            self.display  # noqa: B018  (the display pass fills the cache)
         return self._get(
             "lab", lambda: (color.srgb_to_lab(self.display[0]), color.srgb_to_lab(self.display[1]))
         )
@@ -177,6 +187,8 @@ class MetricContext:
     @property
     def luma(self):
         """Display luma Y' = 0.2126 R' + 0.7152 G' + 0.0722 B' of both images (H, W)."""
+        if "luma" not in self._cache:
+            self.display  # noqa: B018  (the display pass fills the cache)
         return self._get("luma", lambda: (luminance(self.display[0]), luminance(self.display[1])))
 
     def select(self, m: np.ndarray) -> np.ndarray:

@@ -32,6 +32,8 @@ import math
 import numba as nb
 import numpy as np
 
+from service.display import REC709_LUMA, _clip01, _srgb_enc1
+
 __all__ = [
     "M_SRGB_TO_XYZ",
     "WHITE_D65",
@@ -70,36 +72,146 @@ def _make_luts() -> tuple[np.ndarray, np.ndarray]:
 _DEC_LUT, _CBRT_LUT = _make_luts()
 
 
+_M32 = M_SRGB_TO_XYZ.astype(np.float32)
+_INV_WHITE32 = (1.0 / WHITE_D65).astype(np.float32)
+# matrix rows pre-divided by the white point (float32 constants of the kernels)
+_MW = [[float(np.float32(_M32[i, j]) * np.float32(_INV_WHITE32[i])) for j in range(3)]
+       for i in range(3)]
+_MX0, _MX1, _MX2 = _MW[0]
+_MY0, _MY1, _MY2 = _MW[1]
+_MZ0, _MZ1, _MZ2 = _MW[2]
+_W_R, _W_G, _W_B = (float(v) for v in REC709_LUMA)
+
+
+# The tables are read as global constants inside the kernels (not passed as arguments):
+# LLVM then knows the gathers cannot alias the output arrays and vectorises the loops.
 @nb.njit(cache=True, inline="always", fastmath=True)
-def _lut(v, lut):
+def _lut_dec(v):
     x = min(max(v, np.float32(0.0)), np.float32(1.0)) * np.float32(_LUT_N)
     i = min(int(x), _LUT_N - 1)
     f = x - np.float32(i)
-    return lut[i] + (lut[i + 1] - lut[i]) * f
+    return _DEC_LUT[i] + (_DEC_LUT[i + 1] - _DEC_LUT[i]) * f
 
 
-@nb.njit(cache=True, inline="always", fastmath=True)
-def _flab(t, cbrt_lut):
+@nb.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
+def _flab(t):
     # CIE 15:2004 eq. 8.3: f(t) = t^(1/3) if t > (6/29)^3 else t/(3 (6/29)^2) + 4/29
-    x = _lut(t, cbrt_lut)
+    u = min(max(t, np.float32(0.0)), np.float32(1.0)) * np.float32(_LUT_N)
+    i = min(int(u), _LUT_N - 1)
+    f = u - np.float32(i)
+    x = _CBRT_LUT[i] + (_CBRT_LUT[i + 1] - _CBRT_LUT[i]) * f
     x = x - (x * x * x - t) / (np.float32(3.0) * x * x + np.float32(1e-30))  # Newton step
     lin = t * np.float32(_KAPPA_LAB) + np.float32(4.0 / 29.0)
     return x if t > np.float32(_EPS_LAB) else lin
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True)
-def _srgb_to_lab(rgb, m, inv_white, dec_lut, cbrt_lut, out):
-    n = rgb.shape[0]
-    for p in nb.prange(n):
-        r = _lut(rgb[p, 0], dec_lut)
-        g = _lut(rgb[p, 1], dec_lut)
-        b = _lut(rgb[p, 2], dec_lut)
-        fx = _flab((m[0, 0] * r + m[0, 1] * g + m[0, 2] * b) * inv_white[0], cbrt_lut)
-        fy = _flab((m[1, 0] * r + m[1, 1] * g + m[1, 2] * b) * inv_white[1], cbrt_lut)
-        fz = _flab((m[2, 0] * r + m[2, 1] * g + m[2, 2] * b) * inv_white[2], cbrt_lut)
-        out[p, 0] = np.float32(116.0) * fy - np.float32(16.0)
-        out[p, 1] = np.float32(500.0) * (fx - fy)
-        out[p, 2] = np.float32(200.0) * (fy - fz)
+@nb.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
+def _lab_px(r, g, b):
+    # sRGB-encoded (r, g, b) -> (L*, a*, b*); shared by every CIELAB kernel so that
+    # the fused display pass and srgb_to_lab give identical values
+    r = _lut_dec(r)
+    g = _lut_dec(g)
+    b = _lut_dec(b)
+    fx = _flab(np.float32(_MX0) * r + np.float32(_MX1) * g + np.float32(_MX2) * b)
+    fy = _flab(np.float32(_MY0) * r + np.float32(_MY1) * g + np.float32(_MY2) * b)
+    fz = _flab(np.float32(_MZ0) * r + np.float32(_MZ1) * g + np.float32(_MZ2) * b)
+    return (np.float32(116.0) * fy - np.float32(16.0), np.float32(500.0) * (fx - fy),
+            np.float32(200.0) * (fy - fz))
+
+
+_CHUNK = 1024
+
+
+@nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")
+def _srgb_to_lab(rgb, out):
+    # flat arrays, pixel p at 3p .. 3p + 2; per chunk: de-interleave, convert planar
+    # (table gathers vectorise there, not on stride-3 data), interleave
+    n = rgb.shape[0] // 3
+    nchunk = (n + _CHUNK - 1) // _CHUNK
+    for c in nb.prange(nchunk):
+        lo = c * _CHUNK
+        m = min(_CHUNK, n - lo)
+        r = np.empty(_CHUNK, np.float32)
+        g = np.empty(_CHUNK, np.float32)
+        b = np.empty(_CHUNK, np.float32)
+        for k in range(m):
+            q = 3 * (lo + k)
+            r[k] = rgb[q]
+            g[k] = rgb[q + 1]
+            b[k] = rgb[q + 2]
+        for k in range(m):
+            r[k], g[k], b[k] = _lab_px(r[k], g[k], b[k])
+        for k in range(m):
+            q = 3 * (lo + k)
+            out[q] = r[k]
+            out[q + 1] = g[k]
+            out[q + 2] = b[k]
+
+
+@nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")
+def _display_lab(img, s, srgb, luma, lab):
+    # one pass: srgb = encode(clip(s img)), luma = Rec.709 weights . srgb, lab = CIELAB(srgb)
+    # (flat arrays, pixel p at 3p .. 3p + 2; chunked as in _srgb_to_lab)
+    n = luma.shape[0]
+    nchunk = (n + _CHUNK - 1) // _CHUNK
+    for c in nb.prange(nchunk):
+        lo = c * _CHUNK
+        m = min(_CHUNK, n - lo)
+        r = np.empty(_CHUNK, np.float32)
+        g = np.empty(_CHUNK, np.float32)
+        b = np.empty(_CHUNK, np.float32)
+        for k in range(m):
+            q = 3 * (lo + k)
+            r[k] = _clip01(img[q] * s)
+            g[k] = _clip01(img[q + 1] * s)
+            b[k] = _clip01(img[q + 2] * s)
+        for k in range(m):
+            r[k] = _srgb_enc1(r[k])
+            g[k] = _srgb_enc1(g[k])
+            b[k] = _srgb_enc1(b[k])
+        for k in range(m):
+            q = 3 * (lo + k)
+            srgb[q] = r[k]
+            srgb[q + 1] = g[k]
+            srgb[q + 2] = b[k]
+            luma[lo + k] = np.float32(_W_R) * r[k] + np.float32(_W_G) * g[k] + \
+                np.float32(_W_B) * b[k]
+        for k in range(m):
+            r[k], g[k], b[k] = _lab_px(r[k], g[k], b[k])
+        for k in range(m):
+            q = 3 * (lo + k)
+            lab[q] = r[k]
+            lab[q + 1] = g[k]
+            lab[q + 2] = b[k]
+
+
+def display_lab(linear: np.ndarray, s: float):
+    """Display image, its luma and its CIELAB in one pass.
+
+    Parameters
+    ----------
+    linear : ndarray, float32, shape (H, W, 3)
+        Linear render.
+    s : float
+        Exposure scale (:func:`service.display.exposure_scale`).
+
+    Returns
+    -------
+    srgb : ndarray, float32, (H, W, 3)
+        Equal to :func:`service.display.to_display`'s image for the same scale.
+    luma : ndarray, float32, (H, W)
+        ``service.display.luminance(srgb)`` (to float32 rounding).
+    lab : ndarray, float32, (H, W, 3)
+        Equal to ``srgb_to_lab(srgb)``.
+    """
+    a = np.ascontiguousarray(linear, dtype=np.float32)
+    h, w = a.shape[:2]
+    srgb = np.empty((h, w, 3), np.float32)
+    luma = np.empty((h, w), np.float32)
+    lab = np.empty((h, w, 3), np.float32)
+    _display_lab(a.reshape(-1), np.float32(s), srgb.reshape(-1), luma.reshape(-1),
+                 lab.reshape(-1))
+    return srgb, luma, lab
 
 
 def srgb_to_lab(display: np.ndarray) -> np.ndarray:
@@ -118,14 +230,7 @@ def srgb_to_lab(display: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(display, dtype=np.float32)
     flat = a.reshape(-1, 3)
     out = np.empty(flat.shape, np.float32)
-    _srgb_to_lab(
-        flat,
-        M_SRGB_TO_XYZ.astype(np.float32),
-        (1.0 / WHITE_D65).astype(np.float32),
-        _DEC_LUT,
-        _CBRT_LUT,
-        out,
-    )
+    _srgb_to_lab(flat.reshape(-1), out.reshape(-1))
     return out.reshape(a.shape)
 
 
