@@ -32,6 +32,7 @@ import math
 import numba as nb
 import numpy as np
 
+from service.brdf.fastmath import atan2 as _atan2
 from service.display import REC709_LUMA, _clip01, _srgb_enc1
 
 __all__ = [
@@ -355,13 +356,138 @@ def _de2000(L1, a1, b1, L2, a2, b2):
     return math.sqrt(max(xl * xl + xc * xc + xh * xh + rt * xc * xh, 0.0))  # eq. (22)
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _exp_neg(x):
+    """exp(x) for x <= 0 (x clamped at -25.6, where exp < 8e-12), branch-free.
+
+    exp(x) = exp(x / 32)^32: Taylor polynomial of degree 16 on [-0.8, 0]
+    (truncation < 1e-16), five squarings (relative error < 1e-14).
+    """
+    y = max(x, -25.6) * (1.0 / 32.0)
+    p = 1.0 / 20922789888000.0  # 1/16!
+    for k in range(15, 0, -1):
+        p = p * y + _INV_FACT[k]
+    p = p * y + 1.0
+    p = p * p
+    p = p * p
+    p = p * p
+    p = p * p
+    return p * p
+
+
+_INV_FACT = tuple(1.0 / math.factorial(k) for k in range(16))
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _sin_small(z):
+    # sin(z) for |z| <= pi/3: odd Taylor polynomial to degree 19 (error < 1e-17)
+    z2 = z * z
+    p = -1.0 / 121645100408832000.0  # -1/19!
+    p = p * z2 + 1.0 / 355687428096000.0
+    p = p * z2 - 1.0 / 1307674368000.0
+    p = p * z2 + 1.0 / 6227020800.0
+    p = p * z2 - 1.0 / 39916800.0
+    p = p * z2 + 1.0 / 362880.0
+    p = p * z2 - 1.0 / 5040.0
+    p = p * z2 + 1.0 / 120.0
+    p = p * z2 - 1.0 / 6.0
+    return z + z * z2 * p
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _de2000_vec(L1, a1, b1, L2, a2, b2):
+    """Branch-free (vectorisable) form of :func:`_de2000`, same formula and cases.
+
+    Divisions by zero chroma are replaced by multiplications with 0 (the unit
+    hue vector of a zero-chroma colour is (0, 0), which gives exactly the
+    special cases of eqs. (10)-(14)); the tie at exactly opposite hues uses the
+    closed form of h̄' = (h'1 + h'2) / 2: the hue of the colour in [0, 180) deg
+    plus 90 deg; eq. (16) uses the polynomial atan2/exp/sin (relative error
+    < 1e-10), selected only where it is not < 3e-11 (see :func:`_de2000`).
+    """
+    p25_7 = 6103515625.0  # 25^7
+    c1 = math.sqrt(a1 * a1 + b1 * b1)  # eq. (2)
+    c2 = math.sqrt(a2 * a2 + b2 * b2)
+    cbar = 0.5 * (c1 + c2)
+    cb2 = cbar * cbar
+    cb7 = cb2 * cb2 * cb2 * cbar
+    g1 = 1.5 - 0.5 * math.sqrt(cb7 / (cb7 + p25_7))  # 1 + G, eq. (3)
+    a1p = g1 * a1  # eq. (4)
+    a2p = g1 * a2
+    c1p = math.sqrt(a1p * a1p + b1 * b1)  # eq. (5)
+    c2p = math.sqrt(a2p * a2p + b2 * b2)
+    i1 = 1.0 / c1p if c1p > 0.0 else 0.0
+    i2 = 1.0 / c2p if c2p > 0.0 else 0.0
+    u1x = a1p * i1
+    u1y = b1 * i1
+    u2x = a2p * i2
+    u2y = b2 * i2
+    # eqs. (10)-(11): |u1/C'1 - u2/C'2| = 2 |sin(Δh'/2)|, 0 when a chroma is 0
+    ux = u1x - u2x
+    uy = u1y - u2y
+    dHp = math.sqrt(c1p * c2p * (ux * ux + uy * uy))
+    cross = a1p * b2 - b1 * a2p
+    dHp = -dHp if cross < 0.0 else dHp
+    # eq. (14): mean hue direction
+    wx = u1x + u2x
+    wy = u1y + u2y
+    tie = wx * wx + wy * wy < 1e-24  # opposite hues, or both chromas 0
+    up1 = (u1y > 0.0) | ((u1y == 0.0) & (u1x > 0.0))  # h'1 in [0, 180) deg
+    vx = u1x if up1 else u2x
+    vy = u1y if up1 else u2y
+    zero = (c1p == 0.0) & (c2p == 0.0)
+    wx = (1.0 if zero else -vy) if tie else wx
+    wy = (0.0 if zero else vx) if tie else wy
+    wn = math.sqrt(wx * wx + wy * wy)
+    ch = wx / wn
+    sh = wy / wn
+    c2h = 2.0 * ch * ch - 1.0
+    s2h = 2.0 * sh * ch
+    c3h = ch * (4.0 * ch * ch - 3.0)
+    s3h = sh * (3.0 - 4.0 * sh * sh)
+    c4h = 2.0 * c2h * c2h - 1.0
+    s4h = 2.0 * s2h * c2h
+    t = (  # eq. (15)
+        1.0
+        - 0.17 * (ch * _C30 + sh * _S30)
+        + 0.24 * c2h
+        + 0.32 * (c3h * _C6 - s3h * _S6)
+        - 0.20 * (c4h * _C63 + s4h * _S63)
+    )
+    # eq. (16), zero for h̄' in [0, 150] deg as in _de2000
+    hbar = _atan2(sh, ch)
+    hbar = hbar + 2.0 * math.pi if hbar < 0.0 else hbar
+    hd = (hbar * (1.0 / _DEG) - 275.0) * (1.0 / 25.0)
+    skip = (sh >= 0.0) & (ch >= -0.8660254037844386)
+    dtheta = 0.0 if skip else (30.0 * _DEG) * _exp_neg(-hd * hd)  # radians
+    Lbar = 0.5 * (L1 + L2)  # eq. (12)
+    Cbp = 0.5 * (c1p + c2p)  # eq. (13)
+    cp2 = Cbp * Cbp
+    cp7 = cp2 * cp2 * cp2 * Cbp
+    rc = 2.0 * math.sqrt(cp7 / (cp7 + p25_7))  # eq. (17)
+    l50 = (Lbar - 50.0) * (Lbar - 50.0)
+    sl = 1.0 + 0.015 * l50 / math.sqrt(20.0 + l50)  # eq. (18)
+    sc = 1.0 + 0.045 * Cbp  # eq. (19)
+    shh = 1.0 + 0.015 * Cbp * t  # eq. (20)
+    rt = -_sin_small(2.0 * dtheta) * rc  # eq. (21)
+    xl = (L2 - L1) / sl  # eq. (8)
+    xc = (c2p - c1p) / sc  # eq. (9)
+    xh = dHp / shh
+    return math.sqrt(max(xl * xl + xc * xc + xh * xh + rt * xc * xh, 0.0))  # eq. (22)
+
+
+@nb.njit(parallel=True, cache=True, error_model="numpy")
 def _de2000_flat(lab1, lab2, out):
-    for p in nb.prange(lab1.shape[0]):
-        out[p] = _de2000(
-            np.float64(lab1[p, 0]), np.float64(lab1[p, 1]), np.float64(lab1[p, 2]),
-            np.float64(lab2[p, 0]), np.float64(lab2[p, 1]), np.float64(lab2[p, 2]),
-        )
+    # flat (3n,) inputs, out (n,)
+    n = out.shape[0]
+    nchunk = (n + 4095) // 4096
+    for c in nb.prange(nchunk):
+        for p in range(c * 4096, min(c * 4096 + 4096, n)):
+            q = 3 * p
+            out[p] = _de2000_vec(
+                np.float64(lab1[q]), np.float64(lab1[q + 1]), np.float64(lab1[q + 2]),
+                np.float64(lab2[q]), np.float64(lab2[q + 1]), np.float64(lab2[q + 2]),
+            )
 
 
 def delta_e2000_pairs(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
@@ -383,7 +509,7 @@ def delta_e2000_pairs(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
         raise ValueError(f"CIELAB arrays must have equal shapes (..., 3): {a.shape} vs {b.shape}")
     out = np.empty(a.shape[:-1], np.float64)
     _de2000_flat(
-        np.ascontiguousarray(a.reshape(-1, 3)), np.ascontiguousarray(b.reshape(-1, 3)),
+        np.ascontiguousarray(a).reshape(-1), np.ascontiguousarray(b).reshape(-1),
         out.reshape(-1),
     )
     return out
@@ -407,7 +533,7 @@ def delta_e2000_map(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
     if a.shape != b.shape or a.shape[-1] != 3:
         raise ValueError(f"CIELAB arrays must have equal shapes (..., 3): {a.shape} vs {b.shape}")
     out = np.empty(a.shape[:-1], np.float32)
-    _de2000_flat(a.reshape(-1, 3), b.reshape(-1, 3), out.reshape(-1))
+    _de2000_flat(a.reshape(-1), b.reshape(-1), out.reshape(-1))
     return out
 
 
