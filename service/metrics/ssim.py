@@ -25,7 +25,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ._filters import REFLECT, gaussian_kernel, sep_filter
+from ._filters import gaussian_kernel
 
 __all__ = [
     "ssim_map",
@@ -46,13 +46,100 @@ MS_SSIM_WEIGHTS = np.array([0.0448, 0.2856, 0.3001, 0.2363, 0.1333])
 CID_CONSTANTS = (0.002, 0.1, 0.1, 0.002, 0.008)
 
 
-def _moments(x: np.ndarray, y: np.ndarray):
-    """Gaussian-weighted local means, variances and covariance (population)."""
-    x = np.asarray(x, np.float32)
-    y = np.asarray(y, np.float32)
-    f = sep_filter(np.stack([x, y, x * x, y * y, x * y]), _K, mode=REFLECT)
-    ux, uy, uxx, uyy, uxy = f
-    return ux, uy, uxx - ux * ux, uyy - uy * uy, uxy - ux * uy
+_KF = _K.astype(np.float32)
+
+
+@nb.njit(cache=True, inline="always")
+def _reflect(i, n):
+    # scipy "reflect" (half-sample symmetric) index, any overshoot
+    period = 2 * n
+    i = i % period
+    if i < 0:
+        i += period
+    if i >= n:
+        i = period - 1 - i
+    return i
+
+
+@nb.njit(cache=True, inline="always")
+def _col(j, r, w):
+    # padded column j -> image column (reflect); branch-free inside the image
+    jj = j - r
+    return jj if (jj >= 0) & (jj < w) else _reflect(jj, w)
+
+
+@nb.njit(cache=True, inline="always", fastmath=True)
+def _hrow(buf, k, out, i):
+    # out[c, i, j] = sum_t k[t] buf[c, j + t]  (taps accumulated in order, as
+    # _filters._hpass; out[c, i] keeps the C layout, so the loops vectorise)
+    nc, _, w = out.shape
+    for c in range(nc):
+        oc = out[c, i]
+        bc = buf[c]
+        for j in range(w):
+            oc[j] = 0.0
+        for t in range(k.shape[0]):
+            kt = k[t]
+            for j in range(w):
+                oc[j] += kt * bc[j + t]
+
+
+@nb.njit(cache=True, inline="always", fastmath=True)
+def _vrows(src, i, k, acc):
+    # acc[c, j] = sum_t k[t] src[c, reflect(i + t - r), j]  (as _filters._vpass)
+    nc, h, w = src.shape
+    r = (k.shape[0] - 1) // 2
+    for c in range(nc):
+        a = acc[c]
+        for j in range(w):
+            a[j] = 0.0
+    for t in range(k.shape[0]):
+        ii = _reflect(i + t - r, h)
+        kt = k[t]
+        for c in range(nc):
+            a = acc[c]
+            s = src[c, ii]
+            for j in range(w):
+                a[j] += kt * s[j]
+
+
+@nb.njit(parallel=True, cache=True, fastmath=True)
+def _ssim_h(x, y, k, tmp):
+    # horizontal pass of the five moment images x, y, x^2, y^2, x y (products per pixel
+    # in float32, then filtered, as sep_filter(np.stack([x, y, x*x, y*y, x*y])))
+    h, w = x.shape
+    r = (k.shape[0] - 1) // 2
+    for i in nb.prange(h):
+        buf = np.empty((5, w + 2 * r), np.float32)
+        for j in range(w + 2 * r):
+            jj = _col(j, r, w)
+            a = x[i, jj]
+            b = y[i, jj]
+            buf[0, j] = a
+            buf[1, j] = b
+            buf[2, j] = a * a
+            buf[3, j] = b * b
+            buf[4, j] = a * b
+        _hrow(buf, k, tmp, i)
+
+
+@nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")
+def _ssim_v(tmp, k, c1, c2, s_out, cs_out, want_cs):
+    # vertical pass of the moments and the SSIM / contrast-structure maps per row
+    _, h, w = tmp.shape
+    for i in nb.prange(h):
+        acc = np.empty((5, w), np.float32)
+        _vrows(tmp, i, k, acc)
+        for j in range(w):
+            ux = acc[0, j]
+            uy = acc[1, j]
+            vx = acc[2, j] - ux * ux
+            vy = acc[3, j] - uy * uy
+            vxy = acc[4, j] - ux * uy
+            cs = (np.float32(2.0) * vxy + c2) / (vx + vy + c2)
+            s_out[i, j] = ((np.float32(2.0) * ux * uy + c1) / (ux * ux + uy * uy + c1)) * cs
+            if want_cs:
+                cs_out[i, j] = cs
 
 
 def ssim_map(x: np.ndarray, y: np.ndarray, data_range: float = 1.0, return_cs: bool = False):
@@ -78,21 +165,41 @@ def ssim_map(x: np.ndarray, y: np.ndarray, data_range: float = 1.0, return_cs: b
         raise ValueError(f"ssim_map needs two equal (H, W) arrays, got {x.shape} and {y.shape}")
     c1 = np.float32((0.01 * data_range) ** 2)
     c2 = np.float32((0.03 * data_range) ** 2)
-    ux, uy, vx, vy, vxy = _moments(x, y)
-    cs = (2 * vxy + c2) / (vx + vy + c2)
-    s = ((2 * ux * uy + c1) / (ux * ux + uy * uy + c1)) * cs
+    x = np.ascontiguousarray(x, np.float32)
+    y = np.ascontiguousarray(y, np.float32)
+    h, w = x.shape
+    tmp = np.empty((5, h, w), np.float32)
+    _ssim_h(x, y, _KF, tmp)
+    s = np.empty((h, w), np.float32)
+    cs = np.empty((h, w) if return_cs else (1, 1), np.float32)
+    _ssim_v(tmp, _KF, c1, c2, s, cs, return_cs)
     return (s, cs) if return_cs else s
+
+
+@nb.njit(cache=True)
+def _masked_sum(m, sel, pad):
+    h, w = m.shape
+    s = 0.0
+    n = 0
+    for i in range(pad, h - pad):
+        rs = 0.0
+        for j in range(pad, w - pad):
+            if sel.size == 0 or sel[i, j]:
+                rs += m[i, j]
+                n += 1
+        s += rs
+    return s, n
 
 
 def _crop_mean(m: np.ndarray, mask: np.ndarray | None, pad: int = WINDOW_RADIUS) -> float:
     h, w = m.shape
-    inner = m[pad : h - pad, pad : w - pad]
-    if mask is None:
-        return float(inner.mean(dtype=np.float64))
-    sel = mask[pad : h - pad, pad : w - pad]
-    if not sel.any():
+    if h <= 2 * pad or w <= 2 * pad:
+        return float(m[pad : h - pad, pad : w - pad].mean(dtype=np.float64))
+    sel = np.zeros((0, 0), np.bool_) if mask is None else np.ascontiguousarray(mask, np.bool_)
+    s, n = _masked_sum(np.ascontiguousarray(m), sel, pad)
+    if n == 0:
         raise ValueError("region 'lit': no masked pixels inside the SSIM window border")
-    return float(inner[sel].mean(dtype=np.float64))
+    return float(s / n)
 
 
 def ssim_index(
@@ -220,9 +327,9 @@ def cid(
         raise ValueError(f"CID needs images of at least 11x11 pixels, got {lab1.shape[:2]}")
     h, w = lab1.shape[:2]
     r = WINDOW_RADIUS
-    stack = np.empty((8, h, w), np.float32)
-    _cid_prep(np.ascontiguousarray(lab1, np.float32), np.ascontiguousarray(lab2, np.float32), stack)
-    f = sep_filter(stack, _K, mode=REFLECT)
+    tmp = np.empty((8, h, w), np.float32)
+    _cid_h(np.ascontiguousarray(lab1, np.float32), np.ascontiguousarray(lab2, np.float32),
+           _KF, tmp)
     if mask is None:
         sel = np.ones((h, w), np.bool_)
     else:
@@ -232,73 +339,91 @@ def cid(
     if not sel_valid.any():
         raise ValueError("region 'lit': no masked pixels inside the CID window border")
     full = np.zeros((h, w), np.float32)
-    sums = _cid_maps(f, sel_valid, np.array(CID_CONSTANTS, np.float64), full)
+    sums = _cid_v(tmp, _KF, sel_valid, full)
     prod = float(np.prod(sums / np.count_nonzero(sel_valid)))
     # clip float rounding (identical images give exactly 0)
     value = min(max(1.0 - prod, 0.0), 1.0)
     return (value, full) if return_maps else value
 
 
-@nb.njit(parallel=True, cache=True)
-def _cid_prep(lab1, lab2, out):
+@nb.njit(cache=True, inline="always", fastmath=True)
+def _cid_px(lab1, lab2, i, jj, buf, j):
+    L1 = lab1[i, jj, 0]
+    a1 = lab1[i, jj, 1]
+    b1 = lab1[i, jj, 2]
+    L2 = lab2[i, jj, 0]
+    a2 = lab2[i, jj, 1]
+    b2 = lab2[i, jj, 2]
+    c1 = np.sqrt(a1 * a1 + b1 * b1)
+    c2 = np.sqrt(a2 * a2 + b2 * b2)
+    da = a1 - a2
+    db = b1 - b2
+    dc = c1 - c2
+    buf[0, j] = L1
+    buf[1, j] = L2
+    buf[2, j] = L1 * L1
+    buf[3, j] = L2 * L2
+    buf[4, j] = L1 * L2
+    buf[5, j] = c1
+    buf[6, j] = c2
+    buf[7, j] = np.sqrt(max(da * da + db * db - dc * dc, np.float32(0.0)))
+
+
+@nb.njit(parallel=True, cache=True, fastmath=True)
+def _cid_h(lab1, lab2, k, tmp):
+    # per pixel L1, L2, L1^2, L2^2, L1 L2, C1, C2, ΔH (float32), horizontal pass
     h, w = lab1.shape[:2]
+    r = (k.shape[0] - 1) // 2
     for i in nb.prange(h):
-        for j in range(w):
-            L1 = lab1[i, j, 0]
-            a1 = lab1[i, j, 1]
-            b1 = lab1[i, j, 2]
-            L2 = lab2[i, j, 0]
-            a2 = lab2[i, j, 1]
-            b2 = lab2[i, j, 2]
-            c1 = np.sqrt(a1 * a1 + b1 * b1)
-            c2 = np.sqrt(a2 * a2 + b2 * b2)
-            da = a1 - a2
-            db = b1 - b2
-            dc = c1 - c2
-            out[0, i, j] = L1
-            out[1, i, j] = L2
-            out[2, i, j] = L1 * L1
-            out[3, i, j] = L2 * L2
-            out[4, i, j] = L1 * L2
-            out[5, i, j] = c1
-            out[6, i, j] = c2
-            out[7, i, j] = np.sqrt(max(da * da + db * db - dc * dc, np.float32(0.0)))
+        buf = np.empty((8, w + 2 * r), np.float32)
+        for j in range(r, w + r):  # interior columns (vectorised)
+            _cid_px(lab1, lab2, i, j - r, buf, j)
+        for j in range(r):  # reflected borders
+            _cid_px(lab1, lab2, i, _reflect(j - r, w), buf, j)
+            _cid_px(lab1, lab2, i, _reflect(w + j, w), buf, w + r + j)
+        _hrow(buf, k, tmp, i)
 
 
-@nb.njit(parallel=True, cache=True)
-def _cid_maps(f, sel, c, full):
-    h, w = sel.shape
+_C0, _C1, _C2, _C3, _C4 = CID_CONSTANTS
+
+
+@nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")
+def _cid_v(tmp, k, sel, full):
+    # vertical pass, the five IDF maps (float64) at the selected window centres, their
+    # per-row sums and the map 1 - prod IDF_i (0 outside sel)
+    _, h, w = tmp.shape
     rows = np.zeros((h, 5), np.float64)
     for i in nb.prange(h):
+        acc = np.empty((8, w), np.float32)
+        _vrows(tmp, i, k, acc)
         s0 = 0.0
         s1 = 0.0
         s2 = 0.0
         s3 = 0.0
         s4 = 0.0
         for j in range(w):
-            if not sel[i, j]:
-                continue
-            mL1 = np.float64(f[0, i, j])
-            mL2 = np.float64(f[1, i, j])
-            vL1 = max(f[2, i, j] - mL1 * mL1, 0.0)
-            vL2 = max(f[3, i, j] - mL2 * mL2, 0.0)
-            cL12 = f[4, i, j] - mL1 * mL2
+            mL1 = np.float64(acc[0, j])
+            mL2 = np.float64(acc[1, j])
+            vL1 = max(acc[2, j] - mL1 * mL1, 0.0)
+            vL2 = max(acc[3, j] - mL2 * mL2, 0.0)
+            cL12 = acc[4, j] - mL1 * mL2
             sL1 = np.sqrt(vL1)
             sL2 = np.sqrt(vL2)
             dL = mL1 - mL2
-            dC = np.float64(f[5, i, j]) - f[6, i, j]
-            mdH = np.float64(f[7, i, j])
-            m0 = 1.0 / (c[0] * dL * dL + 1.0)
-            m1 = (c[1] + 2.0 * sL1 * sL2) / (c[1] + vL1 + vL2)
-            m2 = (c[2] + cL12) / (c[2] + sL1 * sL2)
-            m3 = 1.0 / (c[3] * dC * dC + 1.0)
-            m4 = 1.0 / (c[4] * mdH * mdH + 1.0)
-            s0 += m0
-            s1 += m1
-            s2 += m2
-            s3 += m3
-            s4 += m4
-            full[i, j] = 1.0 - m0 * m1 * m2 * m3 * m4
+            dC = np.float64(acc[5, j]) - acc[6, j]
+            mdH = np.float64(acc[7, j])
+            m0 = 1.0 / (_C0 * dL * dL + 1.0)
+            m1 = (_C1 + 2.0 * sL1 * sL2) / (_C1 + vL1 + vL2)
+            m2 = (_C2 + cL12) / (_C2 + sL1 * sL2)
+            m3 = 1.0 / (_C3 * dC * dC + 1.0)
+            m4 = 1.0 / (_C4 * mdH * mdH + 1.0)
+            on = sel[i, j]
+            s0 += m0 if on else 0.0
+            s1 += m1 if on else 0.0
+            s2 += m2 if on else 0.0
+            s3 += m3 if on else 0.0
+            s4 += m4 if on else 0.0
+            full[i, j] = np.float32(1.0 - m0 * m1 * m2 * m3 * m4) if on else np.float32(0.0)
         rows[i, 0] = s0
         rows[i, 1] = s1
         rows[i, 2] = s2
