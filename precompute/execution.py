@@ -152,16 +152,16 @@ class ProcessExecutor(_Base):
             self._ctx.set_forkserver_preload(list(preload))
         self._threads = threads_per_worker or max(1, default_workers() // self.workers)
         self._pool: ProcessPoolExecutor | None = None
-        self._shared_id = None
+        self._shared = None  # held, so that ``is`` below can never match a recycled object
 
     def _get_pool(self, shared) -> ProcessPoolExecutor:
-        if self._pool is not None and self._shared_id != id(shared):
+        if self._pool is not None and self._shared is not shared:
             self.close()
         if self._pool is None:
             self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx,
                                              initializer=_init_worker,
                                              initargs=(self._threads, shared))
-            self._shared_id = id(shared)
+            self._shared = shared
         return self._pool
 
     def map(self, fn, tasks, on_done=None, shared=None) -> list:
@@ -192,7 +192,7 @@ class ProcessExecutor(_Base):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
-            self._shared_id = None
+            self._shared = None
 
 
 # ------------------------------------------------------------------------- Dask distributed

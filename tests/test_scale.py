@@ -252,3 +252,20 @@ def test_worker_killed_mid_run_loses_nothing(cluster, env, gate_config, local_re
             break
         time.sleep(0.5)
     assert len(now) == 2 and killed[0] not in now.values(), now
+
+
+# ------------------------------------------------------------------------ seam (no cluster)
+def _add_shared(x, shared):
+    return x + shared["k"]
+
+
+def test_process_executor_ships_shared_once_per_pool_and_renews_it():
+    from precompute.execution import ProcessExecutor
+
+    with ProcessExecutor(2) as ex:
+        done = []
+        assert ex.map(_add_shared, [1, 2, 3], lambda: done.append(1),
+                      shared={"k": 10}) == [11, 12, 13]
+        assert len(done) == 3
+        assert ex.map(_add_shared, [1], shared={"k": 20}) == [21]  # a new run's data
+    assert SerialExecutor().map(_add_shared, [1, 2], shared={"k": 1}) == [2, 3]
