@@ -123,9 +123,10 @@ def _ssim_h(x, y, k, tmp):
         _hrow(buf, k, tmp, i)
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")
+@nb.njit(parallel=True, cache=True, error_model="numpy")
 def _ssim_v(tmp, k, c1, c2, s_out, cs_out, want_cs):
     # vertical pass of the moments and the SSIM / contrast-structure maps per row
+    # (no fastmath: reassociating the variances breaks SSIM(x, x) = 1)
     _, h, w = tmp.shape
     for i in nb.prange(h):
         acc = np.empty((5, w), np.float32)
@@ -387,7 +388,7 @@ def _cid_h(lab1, lab2, k, tmp):
 _C0, _C1, _C2, _C3, _C4 = CID_CONSTANTS
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")
+@nb.njit(parallel=True, cache=True, error_model="numpy")
 def _cid_v(tmp, k, sel, full):
     # vertical pass, the five IDF maps (float64) at the selected window centres, their
     # per-row sums and the map 1 - prod IDF_i (0 outside sel)
