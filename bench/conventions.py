@@ -38,7 +38,7 @@ def main() -> None:
     args = ap.parse_args()
     recipes = shipped_recipes()
     fields = args.fields.split(",")
-    print(f"| surface | reading | paper % | " + " | ".join(f"{f} % (dark)" for f in fields) + " |")
+    print("| surface | reading | paper % | " + " | ".join(f"{f} % (dark)" for f in fields) + " |")
     print("|---|---|---|" + "---|" * len(fields))
     for name, variants in VARIANTS.items():
         base = recipes[name].with_size(args.width, args.height)
