@@ -73,6 +73,17 @@ def _hrow(buf, k, out, i):
     # out[c, i, j] = sum_t k[t] buf[c, j + t]  (taps accumulated in order, as
     # _filters._hpass; out[c, i] keeps the C layout, so the loops vectorise)
     nc, _, w = out.shape
+    if k.shape[0] == 11:  # the SSIM/CID window: taps unrolled, accumulated in registers
+        k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10 = (k[0], k[1], k[2], k[3], k[4], k[5],
+                                                       k[6], k[7], k[8], k[9], k[10])
+        for c in range(nc):
+            oc = out[c, i]
+            b = buf[c]
+            for j in range(w):
+                oc[j] = (k0 * b[j] + k1 * b[j + 1] + k2 * b[j + 2] + k3 * b[j + 3]
+                         + k4 * b[j + 4] + k5 * b[j + 5] + k6 * b[j + 6] + k7 * b[j + 7]
+                         + k8 * b[j + 8] + k9 * b[j + 9] + k10 * b[j + 10])
+        return
     for c in range(nc):
         oc = out[c, i]
         bc = buf[c]
@@ -89,6 +100,41 @@ def _vrows(src, i, k, acc):
     # acc[c, j] = sum_t k[t] src[c, reflect(i + t - r), j]  (as _filters._vpass)
     nc, h, w = src.shape
     r = (k.shape[0] - 1) // 2
+    if k.shape[0] == 11:  # unrolled taps, as in _hrow
+        k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10 = (k[0], k[1], k[2], k[3], k[4], k[5],
+                                                       k[6], k[7], k[8], k[9], k[10])
+        i0 = _reflect(i - 5, h)
+        i1 = _reflect(i - 4, h)
+        i2 = _reflect(i - 3, h)
+        i3 = _reflect(i - 2, h)
+        i4 = _reflect(i - 1, h)
+        i6 = _reflect(i + 1, h)
+        i7 = _reflect(i + 2, h)
+        i8 = _reflect(i + 3, h)
+        i9 = _reflect(i + 4, h)
+        i10 = _reflect(i + 5, h)
+        for c in range(nc):
+            a = acc[c]
+            s0 = src[c, i0]
+            s1 = src[c, i1]
+            s2 = src[c, i2]
+            s3 = src[c, i3]
+            s4 = src[c, i4]
+            s5 = src[c, i]
+            s6 = src[c, i6]
+            s7 = src[c, i7]
+            s8 = src[c, i8]
+            s9 = src[c, i9]
+            s10 = src[c, i10]
+            # three loops of <= 4 source rows: few enough pointers for LLVM's runtime
+            # alias checks, so each loop vectorises (same summation order)
+            for j in range(w):
+                a[j] = k0 * s0[j] + k1 * s1[j] + k2 * s2[j] + k3 * s3[j]
+            for j in range(w):
+                a[j] = a[j] + k4 * s4[j] + k5 * s5[j] + k6 * s6[j] + k7 * s7[j]
+            for j in range(w):
+                a[j] = a[j] + k8 * s8[j] + k9 * s9[j] + k10 * s10[j]
+        return
     for c in range(nc):
         a = acc[c]
         for j in range(w):
@@ -388,10 +434,11 @@ def _cid_h(lab1, lab2, k, tmp):
 _C0, _C1, _C2, _C3, _C4 = CID_CONSTANTS
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy")
+@nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")
 def _cid_v(tmp, k, sel, full):
     # vertical pass, the five IDF maps (float64) at the selected window centres, their
-    # per-row sums and the map 1 - prod IDF_i (0 outside sel)
+    # per-row sums and the map 1 - prod IDF_i (0 outside sel); fastmath lets the row sums
+    # vectorise (float64: the variance cancellation stays harmless, CID(x, x) ~ 1e-15)
     _, h, w = tmp.shape
     rows = np.zeros((h, 5), np.float64)
     for i in nb.prange(h):
