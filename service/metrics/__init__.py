@@ -35,6 +35,7 @@ import numpy as np
 from service.display import (
     DisplaySettings,
     display_info_extra,
+    encode_scaled,
     exposure_scale,
     luminance,
     percentile_exact,
@@ -54,6 +55,7 @@ __all__ = [
 DEFAULT_METRICS = ["rmse", "psnr", "delta_e2000", "ssim", "c_ssim"]
 _DEFAULT_DISPLAY = DisplaySettings()
 _IMPL_VERSION = "brdfdiff-metrics 1"
+_LAB_METRICS = frozenset({"delta_e76", "delta_e2000", "c_ssim"})
 
 
 @dataclass(frozen=True)
@@ -163,15 +165,23 @@ class MetricContext:
         return self._cache[key]
 
     def _disp(self):
-        # = to_display(ref, test, mask, settings) (inputs already validated), fused with
-        # the display luma and CIELAB of both images (one pass per image)
+        # = to_display(ref, test, mask, settings), without re-validating the inputs
+        s, info = exposure_scale(self.ref_linear, self.mask, self.settings)
+        info.update(display_info_extra())
+        return encode_scaled(self.ref_linear, s), encode_scaled(self.test_linear, s), info
+
+    def prime(self, names) -> None:
+        """Compute display images, luma and CIELAB in one fused pass per image when
+        ``names`` include a CIELAB metric (same values as the lazy properties)."""
+        if "display" in self._cache or not _LAB_METRICS.intersection(names):
+            return
         s, info = exposure_scale(self.ref_linear, self.mask, self.settings)
         info.update(display_info_extra())
         r_srgb, r_luma, r_lab = color.display_lab(self.ref_linear, s)
         t_srgb, t_luma, t_lab = color.display_lab(self.test_linear, s)
-        self._cache["luma"] = (r_luma, t_luma)
-        self._cache["lab"] = (r_lab, t_lab)
-        return r_srgb, t_srgb, info
+        self._cache["display"] = (r_srgb, t_srgb, info)
+        self._cache.setdefault("luma", (r_luma, t_luma))
+        self._cache.setdefault("lab", (r_lab, t_lab))
 
     @property
     def display(self):
@@ -185,8 +195,6 @@ class MetricContext:
     @property
     def lab(self):
         """CIELAB (D65) of both display images, float32 (H, W, 3) each."""
-        if "lab" not in self._cache:
-            self.display  # noqa: B018  (the display pass fills the cache)
         return self._get(
             "lab", lambda: (color.srgb_to_lab(self.display[0]), color.srgb_to_lab(self.display[1]))
         )
@@ -194,8 +202,6 @@ class MetricContext:
     @property
     def luma(self):
         """Display luma Y' = 0.2126 R' + 0.7152 G' + 0.0722 B' of both images (H, W)."""
-        if "luma" not in self._cache:
-            self.display  # noqa: B018  (the display pass fills the cache)
         return self._get("luma", lambda: (luminance(self.display[0]), luminance(self.display[1])))
 
     def select(self, m: np.ndarray) -> np.ndarray:
@@ -443,6 +449,7 @@ def compute_metrics(
     """
     names = _check_names(metrics)
     ctx = context or MetricContext(ref_linear, test_linear, mask, region, display)
+    ctx.prime(names)
     values: dict[str, float] = {}
     info: dict[str, dict] = {}
     skipped: dict[str, str] = {}
