@@ -29,7 +29,6 @@ import time
 from dataclasses import dataclass, field
 from collections.abc import Callable
 
-import numba as nb
 import numpy as np
 
 from service.display import (
@@ -221,45 +220,15 @@ def _stats(name, m, ctx) -> dict:
             f"{name}_max": float(v.max())}
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True)
-def _sq_diff_sum(a, b, sel, nch):
-    # sum over selected pixels (sel: uint8 (n,), or size 0 = all) of (a - b)^2, float64
-    n = a.shape[0] // nch
-    nchunk = (n + 4095) // 4096
-    part = np.zeros(nchunk, np.float64)
-    for c in nb.prange(nchunk):
-        acc = 0.0
-        if sel.size == 0:
-            for q in range(c * 4096 * nch, min(c * 4096 + 4096, n) * nch):
-                d = np.float64(a[q] - b[q])
-                acc += d * d
-        else:
-            for p in range(c * 4096, min(c * 4096 + 4096, n)):
-                on = np.float64(sel[p])
-                for k in range(nch):
-                    d = np.float64(a[p * nch + k] - b[p * nch + k])
-                    acc += on * (d * d)
-        part[c] = acc
-    return part.sum()
-
-
-def _mse(ctx, a, b) -> float:
-    # mean over the region of the squared float32 differences (as np.mean(np.square(
-    # ctx.select(a - b), dtype=float64)), accumulated without the temporaries)
-    s = ctx.sel
-    sel = np.zeros(0, np.uint8) if s is None else s.reshape(-1).view(np.uint8)
-    n = a.shape[0] * a.shape[1] if s is None else int(np.count_nonzero(s))
-    tot = _sq_diff_sum(a.reshape(-1), b.reshape(-1), sel, a.shape[2])
-    return float(tot / (n * a.shape[2]))
-
-
 def _rmse(ctx):
-    return {"rmse": float(np.sqrt(_mse(ctx, ctx.ref_linear, ctx.test_linear)))}
+    d = ctx.select(ctx.ref_linear - ctx.test_linear)
+    return {"rmse": float(np.sqrt(np.mean(np.square(d, dtype=np.float64))))}
 
 
 def _mse_display(ctx):
     r, t, _ = ctx.display
-    return ctx._get("mse_display", lambda: _mse(ctx, r, t))
+    return ctx._get("mse_display",
+                    lambda: float(np.mean(np.square(ctx.select(r - t), dtype=np.float64))))
 
 
 def _rmse_display(ctx):
