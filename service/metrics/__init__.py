@@ -418,7 +418,10 @@ def compute_metrics(
     """
     names = _check_names(metrics)
     ctx = context or MetricContext(ref_linear, test_linear, mask, region, display)
+    t_prime = time.perf_counter()
     ctx.prime(names)
+    # the fused display pass is charged to the first display-domain metric
+    t_prime = time.perf_counter() - t_prime
     values: dict[str, float] = {}
     info: dict[str, dict] = {}
     skipped: dict[str, str] = {}
@@ -441,6 +444,9 @@ def compute_metrics(
             "reference": spec.reference,
             "time_ms": 1e3 * (time.perf_counter() - t0),
         }
+        if spec.input == "display" and t_prime:
+            rec["time_ms"] += 1e3 * t_prime
+            t_prime = 0.0
         if spec.input == "display":
             rec["data_range"] = 1.0
             rec["display_model"] = "sRGB IEC 61966-2-1, clip [0,1]"
