@@ -410,23 +410,38 @@ def _onion_bins_xyz(x, y, z):
 
 @numba.njit(cache=True, parallel=True)
 def _render_kernel(
-    kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, cut, cam, dirs, light, tangent_field,
-    th_i, ph_i, th_v, ph_v, ldist, pos, nrm, tan, mask, onion_bin, hd_bin,
+    kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, cut, cam, plane_u, plane_v, basis,
+    light, tangent_field, th_i, ph_i, th_v, ph_v, ldist, pos, nrm, tan, mask, onion_bin, hd_bin,
 ):
-    hgt, wid = dirs.shape[0], dirs.shape[1]
+    hgt, wid = plane_v.shape[0], plane_u.shape[0]
+    nan = np.float32(np.nan)
     for row in numba.prange(hgt):
         for col in range(wid):
             onion_bin[row, col] = -1
             hd_bin[row, col] = -1
-            dx = dirs[row, col, 0]
-            dy = dirs[row, col, 1]
-            dz = dirs[row, col, 2]
+            # Ray through the pixel centre: normalize(forward + u right + v up).
+            dx = (basis[2, 0] + plane_u[col] * basis[0, 0]) + plane_v[row] * basis[1, 0]
+            dy = (basis[2, 1] + plane_u[col] * basis[0, 1]) + plane_v[row] * basis[1, 1]
+            dz = (basis[2, 2] + plane_u[col] * basis[0, 2]) + plane_v[row] * basis[1, 2]
+            dl = math.sqrt(dx * dx + dy * dy + dz * dz)
+            dx /= dl
+            dy /= dl
+            dz /= dl
             t = _trace_one(
                 kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, cam[0], cam[1], cam[2],
                 dx, dy, dz, 1e3, False, cut,
             )
             if t < 0.0:
                 mask[row, col] = 0
+                th_i[row, col] = nan
+                ph_i[row, col] = nan
+                th_v[row, col] = nan
+                ph_v[row, col] = nan
+                ldist[row, col] = nan
+                for k in range(3):
+                    pos[row, col, k] = nan
+                    nrm[row, col, k] = nan
+                    tan[row, col, k] = nan
                 continue
             x = cam[0] + t * dx
             y = cam[1] + t * dy
@@ -636,20 +651,27 @@ def render_directions(
     if tangent_field not in TANGENT_FIELDS:
         raise ValueError(f"tangent_field must be one of {', '.join(TANGENT_FIELDS)}")
     half, zmin, zmax, gmax, hmax, zlo, zhi = _prepare(kind, packed, grid)
-    dirs = camera.ray_directions(width, height)
+    plane_u, plane_v, right, up, forward = camera.image_plane(width, height)
+    basis = np.stack([right, up, forward])
     cam = np.asarray(camera.position, float)
     lpos = np.asarray(light.position, float)
     shape = (height, width)
     f32 = np.float32
-    th_i, ph_i, th_v, ph_v, ldist = (np.full(shape, np.nan, f32) for _ in range(5))
-    pos, nrm, tan = (np.full(shape + (3,), np.nan, f32) for _ in range(3))
-    mask = np.zeros(shape, np.uint8)
+    th_i, ph_i, th_v, ph_v, ldist = (np.empty(shape, f32) for _ in range(5))
+    pos, nrm, tan = (np.empty(shape + (3,), f32) for _ in range(3))
+    mask = np.empty(shape, np.uint8)
     onion_bin = np.empty(shape, np.int32)
     hd_bin = np.empty(shape, np.int32)
-    _render_kernel(
-        kind, packed, -half, grid, zmin, zmax, gmax, hmax, zlo, zhi, jump_radius(kind, packed),
-        cam, dirs, lpos,
-        TANGENT_FIELDS[tangent_field], th_i, ph_i, th_v, ph_v, ldist, pos, nrm, tan, mask,
-        onion_bin, hd_bin,
-    )
+    # Rows differ widely in cost (sky, grazing, shadowed): hand them out in small dynamic
+    # chunks instead of one contiguous block per thread.
+    previous = numba.set_parallel_chunksize(4)
+    try:
+        _render_kernel(
+            kind, packed, -half, grid, zmin, zmax, gmax, hmax, zlo, zhi,
+            jump_radius(kind, packed), cam, plane_u, plane_v, basis, lpos,
+            TANGENT_FIELDS[tangent_field],
+            th_i, ph_i, th_v, ph_v, ldist, pos, nrm, tan, mask, onion_bin, hd_bin,
+        )
+    finally:
+        numba.set_parallel_chunksize(previous)
     return DirectionImage(th_i, ph_i, th_v, ph_v, mask, ldist, pos, nrm, tan, onion_bin, hd_bin)

@@ -68,12 +68,19 @@ class Camera:
     def up_vector(self) -> list[float]:
         return [float(v) for v in self.basis()[1]]
 
-    def ray_directions(self, width: int, height: int) -> np.ndarray:
-        """Unit ray directions through the pixel centres.
+    def image_plane(self, width: int, height: int):
+        """Pixel-centre offsets on the image plane at unit distance.
 
         Returns
         -------
-        ndarray of shape (height, width, 3), float64
+        u : ndarray of shape (width,)
+            Offsets along ``right`` of the column centres.
+        v : ndarray of shape (height,)
+            Offsets along ``up`` of the row centres (row 0 at the top).
+        right, up, forward : ndarray of shape (3,)
+            The camera basis (:meth:`basis`).
+
+        The ray through pixel (row, col) is ``normalize(forward + u[col] right + v[row] up)``.
         """
         right, up, forward = self.basis()
         tan_half = math.tan(math.radians(self.fov_deg) / 2.0)
@@ -85,6 +92,16 @@ class Camera:
             sy = tan_half * height / width
         u = (2.0 * (np.arange(width) + 0.5) / width - 1.0) * sx
         v = (1.0 - 2.0 * (np.arange(height) + 0.5) / height) * sy
+        return u, v, right, up, forward
+
+    def ray_directions(self, width: int, height: int) -> np.ndarray:
+        """Unit ray directions through the pixel centres.
+
+        Returns
+        -------
+        ndarray of shape (height, width, 3), float64
+        """
+        u, v, right, up, forward = self.image_plane(width, height)
         d = forward[None, None, :] + u[None, :, None] * right + v[:, None, None] * up
         d /= np.linalg.norm(d, axis=-1, keepdims=True)
         return d
