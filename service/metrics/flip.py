@@ -45,6 +45,8 @@ import numba as nb
 import numpy as np
 
 from ._filters import NEAREST, hpass, sep_filter, vpass
+from .color import _flab as _flab_lut
+from .color import _lut_dec
 
 __all__ = ["flip_ldr", "flip_hdr", "auto_exposures", "num_exposures", "DEFAULT_PPD"]
 
@@ -152,10 +154,10 @@ def _to_ycxcz(img, srgb, exposure_scale, tonemap, m, white_inv, out):
                 r = min(max((k0 * r * r + k1 * r) / (k3 * r * r + k4 * r + k5), 0.0), 1.0)
                 g = min(max((k0 * g * g + k1 * g) / (k3 * g * g + k4 * g + k5), 0.0), 1.0)
                 b = min(max((k0 * b * b + k1 * b) / (k3 * b * b + k4 * b + k5), 0.0), 1.0)
-            if srgb:
-                r = r / 12.92 if r <= 0.04045 else ((r + 0.055) / 1.055) ** 2.4
-                g = g / 12.92 if g <= 0.04045 else ((g + 0.055) / 1.055) ** 2.4
-                b = b / 12.92 if b <= 0.04045 else ((b + 0.055) / 1.055) ** 2.4
+            if srgb:  # sRGB decode from a table (interpolation error < 3e-8, see .color)
+                r = _lut_dec(np.float32(r))
+                g = _lut_dec(np.float32(g))
+                b = _lut_dec(np.float32(b))
             x = (m[0, 0] * r + m[0, 1] * g + m[0, 2] * b) * white_inv[0]
             y = (m[1, 0] * r + m[1, 1] * g + m[1, 2] * b) * white_inv[1]
             z = (m[2, 0] * r + m[2, 1] * g + m[2, 2] * b) * white_inv[2]
@@ -166,9 +168,9 @@ def _to_ycxcz(img, srgb, exposure_scale, tonemap, m, white_inv, out):
 
 @nb.njit(cache=True, inline="always")
 def _flab(t):
-    if t > 0.008856:  # FLIP reference code limit (~ (6/29)^3)
-        return t ** (1.0 / 3.0)
-    return t / (3.0 * (6.0 / 29.0) ** 2) + 4.0 / 29.0
+    # CIE f(t) with the FLIP reference's limit (6/29)^3; the cube root from a table plus one
+    # Newton step (relative error < 1e-7, see .color); inputs are clamped RGB, so t <= ~1.
+    return _flab_lut(np.float32(t))
 
 
 @nb.njit(cache=True, inline="always")
@@ -192,7 +194,7 @@ def _opp_to_hunt_lab(Y, Cx, Cz, white, xyz2rgb, rgb2xyz):
     return L, 0.01 * L * a, 0.01 * L * bb
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, error_model="numpy")
 def _combine(fr, ft, er, et, white, xyz2rgb, rgb2xyz, cmax, out):
     # fr/ft: (3, H, W) CSF-filtered YCxCz; er/et: (4, H, W) edge x, edge y, point x, point y
     h, w = out.shape
