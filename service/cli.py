@@ -14,6 +14,8 @@ import sys
 import time
 from pathlib import Path
 
+from service.commands import positive_int
+
 __all__ = ["main", "UsageError"]
 
 
@@ -24,16 +26,6 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2
         raise UsageError(f"{self.prog}: {message}")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
 
 
 # --------------------------------------------------------------------------------- tables
@@ -165,8 +157,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--all", action="store_true", help="build every recipe in tables/recipes")
     b.add_argument("--recipe", action="append", metavar="FILE",
                    help="build a recipe JSON file (format: tables/FORMAT.md; repeatable)")
-    b.add_argument("--width", type=_positive_int, help="override the recipe width (pixels)")
-    b.add_argument("--height", type=_positive_int, help="override the recipe height (pixels)")
+    b.add_argument("--width", type=positive_int, help="override the recipe width (pixels)")
+    b.add_argument("--height", type=positive_int, help="override the recipe height (pixels)")
     b.add_argument("--out", metavar="DIR", help="output directory (default: tables/)")
     b.set_defaults(func=_cmd_tables_build)
 

@@ -10,7 +10,18 @@ import json
 import os
 from pathlib import Path
 
-__all__ = ["register", "parse_resolution", "load_brdf_arg", "write_json_atomic"]
+__all__ = ["register", "parse_resolution", "positive_int", "load_brdf_arg", "write_json_atomic"]
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer > 0."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
 
 
 def parse_resolution(text: str) -> tuple[int, int]:

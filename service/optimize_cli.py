@@ -13,17 +13,9 @@ from pathlib import Path
 
 __all__ = ["register"]
 
+from service.commands import positive_int
+
 FAMILIES = ("sphere", "blob", "surface1", "surface2", "surface3")
-
-
-def _pos_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
 
 
 def _fraction(text: str) -> float:
@@ -49,37 +41,37 @@ def register(tsub) -> None:
         "write a stacked table.",
     )
     o.add_argument("--family", required=True, choices=FAMILIES)
-    o.add_argument("--evaluations", type=_pos_int, default=600, metavar="N")
+    o.add_argument("--evaluations", type=positive_int, default=600, metavar="N")
     o.add_argument("--seed", type=int, default=0, metavar="S")
-    o.add_argument("--width", type=_pos_int, default=160, help="search image width (160)")
-    o.add_argument("--height", type=_pos_int, default=120, help="search image height (120)")
+    o.add_argument("--width", type=positive_int, default=160, help="search image width (160)")
+    o.add_argument("--height", type=positive_int, default=120, help="search image height (120)")
     o.add_argument("--objective", choices=list(OBJECTIVES), default="coverage")
     o.add_argument("--max-dark", type=_fraction, default=0.10, metavar="F")
     o.add_argument("--checkpoint", metavar="FILE",
                    help="resume from FILE when it exists; rewritten atomically every "
                    "--checkpoint-every evaluations")
-    o.add_argument("--checkpoint-every", type=_pos_int, default=50, metavar="M")
-    o.add_argument("--workers", type=_pos_int, default=None, metavar="K",
+    o.add_argument("--checkpoint-every", type=positive_int, default=50, metavar="M")
+    o.add_argument("--workers", type=positive_int, default=None, metavar="K",
                    help="worker processes (default: all cores); never changes the result")
     o.add_argument("--scheduler", metavar="ADDRESS",
                    help="evaluate on a Dask cluster (tcp://HOST:PORT; needs brdfdiff[dask]; "
                    "see docs/scale.md); never changes the result; --workers is then ignored")
-    o.add_argument("--chains", type=_pos_int, default=4, metavar="C",
+    o.add_argument("--chains", type=positive_int, default=4, metavar="C",
                    help="annealing chains (part of the result, default 4)")
     o.add_argument("--out", metavar="DIR",
                    help="recipe directory (default tables/recipes; the table then goes to "
                    "tables/ and the log to tables/optimize-logs/; otherwise all three to DIR)")
     o.add_argument("--name", help="recipe name (default FAMILY-opt, FAMILY-stackK)")
-    o.add_argument("--recipe-width", type=_pos_int, default=640)
-    o.add_argument("--recipe-height", type=_pos_int, default=480)
+    o.add_argument("--recipe-width", type=positive_int, default=640)
+    o.add_argument("--recipe-height", type=positive_int, default=480)
     o.add_argument("--rerank", type=int, default=8, metavar="N",
                    help="keep the N best distinct feasible candidates and pick the best of them "
                    "re-evaluated at the rerank size (0: off; default 8)")
-    o.add_argument("--rerank-width", type=_pos_int, default=None,
+    o.add_argument("--rerank-width", type=positive_int, default=None,
                    help="re-evaluation width (default --recipe-width)")
-    o.add_argument("--rerank-height", type=_pos_int, default=None,
+    o.add_argument("--rerank-height", type=positive_int, default=None,
                    help="re-evaluation height (default --recipe-height)")
-    o.add_argument("--stack", type=_pos_int, default=None, metavar="K",
+    o.add_argument("--stack", type=positive_int, default=None, metavar="K",
                    help="optimise K views of one surface for the union coverage")
     o.add_argument("--surface-recipe", metavar="FILE",
                    help="--stack: recipe whose surface is used (default FAMILY-opt if shipped, "
