@@ -389,7 +389,7 @@ def _local_angles(vx, vy, vz, tx, ty, tz, bx, by, bz, nx, ny, nz):
     x = vx * tx + vy * ty + vz * tz
     y = vx * bx + vy * by + vz * bz
     z = vx * nx + vy * ny + vz * nz
-    theta = math.acos(min(max(z, -1.0), 1.0))
+    theta = atan2_fast(math.sqrt(x * x + y * y), z)  # = acos(z) for a unit vector
     phi = atan2_fast(y, x)
     if phi < 0.0:
         phi += 2.0 * math.pi
@@ -401,7 +401,7 @@ def _local_angles(vx, vy, vz, tx, ty, tz, bx, by, bz, nx, ny, nz):
 @numba.njit(cache=True, inline="always")
 def _onion_bins_xyz(x, y, z):
     """Onion-slice bins (beta, alpha) of a local unit vector; see :mod:`precompute.coverage`."""
-    beta = math.degrees(math.asin(min(max(x, -1.0), 1.0)))
+    beta = math.degrees(atan2_fast(x, math.sqrt(y * y + z * z)))  # = asin(x), unit vector
     alpha = math.degrees(atan2_fast(y, z))
     kb = min(max(int(math.floor((beta + 90.0) / 15.0 + 0.5)), 0), 12)
     ka = min(max(int(math.floor((alpha + 90.0) / 15.0 + 0.5)), 0), 12)
@@ -537,9 +537,14 @@ def _render_kernel(
             hx = xi + xv
             hy = yi + yv
             hz = zi + zv
-            hl = math.sqrt(hx * hx + hy * hy + hz * hz)
-            th_h = math.degrees(math.acos(min(max(hz / hl, -1.0), 1.0)))
-            th_d = math.degrees(math.acos(min(max((xi * hx + yi * hy + zi * hz) / hl, -1.0), 1.0)))
+            # theta_h = acos(h_z / |h|), theta_d = acos(w_i . h / |h|), as atan2 forms.
+            th_h = math.degrees(atan2_fast(math.sqrt(hx * hx + hy * hy), hz))
+            cx = yi * hz - zi * hy
+            cy = zi * hx - xi * hz
+            cz = xi * hy - yi * hx
+            th_d = math.degrees(
+                atan2_fast(math.sqrt(cx * cx + cy * cy + cz * cz), xi * hx + yi * hy + zi * hz)
+            )
             bh = min(int(th_h), 89)
             bd = min(int(th_d), 89)
             hd_bin[row, col] = bh * 90 + bd
