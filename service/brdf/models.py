@@ -92,6 +92,26 @@ def _schlick(f0, cos_d):
     return f0 + (1.0 - f0) * (m2 * m2 * m)
 
 
+@njit(fastmath=True, cache=True, inline="always", error_model="numpy")
+def _half_vector(ti, pi_, to, po):
+    """Directions and unit half vector of one (w_i, w_o) pair (Walter et al. 2007, Eq. 13).
+
+    Returns ``valid`` (1 when both directions are above the horizon, else 0: multiplying by it
+    instead of branching keeps the loops vectorisable, and every value stays finite below the
+    horizon too), the two unit vectors (z clamped to >= 0) and ``h = normalize(w_i + w_o)``.
+    """
+    valid = 1.0 if (ti < HALF_PI and to < HALF_PI) else 0.0
+    ix, iy, iz = _direction(ti, pi_)
+    ox, oy, oz = _direction(to, po)
+    iz = max(iz, 0.0)
+    oz = max(oz, 0.0)
+    hx = ix + ox
+    hy = iy + oy
+    hz = iz + oz
+    inv_len = 1.0 / max(math.sqrt(hx * hx + hy * hy + hz * hz), TINY)
+    return valid, ix, iy, iz, ox, oy, oz, hx * inv_len, hy * inv_len, hz * inv_len
+
+
 @njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
 def _lambert_kernel(theta_i, theta_o, value, out):
     for k in prange(theta_i.shape[0]):
@@ -184,22 +204,10 @@ def _ggx_kernel(theta_i, phi_i, theta_o, phi_o, alpha_x, alpha_y, f0, out):
     inv_ay2 = 1.0 / ay2
     norm = 1.0 / (math.pi * alpha_x * alpha_y)
     for k in prange(theta_i.shape[0]):
-        ti = theta_i[k]
-        to = theta_o[k]
-        # 1 above the horizon, else 0; multiplying instead of branching keeps the loop
-        # vectorisable (all intermediate values stay finite below the horizon too)
-        valid = 1.0 if (ti < HALF_PI and to < HALF_PI) else 0.0
-        ix, iy, iz = _direction(ti, phi_i[k])
-        ox, oy, oz = _direction(to, phi_o[k])
-        iz = max(iz, 0.0)
-        oz = max(oz, 0.0)
-        hx = ix + ox
-        hy = iy + oy
-        hz = iz + oz
-        inv_len = 1.0 / max(math.sqrt(hx * hx + hy * hy + hz * hz), TINY)
-        hx *= inv_len
-        hy *= inv_len
-        hz = max(hz * inv_len, 1e-8)
+        valid, ix, iy, iz, ox, oy, oz, hx, hy, hz = _half_vector(
+            theta_i[k], phi_i[k], theta_o[k], phi_o[k]
+        )
+        hz = max(hz, 1e-8)
         cos_d = min(max(ix * hx + iy * hy + iz * hz, 0.0), 1.0)
         q = hx * hx * inv_ax2 + hy * hy * inv_ay2 + hz * hz
         d = norm / (q * q)
@@ -224,22 +232,10 @@ def _beckmann_kernel(theta_i, phi_i, theta_o, phi_o, alpha_x, alpha_y, f0, out):
     inv_ay2 = 1.0 / ay2
     norm = 1.0 / (math.pi * alpha_x * alpha_y)
     for k in prange(theta_i.shape[0]):
-        ti = theta_i[k]
-        to = theta_o[k]
-        # 1 above the horizon, else 0; multiplying instead of branching keeps the loop
-        # vectorisable (all intermediate values stay finite below the horizon too)
-        valid = 1.0 if (ti < HALF_PI and to < HALF_PI) else 0.0
-        ix, iy, iz = _direction(ti, phi_i[k])
-        ox, oy, oz = _direction(to, phi_o[k])
-        iz = max(iz, 0.0)
-        oz = max(oz, 0.0)
-        hx = ix + ox
-        hy = iy + oy
-        hz = iz + oz
-        inv_len = 1.0 / max(math.sqrt(hx * hx + hy * hy + hz * hz), TINY)
-        hx *= inv_len
-        hy *= inv_len
-        hz = max(hz * inv_len, 1e-8)
+        valid, ix, iy, iz, ox, oy, oz, hx, hy, hz = _half_vector(
+            theta_i[k], phi_i[k], theta_o[k], phi_o[k]
+        )
+        hz = max(hz, 1e-8)
         cos_d = min(max(ix * hx + iy * hy + iz * hz, 0.0), 1.0)
         hz2 = hz * hz
         d = norm * math.exp(-(hx * hx * inv_ax2 + hy * hy * inv_ay2) / hz2) / (hz2 * hz2)
@@ -258,22 +254,9 @@ def _ashikhmin_shirley_kernel(theta_i, phi_i, theta_o, phi_o, rd, rs, nu, nv, ou
     spec_norm = math.sqrt((nu + 1.0) * (nv + 1.0)) / (8.0 * math.pi)
     diff_norm = 28.0 / (23.0 * math.pi)
     for k in prange(theta_i.shape[0]):
-        ti = theta_i[k]
-        to = theta_o[k]
-        # 1 above the horizon, else 0; multiplying instead of branching keeps the loop
-        # vectorisable (all intermediate values stay finite below the horizon too)
-        valid = 1.0 if (ti < HALF_PI and to < HALF_PI) else 0.0
-        ix, iy, iz = _direction(ti, phi_i[k])
-        ox, oy, oz = _direction(to, phi_o[k])
-        iz = max(iz, 0.0)
-        oz = max(oz, 0.0)
-        hx = ix + ox
-        hy = iy + oy
-        hz = iz + oz
-        inv_len = 1.0 / max(math.sqrt(hx * hx + hy * hy + hz * hz), TINY)
-        hx *= inv_len
-        hy *= inv_len
-        hz *= inv_len
+        valid, ix, iy, iz, ox, oy, oz, hx, hy, hz = _half_vector(
+            theta_i[k], phi_i[k], theta_o[k], phi_o[k]
+        )
         cos_d = min(max(ix * hx + iy * hy + iz * hz, 0.0), 1.0)
         sin2 = hx * hx + hy * hy  # = 1 - (n.h)^2
         if sin2 > 1e-300:
