@@ -175,7 +175,23 @@ def srgb_decode(encoded: np.ndarray) -> np.ndarray:
     return np.where(v <= 0.04045, v / 12.92, hi).astype(np.float32, copy=False)
 
 
-def _check_pair(ref: np.ndarray, test: np.ndarray, mask: np.ndarray | None):
+def check_images(ref: np.ndarray, test: np.ndarray, mask: np.ndarray | None = None):
+    """Check two (H, W, 3) images and an optional (H, W) mask.
+
+    The one validator of image pairs: the display transform, the metrics and FLIP call it.
+
+    Returns
+    -------
+    ref, test : ndarray
+        The inputs as arrays (no copy).
+    mask : ndarray of bool or None
+
+    Raises
+    ------
+    ValueError
+        On non-(H, W, 3) or non-numeric input, a shape mismatch, NaN/Inf values or a mask of
+        the wrong shape.
+    """
     ref = np.asarray(ref)
     test = np.asarray(test)
     if ref.ndim != 3 or ref.shape[2] != 3:
@@ -183,12 +199,15 @@ def _check_pair(ref: np.ndarray, test: np.ndarray, mask: np.ndarray | None):
     if test.shape != ref.shape:
         raise ValueError(f"shape mismatch: reference {ref.shape} vs test {test.shape}")
     for name, a in (("reference", ref), ("test", test)):
+        if not np.issubdtype(a.dtype, np.number):
+            raise ValueError(f"{name} image must be numeric, got dtype {a.dtype}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"{name} image contains NaN or Inf values")
     if mask is not None:
-        mask = np.asarray(mask, dtype=bool)
+        mask = np.asarray(mask)
         if mask.shape != ref.shape[:2]:
             raise ValueError(f"mask shape {mask.shape} does not match image shape {ref.shape[:2]}")
+        mask = mask.astype(bool)
     return ref, test, mask
 
 
@@ -267,7 +286,7 @@ def to_display(
     ValueError
         On shape mismatch or non-finite values.
     """
-    ref, test, mask = _check_pair(ref_linear, test_linear, mask)
+    ref, test, mask = check_images(ref_linear, test_linear, mask)
     s, info = exposure_scale(ref, mask, settings)
     ref_srgb = encode_scaled(ref, s)
     test_srgb = encode_scaled(test, s)

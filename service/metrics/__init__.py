@@ -33,6 +33,7 @@ import numpy as np
 
 from service.display import (
     DisplaySettings,
+    check_images,
     display_info_extra,
     encode_scaled,
     exposure_scale,
@@ -103,22 +104,7 @@ def validate_images(ref: np.ndarray, test: np.ndarray, mask: np.ndarray | None):
     ValueError
         On non-(H, W, 3) input, shape mismatch, NaN/Inf values, or a bad mask.
     """
-    ref = np.asarray(ref)
-    test = np.asarray(test)
-    if ref.ndim != 3 or ref.shape[2] != 3:
-        raise ValueError(f"reference must have shape (H, W, 3), got {ref.shape}")
-    if test.shape != ref.shape:
-        raise ValueError(f"shape mismatch: reference {ref.shape} vs test {test.shape}")
-    for name, a in (("reference", ref), ("test", test)):
-        if not np.issubdtype(a.dtype, np.number):
-            raise ValueError(f"{name} image must be numeric, got dtype {a.dtype}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"{name} image contains NaN or Inf values")
-    if mask is not None:
-        mask = np.asarray(mask)
-        if mask.shape != ref.shape[:2]:
-            raise ValueError(f"mask shape {mask.shape} does not match image shape {ref.shape[:2]}")
-        mask = mask.astype(bool)
+    ref, test, mask = check_images(ref, test, mask)
     return ref.astype(np.float32, copy=False), test.astype(np.float32, copy=False), mask
 
 

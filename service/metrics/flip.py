@@ -45,6 +45,7 @@ import numba as nb
 import numpy as np
 
 from ._filters import NEAREST, hpass, sep_filter, vpass
+from service.display import check_images
 from .color import _flab as _flab_lut
 from .color import _lut_dec
 
@@ -74,15 +75,8 @@ _WHITE = _RGB2XYZ.sum(axis=1)
 
 
 def _validate(ref, test, ldr: bool):
-    ref = np.asarray(ref)
-    test = np.asarray(test)
-    if ref.ndim != 3 or ref.shape[2] != 3:
-        raise ValueError(f"FLIP needs (H, W, 3) images, got {ref.shape}")
-    if test.shape != ref.shape:
-        raise ValueError(f"shape mismatch: reference {ref.shape} vs test {test.shape}")
+    ref, test, _ = check_images(ref, test)
     for name, a in (("reference", ref), ("test", test)):
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"FLIP: {name} contains NaN or Inf")
         if ldr and (a.min() < 0.0 or a.max() > 1.0):
             raise ValueError(f"LDR-FLIP: {name} values must lie in [0, 1]")
         if not ldr and a.min() < 0.0:
