@@ -257,6 +257,29 @@ _C6, _S6 = float(np.cos(6 * _DEG)), float(np.sin(6 * _DEG))
 _C63, _S63 = float(np.cos(63 * _DEG)), float(np.sin(63 * _DEG))
 
 
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _hue_t(wx, wy):
+    """cos/sin of the mean hue h̄' from the direction (wx, wy), and T of Sharma et al. (2005),
+    eq. (15), from multiple-angle identities (no trigonometric calls)."""
+    wn = math.sqrt(wx * wx + wy * wy)
+    ch = wx / wn
+    sh = wy / wn
+    c2h = 2.0 * ch * ch - 1.0
+    s2h = 2.0 * sh * ch
+    c3h = ch * (4.0 * ch * ch - 3.0)
+    s3h = sh * (3.0 - 4.0 * sh * sh)
+    c4h = 2.0 * c2h * c2h - 1.0
+    s4h = 2.0 * s2h * c2h
+    t = (  # eq. (15)
+        1.0
+        - 0.17 * (ch * _C30 + sh * _S30)
+        + 0.24 * c2h
+        + 0.32 * (c3h * _C6 - s3h * _S6)
+        - 0.20 * (c4h * _C63 + s4h * _S63)
+    )
+    return ch, sh, t
+
 @nb.njit(cache=True, inline="always", fastmath=False)
 def _de2000(L1, a1, b1, L2, a2, b2):
     """CIEDE2000 of one pair, Sharma, Wu, Dalal (2005) eqs. (1)-(22), kL=kC=kH=1.
@@ -314,22 +337,7 @@ def _de2000(L1, a1, b1, L2, a2, b2):
                 h2 += 2.0 * math.pi
             hb = 0.5 * (h1 + h2)
             wx, wy = math.cos(hb), math.sin(hb)
-    wn = math.sqrt(wx * wx + wy * wy)
-    ch = wx / wn
-    sh = wy / wn
-    c2h = 2.0 * ch * ch - 1.0
-    s2h = 2.0 * sh * ch
-    c3h = ch * (4.0 * ch * ch - 3.0)
-    s3h = sh * (3.0 - 4.0 * sh * sh)
-    c4h = 2.0 * c2h * c2h - 1.0
-    s4h = 2.0 * s2h * c2h
-    t = (  # eq. (15)
-        1.0
-        - 0.17 * (ch * _C30 + sh * _S30)
-        + 0.24 * c2h
-        + 0.32 * (c3h * _C6 - s3h * _S6)
-        - 0.20 * (c4h * _C63 + s4h * _S63)
-    )
+    ch, sh, t = _hue_t(wx, wy)
     # eq. (16).  For h̄' in [0, 150] deg, |h̄' - 275| >= 125 deg, exp(-25) < 1.4e-11,
     # so R_T < 3e-11 and is set to 0 without evaluating atan2/exp/sin.
     if sh >= 0.0 and ch >= -0.8660254037844386:
@@ -438,22 +446,7 @@ def _de2000_vec(L1, a1, b1, L2, a2, b2):
     zero = (c1p == 0.0) & (c2p == 0.0)
     wx = (1.0 if zero else -vy) if tie else wx
     wy = (0.0 if zero else vx) if tie else wy
-    wn = math.sqrt(wx * wx + wy * wy)
-    ch = wx / wn
-    sh = wy / wn
-    c2h = 2.0 * ch * ch - 1.0
-    s2h = 2.0 * sh * ch
-    c3h = ch * (4.0 * ch * ch - 3.0)
-    s3h = sh * (3.0 - 4.0 * sh * sh)
-    c4h = 2.0 * c2h * c2h - 1.0
-    s4h = 2.0 * s2h * c2h
-    t = (  # eq. (15)
-        1.0
-        - 0.17 * (ch * _C30 + sh * _S30)
-        + 0.24 * c2h
-        + 0.32 * (c3h * _C6 - s3h * _S6)
-        - 0.20 * (c4h * _C63 + s4h * _S63)
-    )
+    ch, sh, t = _hue_t(wx, wy)
     # eq. (16), zero for h̄' in [0, 150] deg as in _de2000
     hbar = _atan2(sh, ch)
     hbar = hbar + 2.0 * math.pi if hbar < 0.0 else hbar
