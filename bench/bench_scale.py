@@ -22,22 +22,12 @@ import argparse
 import os
 import platform
 import tempfile
+import sys
 import time
 from pathlib import Path
 
-
-def _materials(d: Path, n: int) -> list[tuple[Path, Path]]:
-    from service.brdf import degrade_file, load_brdf, write_utia
-
-    ref = d / "ref.bin"
-    write_utia(ref, load_brdf({"model": "ggx",
-                               "params": {"alpha_x": 0.08, "alpha_y": 0.3, "f0": 0.9}}))
-    out = []
-    for i in range(n):
-        test = d / f"test_{i:03d}.bin"
-        degrade_file(ref, test, "resampling", 7.5 + 0.5 * (i + 1))
-        out.append((ref, test))
-    return out
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_gate import _materials  # noqa: E402  (the same 64 UTIA pairs as the gate bench)
 
 
 def _warm(_):
