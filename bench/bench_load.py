@@ -7,6 +7,7 @@ metrics for 30 s; prints throughput, p50 / p99 latency and the error count.  Tar
 Usage::
 
     python bench/bench_load.py [--clients 16] [--duration 30] [--tables DIR] [--url URL]
+                               [--workload same-pair|vary-test|unique] [--reference-cache-mb N]
 
 Without ``--url`` a server is started (``brdfdiff serve --port <free>``) and stopped at the end;
 its tables come from ``--tables`` (default ``BRDFDIFF_TABLES`` or ``tables/``, missing ones are
@@ -37,13 +38,34 @@ BODY = {
 }
 
 
+WORKLOADS = ("same-pair", "vary-test", "unique")
+
+
+def make_body(workload: str, k: int) -> dict:
+    """Request ``k`` of a workload.
+
+    ``same-pair``: BODY every time (the issue's load test); ``vary-test``: one reference, a
+    different test roughness per request (a compression or fitting gate); ``unique``: reference
+    and test both differ per request, so nothing on the reference side can be reused.
+    """
+    if workload == "same-pair":
+        return BODY
+    step = (k % 997) / 997.0  # 997 distinct roughness values, never repeated within a run
+    body = {**BODY, "test": {"model": "ggx", "params": {
+        "alpha_x": 0.25 + 0.2 * step, "alpha_y": 0.25, "f0": 0.05}}}
+    if workload == "unique":
+        body["reference"] = {"model": "ggx", "params": {
+            "alpha_x": 0.15 + 0.1 * step, "alpha_y": 0.2, "f0": 0.04}}
+    return body
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
 
 
-def start_server(tables: str | None, workers: int | None):
+def start_server(tables: str | None, workers: int | None, reference_cache_mb: int | None = None):
     """Start ``brdfdiff serve`` on a free loopback port; return (process, base URL)."""
     port = _free_port()
     exe = shutil.which("brdfdiff")
@@ -56,6 +78,8 @@ def start_server(tables: str | None, workers: int | None):
     env = dict(os.environ)
     env.pop("BRDFDIFF_DEFAULT_RESOLUTION", None)
     env.pop("BRDFDIFF_TOKEN", None)
+    if reference_cache_mb is not None:
+        env["BRDFDIFF_REFERENCE_CACHE_MB"] = str(reference_cache_mb)
     proc = subprocess.Popen(cmd, env=env)
     base = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + 300
@@ -72,8 +96,10 @@ def start_server(tables: str | None, workers: int | None):
     raise SystemExit("server did not become ready")
 
 
-async def run_load(base: str, clients: int, duration: float, headers: dict):
-    """``clients`` loops posting BODY until ``duration`` s; returns (latencies, errors, wall)."""
+async def run_load(base: str, clients: int, duration: float, headers: dict,
+                   workload: str = "same-pair"):
+    """``clients`` loops posting requests of ``workload`` until ``duration`` s; returns
+    (latencies, errors, wall)."""
     latencies: list[float] = []
     errors: dict[str, int] = {}
     limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
@@ -83,12 +109,14 @@ async def run_load(base: str, clients: int, duration: float, headers: dict):
             r = await client.post("/v1/compare", json=BODY)
             r.raise_for_status()
         t_end = time.perf_counter() + duration
+        counter = iter(range(10**9))
 
         async def worker():
             while time.perf_counter() < t_end:
+                body = make_body(workload, next(counter))
                 t0 = time.perf_counter()
                 try:
-                    r = await client.post("/v1/compare", json=BODY)
+                    r = await client.post("/v1/compare", json=body)
                     ok = r.status_code == 200
                     key = str(r.status_code)
                 except httpx.HTTPError as exc:
@@ -104,6 +132,16 @@ async def run_load(base: str, clients: int, duration: float, headers: dict):
     return latencies, errors, wall
 
 
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of process ``pid`` (Linux ``/proc``; NaN elsewhere)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--clients", type=int, default=16)
@@ -111,6 +149,11 @@ def main(argv=None) -> int:
     ap.add_argument("--tables", help="table directory for the started server")
     ap.add_argument("--workers", type=int, help="server worker threads (default: cores)")
     ap.add_argument("--url", help="use a running server instead of starting one")
+    ap.add_argument("--reference-cache-mb", type=int,
+                    help="BRDFDIFF_REFERENCE_CACHE_MB of the started server (0 = off)")
+    ap.add_argument("--workload", choices=WORKLOADS, default="same-pair",
+                    help="same-pair: one GGX pair (the issue's test); vary-test: one reference, "
+                    "a new test per request; unique: new reference and test per request")
     args = ap.parse_args(argv)
     headers = {"Authorization": f"Bearer {os.environ['BRDFDIFF_TOKEN']}"} if (
         args.url and os.environ.get("BRDFDIFF_TOKEN")) else {}
@@ -118,10 +161,15 @@ def main(argv=None) -> int:
     if args.url:
         base = args.url.rstrip("/")
     else:
-        proc, base = start_server(args.tables, args.workers)
+        proc, base = start_server(args.tables, args.workers, args.reference_cache_mb)
     try:
         health = httpx.get(base + "/v1/health", timeout=10).json()
-        lat, errors, wall = asyncio.run(run_load(base, args.clients, args.duration, headers))
+        cpu0 = _cpu_seconds(proc.pid) if proc is not None else float("nan")
+        own0 = time.process_time()
+        lat, errors, wall = asyncio.run(run_load(base, args.clients, args.duration, headers,
+                                                    args.workload))
+        server_cpu = (_cpu_seconds(proc.pid) if proc is not None else float("nan")) - cpu0
+        client_cpu = time.process_time() - own0
     finally:
         if proc is not None:
             proc.send_signal(signal.SIGINT)
@@ -134,14 +182,19 @@ def main(argv=None) -> int:
     rps = len(lat) / wall
     p50 = float(np.percentile(lat_ms, 50)) if lat else float("nan")
     p99 = float(np.percentile(lat_ms, 99)) if lat else float("nan")
+    cache = ("" if args.reference_cache_mb is None
+             else f", reference cache {args.reference_cache_mb} MiB")
     print(f"server {base}: {health['workers']} worker thread(s), {os.cpu_count()} CPU(s) "
-          f"visible (clients share them)")
-    print(f"{args.clients} clients x {wall:.1f} s, GGX pair on surface2 640x480, default "
-          "metrics")
+          f"visible (clients share them){cache}")
+    print(f"{args.clients} clients x {wall:.1f} s, GGX pairs on surface2 640x480, default "
+          f"metrics, workload {args.workload}")
     print(f"requests ok   {len(lat)}")
     print(f"throughput    {rps:.2f} req/s   (target >= 20)")
     print(f"latency p50   {p50:.0f} ms")
     print(f"latency p99   {p99:.0f} ms   (target <= 500)")
+    n_req = max(1, len(lat) + n_err)
+    print(f"CPU/request   server {1e3 * server_cpu / n_req:.1f} ms, "
+          f"load clients {1e3 * client_cpu / n_req:.1f} ms")
     print(f"errors        {n_err}   {errors if errors else ''}(target 0)")
     met = rps >= 20 and p99 <= 500 and n_err == 0
     print("targets       " + ("met" if met else "NOT met"))

@@ -34,6 +34,7 @@ __all__ = [
     "luminance",
     "srgb_encode",
     "srgb_decode",
+    "quantize_uint8",
     "REC709_LUMA",
 ]
 
@@ -371,7 +372,7 @@ def _find_rank(hist, rank):
     return hist.shape[0] - 1, 0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)  # nogil: service worker threads overlap here
 def order_stats2(vals, k0, k1):
     """The k0-th and k1-th smallest (0-based) of float32 ``vals`` (exact, O(n)).
 
@@ -434,3 +435,31 @@ def percentile_exact(vals: np.ndarray, q: float, dtype=None):
     if gamma >= 0.5:
         return dt(b - d * dt(1 - gamma))
     return dt(a + d * dt(gamma))
+
+
+@nb.njit(parallel=True, cache=True)
+def _quantize(x, out):
+    for k in nb.prange(x.shape[0]):
+        v = min(max(x[k], np.float32(0.0)), np.float32(1.0)) * np.float32(255.0)
+        out[k] = np.uint8(np.rint(v))
+
+
+def quantize_uint8(display: np.ndarray) -> np.ndarray:
+    """8-bit code values of a display image: ``rint(clip(x, 0, 1) * 255)`` in float32.
+
+    Equal to the numpy expression (round half to even), in one pass without temporaries.
+
+    Parameters
+    ----------
+    display : ndarray, any shape
+        Display values (nominally [0, 1]; clipped).
+
+    Returns
+    -------
+    ndarray of uint8, same shape
+    """
+    x = np.ascontiguousarray(display, np.float32)
+    out = np.empty(x.shape, np.uint8)
+    _quantize(x.reshape(-1), out.reshape(-1))
+    return out
+

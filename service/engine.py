@@ -11,6 +11,7 @@ memory.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import platform
 import threading
@@ -29,7 +30,8 @@ from precompute.tables import LoadedTable, TableError, read_table, write_table
 
 from .display import DisplaySettings
 from .maps import MAP_NAMES, difference_maps
-from .metrics import DEFAULT_METRICS, METRICS, MetricContext, compute_metrics
+from .metrics import DEFAULT_METRICS, METRICS, MetricContext, PreparedReference, compute_metrics
+from .reference_cache import ReferenceCache
 from .shading import ShadingTable, shade
 
 __all__ = [
@@ -39,6 +41,8 @@ __all__ = [
     "CompareResult",
     "compare",
     "render",
+    "ReferenceCache",
+    "default_reference_cache",
     "DEFAULT_SURFACES",
     "DEFAULT_MAPS",
     "MAP_NAMES",
@@ -52,7 +56,9 @@ DEFAULT_MAPS: tuple[str, ...] = ()
 MAX_SIDE = 4096
 
 
+@functools.lru_cache(maxsize=1)
 def version() -> str:
+    """The installed brdfdiff version (read once: the metadata lookup opens files)."""
     try:
         return metadata.version("brdfdiff")
     except metadata.PackageNotFoundError:  # running from a source tree
@@ -349,6 +355,14 @@ def default_store() -> TableStore:
         return _DEFAULT_STORE
 
 
+_DEFAULT_REFERENCE_CACHE = ReferenceCache()
+
+
+def default_reference_cache() -> ReferenceCache:
+    """The process-wide reference cache :func:`compare` uses when given none (256 MiB)."""
+    return _DEFAULT_REFERENCE_CACHE
+
+
 def render(brdf, surface: str, resolution=None, store: TableStore | None = None,
            intensity: float = 1.0):
     """Shade one BRDF on one surface.
@@ -382,6 +396,7 @@ def compare(
     region: str = "image",
     display: DisplaySettings | None = None,
     store: TableStore | None = None,
+    reference_cache: ReferenceCache | None = None,
 ) -> CompareResult:
     """Compare two BRDFs on one or more surfaces.
 
@@ -402,6 +417,11 @@ def compare(
     display : DisplaySettings, optional
         Exposure and display transform (default: 99th-percentile luminance of lit reference
         pixels maps to 1, sRGB).
+    reference_cache : ReferenceCache, optional
+        Where the reference side (render, exposure, display/luma/CIELAB images) of each view is
+        kept for later comparisons against the same reference (default:
+        :func:`default_reference_cache`; ``ReferenceCache(0)`` disables it).  Results are
+        identical with and without it.
 
     Raises
     ------
@@ -409,6 +429,7 @@ def compare(
         Unknown metric, map or resolution; LookupError for an unknown surface.
     """
     store = store or default_store()
+    cache = reference_cache if reference_cache is not None else _DEFAULT_REFERENCE_CACHE
     display = display or DisplaySettings()
     surfaces = list(surfaces or DEFAULT_SURFACES)
     for s in surfaces:
@@ -428,9 +449,9 @@ def compare(
         table = store.get(name, size)
         timings["table"] = 1e3 * (time.perf_counter() - t0)
         per_view = []
-        for st in views:
-            per_view.append(_compare_view(reference, test, st, metrics, maps, region, display,
-                                          timings))
+        for k, st in enumerate(views):
+            per_view.append(_compare_view(reference, test, st, k, metrics, maps, region,
+                                          display, timings, cache))
         record = {
             "name": name,
             "width": table.width,
@@ -452,11 +473,11 @@ def compare(
         values = {k: float(np.mean([v["out"]["values"][k] for v in per_view]))
                   for k in first["values"]}
 
-        tiled = {key: np.concatenate([v[key] for v in per_view], axis=0)
+        tiled = {key: _stack_rows([v[key] for v in per_view])
                  for key in ("ref", "test", "ref_disp", "test_disp")}
         results[name] = SurfaceResult(
             name=name, metrics=values, metric_info=first["metrics"],
-            maps={m: np.concatenate([v["maps"][m] for v in per_view], axis=0) for m in maps},
+            maps={m: _stack_rows([v["maps"][m] for v in per_view]) for m in maps},
             reference_linear=tiled["ref"], test_linear=tiled["test"],
             reference_display=tiled["ref_disp"], test_display=tiled["test_disp"],
             timings_ms=timings, table=record,
@@ -478,14 +499,35 @@ def compare(
     )
 
 
-def _compare_view(reference, test, st, metrics, maps, region, display, timings) -> dict:
+def _stack_rows(images: list) -> np.ndarray:
+    """The views' images stacked vertically (a single view is returned as is, not copied)."""
+    return images[0] if len(images) == 1 else np.concatenate(images, axis=0)
+
+
+def _reference_key(reference, st: ShadingTable, view: int, display: DisplaySettings):
+    key = reference.cache_key() if hasattr(reference, "cache_key") else None
+    if key is None:
+        return None
+    return (key, st.digest, st.shape, view, tuple(sorted(display.as_dict().items())), 1.0)
+
+
+def _prepare_reference(reference, st: ShadingTable, display: DisplaySettings):
+    prepared = PreparedReference(shade(reference, st), st.lit_mask, display)
+    prepared.display_lab()  # computed now, so the cached entry's size is final
+    return prepared
+
+
+def _compare_view(reference, test, st, view, metrics, maps, region, display, timings,
+                  cache: ReferenceCache) -> dict:
     """Shade both BRDFs on one view and compute its metrics and maps (timings accumulate)."""
     t0 = time.perf_counter()
-    ref_img = shade(reference, st)
+    prepared = cache.get(_reference_key(reference, st, view, display),
+                         lambda: _prepare_reference(reference, st, display))
+    ref_img = prepared.linear
     test_img = shade(test, st)
     timings["shade"] = timings.get("shade", 0.0) + 1e3 * (time.perf_counter() - t0)
     t0 = time.perf_counter()
-    ctx = MetricContext(ref_img, test_img, st.lit_mask, region, display)
+    ctx = MetricContext.from_prepared(prepared, test_img, region)
     out = compute_metrics(ref_img, test_img, st.lit_mask, metrics, region, display, context=ctx)
     timings["metrics"] = timings.get("metrics", 0.0) + 1e3 * (time.perf_counter() - t0)
     t0 = time.perf_counter()

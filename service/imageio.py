@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from service.display import quantize_uint8
+
 __all__ = ["write_exr", "read_exr", "write_png", "read_png", "atomic_path"]
 
 
@@ -189,7 +191,8 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
     elif np.issubdtype(arr.dtype, np.floating):
         if not np.all(np.isfinite(arr)):
             raise ValueError("write_png: image contains NaN or Inf")
-        u8 = np.rint(np.clip(arr, 0.0, 1.0) * 255.0).astype(np.uint8)
+        u8 = (quantize_uint8(arr) if arr.dtype == np.float32
+              else np.rint(np.clip(arr, 0.0, 1.0) * 255.0).astype(np.uint8))
     else:
         raise ValueError(f"write_png: expected uint8 or float in [0,1], got dtype {arr.dtype}")
     img = Image.fromarray(np.ascontiguousarray(u8), mode="L" if u8.ndim == 2 else "RGB")

@@ -96,18 +96,27 @@ def shade(brdf, table: ShadingTable, intensity: float = 1.0) -> np.ndarray:
     h, w = table.shape
     image = np.zeros((h * w, 3), np.float32)
     if table.index.size:
-        f = brdf.evaluate(table.theta_i, table.phi_i, table.theta_v, table.phi_v)
-        _scatter(image, table.index, np.ascontiguousarray(f, np.float32), table.geometry,
-                 np.float32(intensity))
+        planar = getattr(brdf, "evaluate_planar", None)
+        if planar is not None:
+            f = np.ascontiguousarray(
+                planar(table.theta_i, table.phi_i, table.theta_v, table.phi_v), np.float32)
+        else:  # any object with evaluate() -> (N, 3)
+            f = np.ascontiguousarray(
+                np.asarray(brdf.evaluate(table.theta_i, table.phi_i, table.theta_v,
+                                         table.phi_v), np.float32).T)
+        if f.shape != (3, table.index.size):
+            raise ValueError(f"{getattr(brdf, 'name', 'brdf')}: evaluate returned shape "
+                             f"{f.shape[::-1]}, expected ({table.index.size}, 3)")
+        _scatter(image, table.index, f, table.geometry, np.float32(intensity))
     return image.reshape(h, w, 3)
 
 
 @numba.njit(cache=True, parallel=True)
 def _scatter(image, index, f, geometry, intensity):
-    """image[index[k]] = f[k] * geometry[k] * intensity."""
+    """image[index[k]] = f[:, k] * geometry[k] * intensity (``f`` planar, shape (3, N))."""
     for k in numba.prange(index.shape[0]):
         s = geometry[k] * intensity
         j = index[k]
-        image[j, 0] = f[k, 0] * s
-        image[j, 1] = f[k, 1] * s
-        image[j, 2] = f[k, 2] * s
+        image[j, 0] = f[0, k] * s
+        image[j, 1] = f[1, k] * s
+        image[j, 2] = f[2, k] * s

@@ -56,12 +56,43 @@ class BRDF:
         numpy.ndarray, shape (N, 3), float32
             Linear RGB ``f_r`` in 1/sr, without the cosine factor; 0 where ``theta_i >= pi/2``
             or ``theta_o >= pi/2``; finite everywhere.
+
+        Notes
+        -----
+        Subclasses implement this or :meth:`evaluate_planar` (the numba kernels write planar
+        output; this default interleaves it).
         """
-        raise NotImplementedError
+        if type(self).evaluate_planar is BRDF.evaluate_planar:
+            raise NotImplementedError(f"{type(self).__name__} implements neither evaluate "
+                                      "nor evaluate_planar")
+        return interleave(self.evaluate_planar(theta_i, phi_i, theta_o, phi_o))
+
+    def evaluate_planar(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+        """:meth:`evaluate` in planar layout: one contiguous row per channel.
+
+        Returns
+        -------
+        numpy.ndarray, shape (3, N), float32
+            ``evaluate(...).T`` (C-contiguous); shading reads this layout without a transpose.
+        """
+        if type(self).evaluate is BRDF.evaluate:
+            raise NotImplementedError(f"{type(self).__name__} implements neither evaluate "
+                                      "nor evaluate_planar")
+        return np.ascontiguousarray(
+            np.asarray(self.evaluate(theta_i, phi_i, theta_o, phi_o), np.float32).T)
 
     def describe(self) -> dict:
         """Return a JSON-serialisable record that identifies this BRDF for reproducibility."""
         raise NotImplementedError
+
+    def cache_key(self) -> tuple | None:
+        """A hashable key equal for BRDFs that evaluate identically, or None (never cached).
+
+        Used by the engine's reference cache (:class:`service.engine.ReferenceCache`): two
+        BRDFs with equal keys must give identical :meth:`evaluate` output.  The default is None,
+        so a BRDF class must opt in.
+        """
+        return None
 
     def __repr__(self) -> str:  # pragma: no cover - debugging aid
         return f"<{type(self).__name__} {self.name!r}>"

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from .base import BRDF, HALF_PI, interleave, prepare_angles
+from .base import BRDF, HALF_PI, prepare_angles
 from .fastmath import sincos
 
 __all__ = ["ParamSpec", "AnalyticBRDF", "Lambert", "Phong", "BlinnPhong", "Ward", "GGX",
@@ -333,11 +333,15 @@ class AnalyticBRDF(BRDF):
         params = {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.params.items()}
         return {"type": "analytic", "model": self.model, "params": params}
 
-    def evaluate(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+    def cache_key(self) -> tuple:
+        """``("analytic", model, sorted (name, value) pairs)``: the parameters fix the values."""
+        return ("analytic", self.model, tuple(sorted(self.params.items())))
+
+    def evaluate_planar(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         ti, pi_, to, po = prepare_angles(theta_i, phi_i, theta_o, phi_o)
         planar = np.empty((3, ti.shape[0]), dtype=np.float32)
         self._run(ti, pi_, to, po, planar)
-        return interleave(planar)
+        return planar
 
     def _run(self, ti, pi_, to, po, out):  # pragma: no cover - abstract
         raise NotImplementedError

@@ -20,8 +20,8 @@ import math
 
 import numpy as np
 
-from .base import BRDF, BRDFError, interleave, prepare_angles
-from .models import MODELS, AnalyticBRDF, ParamSpec
+from .base import BRDF, BRDFError, prepare_angles
+from .models import MODELS, ParamSpec
 
 __all__ = ["parse_material", "model_schemas", "LobeSum"]
 
@@ -43,26 +43,21 @@ class LobeSum(BRDF):
         self.lobes = list(lobes)
         self.name = name or "+".join(lobe.name for lobe in self.lobes)
 
-    def evaluate(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+    def evaluate_planar(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         angles = prepare_angles(theta_i, phi_i, theta_o, phi_o)
-        if all(isinstance(lobe, AnalyticBRDF) for lobe in self.lobes):
-            # accumulate the planar kernel outputs, interleave once
-            total = np.empty((3, angles[0].shape[0]), dtype=np.float32)
-            self.lobes[0]._run(*angles, total)
-            if len(self.lobes) > 1:
-                part = np.empty_like(total)
-                for lobe in self.lobes[1:]:
-                    lobe._run(*angles, part)
-                    total += part
-            return interleave(total)
-        total = self.lobes[0].evaluate(*angles)
+        total = self.lobes[0].evaluate_planar(*angles)
         for lobe in self.lobes[1:]:
-            total += lobe.evaluate(*angles)
+            total += lobe.evaluate_planar(*angles)
         return total
 
     def describe(self) -> dict:
         """Return ``{"type": "sum", "name": ..., "lobes": [lobe.describe(), ...]}``."""
         return {"type": "sum", "name": self.name, "lobes": [lobe.describe() for lobe in self.lobes]}
+
+    def cache_key(self) -> tuple | None:
+        """``("sum", lobe keys...)``, or None when a lobe has no key."""
+        keys = tuple(lobe.cache_key() for lobe in self.lobes)
+        return None if any(k is None for k in keys) else ("sum",) + keys
 
 
 def _fmt(value: float) -> str:

@@ -30,6 +30,7 @@ from starlette.requests import ClientDisconnect
 
 from service.engine import MAP_NAMES, TableStore, version
 from service.metrics import METRICS
+from service.reference_cache import ReferenceCache
 
 from . import encode
 from .runtime import ResultStore, Saturated, StoredResult, StoredSurface, WorkPool
@@ -138,6 +139,7 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
     pool = WorkPool(settings.workers, settings.max_queue)
     results = ResultStore(settings.result_capacity, settings.result_ttl_s,
                           settings.result_max_bytes)
+    reference_cache = ReferenceCache(settings.reference_cache_bytes)
     csv_cache: dict[str, bytes] = {}
     csv_lock = threading.Lock()
     allowed = [f"{w}x{h}" for w, h in settings.resolutions]
@@ -503,7 +505,8 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
 
         def work():
             result = compare(ref, test, surfaces=names, metrics=metric_names, maps=maps,
-                             resolution=size, region=opts.region, store=store)
+                             resolution=size, region=opts.region, store=store,
+                             reference_cache=reference_cache)
             kept = {n: StoredSurface(maps=s.maps, reference_linear=s.reference_linear,
                                      test_linear=s.test_linear,
                                      reference_display=encode.to_uint8(s.reference_display),

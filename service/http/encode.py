@@ -9,14 +9,16 @@ from pathlib import Path
 import numpy as np
 
 from service import imageio
+from service.display import quantize_uint8
 from service import maps as maps_module
 
 __all__ = ["to_uint8", "png_bytes", "exr_bytes", "heatmap_png", "directions_csv"]
 
 
 def to_uint8(display: np.ndarray) -> np.ndarray:
-    """Quantise a display image in [0, 1] as :func:`service.imageio.write_png` does."""
-    return np.rint(np.clip(np.asarray(display, np.float32), 0.0, 1.0) * 255.0).astype(np.uint8)
+    """Quantise a display image in [0, 1] as :func:`service.imageio.write_png` does
+    (``rint(clip(x, 0, 1) * 255)``, one fused pass)."""
+    return quantize_uint8(display)
 
 
 def png_bytes(image: np.ndarray) -> bytes:

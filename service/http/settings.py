@@ -12,6 +12,7 @@ Variable                       Meaning                                          
 ``BRDFDIFF_RESULTS``           results kept for map/render downloads             64
 ``BRDFDIFF_RESULT_TTL_S``      seconds a result is kept                          900
 ``BRDFDIFF_DEFAULT_RESOLUTION``  table size when a request names none (WxH)      recipe size
+``BRDFDIFF_REFERENCE_CACHE_MB``  memory for reused reference renders (MiB), 0 off  256
 =============================  ================================================  ===========
 """
 
@@ -84,6 +85,10 @@ class Settings:
         Table size used when a request names none (None: each recipe's size, 640x480).
     build_missing : bool
         Build a missing table on first use (else 404).
+    reference_cache_bytes : int
+        Memory budget of the reference cache (:mod:`service.reference_cache`): the render and
+        display images of a reference are reused when the same reference BRDF is compared on
+        the same table again; 0 disables it.  Results are identical either way.
     """
 
     tables: Path | None = None
@@ -99,12 +104,15 @@ class Settings:
     resolutions: tuple[tuple[int, int], ...] = RESOLUTIONS
     default_resolution: tuple[int, int] | None = None
     build_missing: bool = True
+    reference_cache_bytes: int = 256 * 1024 * 1024
 
     def __post_init__(self):
         if self.workers < 1 or self.max_queue < 0:
             raise ValueError("workers must be >= 1 and max_queue >= 0")
         if self.max_upload_bytes < 1 or self.result_capacity < 1:
             raise ValueError("max_upload_bytes and result_capacity must be positive")
+        if self.reference_cache_bytes < 0:
+            raise ValueError("reference_cache_bytes must be >= 0")
         if self.default_resolution is not None and \
                 tuple(self.default_resolution) not in self.resolutions:
             raise ValueError(f"default resolution {self.default_resolution} is not one of the "
@@ -150,6 +158,7 @@ class Settings:
         number("BRDFDIFF_MAX_QUEUE", int, "max_queue")
         number("BRDFDIFF_RESULTS", int, "result_capacity")
         number("BRDFDIFF_RESULT_TTL_S", float, "result_ttl_s")
+        number("BRDFDIFF_REFERENCE_CACHE_MB", int, "reference_cache_bytes", 1024 * 1024)
         if env.get("BRDFDIFF_DEFAULT_RESOLUTION"):
             try:
                 values["default_resolution"] = parse_resolution_text(

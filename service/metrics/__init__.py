@@ -25,6 +25,7 @@ Display-domain metrics use :func:`service.display.to_display` output
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
 from collections.abc import Callable
@@ -42,12 +43,14 @@ from service.display import (
 )
 
 from . import color, flip, ssim
+from ._reduce import mean_squared_difference
 
 __all__ = [
     "METRICS",
     "DEFAULT_METRICS",
     "MetricSpec",
     "MetricContext",
+    "PreparedReference",
     "compute_metrics",
     "validate_images",
 ]
@@ -108,6 +111,68 @@ def validate_images(ref: np.ndarray, test: np.ndarray, mask: np.ndarray | None):
     return ref.astype(np.float32, copy=False), test.astype(np.float32, copy=False), mask
 
 
+def _exposure(ref_linear, mask, settings):
+    s, info = exposure_scale(ref_linear, mask, settings)
+    info.update(display_info_extra())
+    return s, info
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+class PreparedReference:
+    """The reference side of comparisons, computed once and shared by many test images.
+
+    Holds the validated linear reference, its exposure (Sec. "Display" of
+    :mod:`service.display`: the exposure depends on the reference alone) and, on first use, its
+    display image, display luma and CIELAB from the same fused pass
+    (:func:`service.metrics.color.display_lab`) that :meth:`MetricContext.prime` runs, so a
+    context built with :meth:`MetricContext.from_prepared` gives bit-identical metric values.
+    Safe to share between threads; its arrays are read-only.
+
+    Parameters
+    ----------
+    ref_linear : ndarray, shape (H, W, 3)
+        Linear reference render.
+    mask : ndarray of bool, shape (H, W), or None
+        Lit pixels.
+    display : DisplaySettings
+        Display transform settings.
+    """
+
+    def __init__(self, ref_linear, mask, display: DisplaySettings = _DEFAULT_DISPLAY):
+        ref, _, mask = check_images(ref_linear, ref_linear, mask)
+        self.linear = _frozen(ref.astype(np.float32))
+        self.mask = None if mask is None else _frozen(mask.copy())
+        self.settings = display
+        self._lock = threading.Lock()
+        self._exposure = None
+        self._display_lab = None
+
+    def exposure(self) -> tuple[float, dict]:
+        """(scale, info) of the display transform (info is shared: do not modify)."""
+        with self._lock:
+            if self._exposure is None:
+                self._exposure = _exposure(self.linear, self.mask, self.settings)
+            return self._exposure
+
+    def display_lab(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(srgb (H, W, 3), luma (H, W), CIELAB (H, W, 3)) of the reference, float32."""
+        s, _ = self.exposure()
+        with self._lock:
+            if self._display_lab is None:
+                self._display_lab = tuple(_frozen(a) for a in color.display_lab(self.linear, s))
+            return self._display_lab
+
+    def nbytes(self) -> int:
+        """Bytes held by the arrays (the linear image, plus the display ones once computed)."""
+        extra = sum(a.nbytes for a in self._display_lab) if self._display_lab else 0
+        mask = self.mask.nbytes if self.mask is not None else 0
+        return int(self.linear.nbytes + mask + extra)
+
+
 class MetricContext:
     """Inputs of one comparison plus lazily computed shared intermediates.
 
@@ -130,6 +195,41 @@ class MetricContext:
         self.ref_linear, self.test_linear, self.mask = validate_images(
             ref_linear, test_linear, mask
         )
+        self._init_common(region, display, None)
+
+    @classmethod
+    def from_prepared(cls, reference: PreparedReference, test_linear,
+                      region: str = "image") -> MetricContext:
+        """A context whose reference-side intermediates come from ``reference``.
+
+        Gives exactly the values of ``MetricContext(reference.linear, test_linear,
+        reference.mask, region, reference.settings)``; only the test image is validated and
+        converted.
+
+        Raises
+        ------
+        ValueError
+            Bad region, or a test image that is not (H, W, 3) of the reference's shape or has
+            NaN/Inf values.
+        """
+        if region not in ("image", "lit"):
+            raise ValueError(f"region must be 'image' or 'lit', got {region!r}")
+        ctx = cls.__new__(cls)
+        ref = reference.linear
+        test = np.asarray(test_linear)
+        if test.shape != ref.shape:
+            raise ValueError(f"shape mismatch: reference {ref.shape} vs test {test.shape}")
+        if not np.issubdtype(test.dtype, np.number):
+            raise ValueError(f"test image must be numeric, got dtype {test.dtype}")
+        if not np.all(np.isfinite(test)):
+            raise ValueError("test image contains NaN or Inf values")
+        ctx.ref_linear = ref
+        ctx.test_linear = test.astype(np.float32, copy=False)
+        ctx.mask = reference.mask
+        ctx._init_common(region, reference.settings, reference)
+        return ctx
+
+    def _init_common(self, region, display, prepared) -> None:
         if region == "lit":
             if self.mask is None:
                 raise ValueError("region='lit' needs a mask")
@@ -137,6 +237,7 @@ class MetricContext:
                 raise ValueError("region='lit': the mask selects no pixels")
         self.region = region
         self.settings = display
+        self._prepared = prepared
         self._cache: dict = {}
 
     @property
@@ -151,8 +252,11 @@ class MetricContext:
 
     def _disp(self):
         # = to_display(ref, test, mask, settings), without re-validating the inputs
-        s, info = exposure_scale(self.ref_linear, self.mask, self.settings)
-        info.update(display_info_extra())
+        if self._prepared is not None:
+            s, info = self._prepared.exposure()
+            info = dict(info)  # the prepared record is shared between contexts
+            return self._prepared.display_lab()[0], encode_scaled(self.test_linear, s), info
+        s, info = _exposure(self.ref_linear, self.mask, self.settings)
         return encode_scaled(self.ref_linear, s), encode_scaled(self.test_linear, s), info
 
     def prime(self, names) -> None:
@@ -160,9 +264,13 @@ class MetricContext:
         ``names`` include a CIELAB metric (same values as the lazy properties)."""
         if "display" in self._cache or not _LAB_METRICS.intersection(names):
             return
-        s, info = exposure_scale(self.ref_linear, self.mask, self.settings)
-        info.update(display_info_extra())
-        r_srgb, r_luma, r_lab = color.display_lab(self.ref_linear, s)
+        if self._prepared is not None:
+            s, info = self._prepared.exposure()
+            info = dict(info)
+            r_srgb, r_luma, r_lab = self._prepared.display_lab()
+        else:
+            s, info = _exposure(self.ref_linear, self.mask, self.settings)
+            r_srgb, r_luma, r_lab = color.display_lab(self.ref_linear, s)
         t_srgb, t_luma, t_lab = color.display_lab(self.test_linear, s)
         self._cache["display"] = (r_srgb, t_srgb, info)
         self._cache.setdefault("luma", (r_luma, t_luma))
@@ -180,6 +288,9 @@ class MetricContext:
     @property
     def lab(self):
         """CIELAB (D65) of both display images, float32 (H, W, 3) each."""
+        if self._prepared is not None:
+            return self._get("lab", lambda: (self._prepared.display_lab()[2],
+                                             color.srgb_to_lab(self.display[1])))
         return self._get(
             "lab", lambda: (color.srgb_to_lab(self.display[0]), color.srgb_to_lab(self.display[1]))
         )
@@ -187,6 +298,9 @@ class MetricContext:
     @property
     def luma(self):
         """Display luma Y' = 0.2126 R' + 0.7152 G' + 0.0722 B' of both images (H, W)."""
+        if self._prepared is not None:
+            return self._get("luma", lambda: (self._prepared.display_lab()[1],
+                                              luminance(self.display[1])))
         return self._get("luma", lambda: (luminance(self.display[0]), luminance(self.display[1])))
 
     def select(self, m: np.ndarray) -> np.ndarray:
@@ -207,14 +321,13 @@ def _stats(name, m, ctx) -> dict:
 
 
 def _rmse(ctx):
-    d = ctx.select(ctx.ref_linear - ctx.test_linear)
-    return {"rmse": float(np.sqrt(np.mean(np.square(d, dtype=np.float64))))}
+    mse = mean_squared_difference(ctx.ref_linear, ctx.test_linear, ctx.sel)
+    return {"rmse": float(np.sqrt(mse))}
 
 
 def _mse_display(ctx):
     r, t, _ = ctx.display
-    return ctx._get("mse_display",
-                    lambda: float(np.mean(np.square(ctx.select(r - t), dtype=np.float64))))
+    return ctx._get("mse_display", lambda: mean_squared_difference(r, t, ctx.sel))
 
 
 def _rmse_display(ctx):

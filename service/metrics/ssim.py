@@ -223,7 +223,7 @@ def ssim_map(x: np.ndarray, y: np.ndarray, data_range: float = 1.0, return_cs: b
     return (s, cs) if return_cs else s
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)  # nogil: service worker threads overlap here
 def _masked_sum(m, sel, pad):
     h, w = m.shape
     s = 0.0

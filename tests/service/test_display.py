@@ -59,3 +59,15 @@ def test_bad_inputs():
         to_display(a, b)
     with pytest.raises(ValueError, match="percentile"):
         DisplaySettings(percentile=0)
+
+
+def test_quantize_uint8_equals_the_numpy_expression():
+    from service.display import quantize_uint8
+
+    rng = np.random.default_rng(5)
+    x = rng.uniform(-0.2, 1.2, (37, 41, 3)).astype(np.float32)
+    halves = ((np.arange(256, dtype=np.float32) + 0.5) / 255.0).astype(np.float32)  # ties
+    for a in (x, halves, np.float32([0.0, 1.0, -0.0, 2.0])):
+        expected = np.rint(np.clip(a, 0.0, 1.0) * 255.0).astype(np.uint8)
+        np.testing.assert_array_equal(quantize_uint8(a), expected)
+    assert quantize_uint8(x).shape == x.shape and quantize_uint8(x).dtype == np.uint8

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
@@ -42,6 +43,12 @@ class MeasuredBRDF(BRDF):
                   "sha256": self.sha256, "size_bytes": self.size_bytes}
         record.update(self.extra)
         return record
+
+    def cache_key(self) -> tuple:
+        """``("measured", format, sha256, extra)``: the file bytes and the reading options (e.g.
+        UTIA's encoding) fix the values."""
+        return ("measured", self.format, self.sha256, json.dumps(self.extra, sort_keys=True,
+                                                                 default=str))
 
 
 class atomic_writer:

@@ -18,7 +18,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..base import BRDF, BRDFError, interleave, prepare_angles
+from ..base import BRDF, BRDFError, prepare_angles
 from .common import MeasuredBRDF, atomic_writer, check_finite, tabulate
 from .interp import grid4_kernel
 
@@ -74,13 +74,13 @@ class GridBRDF(MeasuredBRDF):
         self.steps = {k: float(v[1] - v[0]) for k, v in axes.items()}
         self.table = np.ascontiguousarray(rgb, dtype=np.float32)
 
-    def evaluate(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+    def evaluate_planar(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         ti, pi_, to, po = prepare_angles(theta_i, phi_i, theta_o, phi_o)
         planar = np.empty((3, ti.shape[0]), dtype=np.float32)
         o, s = self.origins, self.steps
         grid4_kernel(ti, pi_, to, po, self.table, o["theta_i"], s["theta_i"], o["phi_i"],
                      o["theta_v"], s["theta_v"], o["phi_v"], False, planar)
-        return interleave(planar)
+        return planar
 
 
 def _attr_str(value) -> str:

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit, prange
 
-from ..base import BRDF, HALF_PI, BRDFError, interleave, prepare_angles
+from ..base import BRDF, HALF_PI, BRDFError, prepare_angles
 from ..fastmath import atan2, sincos
 from .common import MeasuredBRDF, atomic_write_bytes, check_finite
 
@@ -141,11 +141,11 @@ class MERLBRDF(MeasuredBRDF):
         scaled = np.where(raw < 0, 0.0, raw * scale)
         self.table = np.ascontiguousarray(scaled.reshape(3, -1).T, dtype=np.float32)
 
-    def evaluate(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+    def evaluate_planar(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         ti, pi_, to, po = prepare_angles(theta_i, phi_i, theta_o, phi_o)
         planar = np.empty((3, ti.shape[0]), dtype=np.float32)
         _merl_kernel(ti, pi_, to, po, self.table, self.n_phi_d, planar)
-        return interleave(planar)
+        return planar
 
 
 def parse_merl_bytes(data: bytes, filename: str) -> MERLBRDF:

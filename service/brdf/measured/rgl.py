@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit, prange
 
-from ..base import HALF_PI, BRDFError, interleave, prepare_angles
+from ..base import HALF_PI, BRDFError, prepare_angles
 from .common import MeasuredBRDF, atomic_write_bytes, check_finite
 
 __all__ = ["RGLBRDF", "parse_tensor", "encode_tensor", "parse_rgl_bytes", "read_rgl",
@@ -367,12 +367,12 @@ class RGLBRDF(MeasuredBRDF):
                          {"description": desc, "isotropic": self.isotropic,
                           "jacobian": int(np.asarray(fields["jacobian"]).ravel()[0])})
 
-    def evaluate(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+    def evaluate_planar(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         ti, pi_, to, po = prepare_angles(theta_i, phi_i, theta_o, phi_o)
         planar = np.empty((3, ti.shape[0]), dtype=np.float32)
         _rgl_kernel(ti, pi_, to, po, *self.warp, self.rgb, self.ndf, self.sigma,
                     self.phi_values, self.theta_values, self.isotropic, planar)
-        return interleave(planar)
+        return planar
 
 
 _REQUIRED = ("theta_i", "phi_i", "ndf", "sigma", "vndf", "luminance", "rgb", "jacobian",

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..base import BRDF, BRDFError, interleave, prepare_angles
+from ..base import BRDF, BRDFError, prepare_angles
 from .common import MeasuredBRDF, atomic_write_bytes, check_finite, tabulate
 from .interp import grid4_kernel
 
@@ -129,12 +129,12 @@ class UTIABRDF(MeasuredBRDF):
         # (ti, pi, tv, pv, channel) float32: the 3 channels of a corner share a cache line
         self.table = np.ascontiguousarray(np.moveaxis(clamped, 0, -1), dtype=np.float32)
 
-    def evaluate(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+    def evaluate_planar(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         ti, pi_, to, po = prepare_angles(theta_i, phi_i, theta_o, phi_o)
         planar = np.empty((3, ti.shape[0]), dtype=np.float32)
         grid4_kernel(ti, pi_, to, po, self.table, 0.0, STEP_THETA, 0.0, 0.0, STEP_THETA, 0.0,
                      True, planar)
-        return interleave(planar)
+        return planar
 
 
 def parse_utia_bytes(data: bytes, filename: str, encoding: str = "linear") -> UTIABRDF:
