@@ -5,7 +5,8 @@
 Prints the median time to shade the table with (a) anisotropic GGX, (b) a UTIA table,
 (c) a MERL table, beside Lambert shading (the cost floor: gather, one multiply, scatter), and
 the median time of a full compare (shade both BRDFs, then rmse, psnr, delta_e2000, ssim,
-c_ssim), with its parts.  Measured BRDF files are written with our own writers into a
+c_ssim), with its parts: once with the reference cache off (both BRDFs shaded and converted on
+every call) and once with it on (the repeated reference is reused; the test is not).  Measured BRDF files are written with our own writers into a
 temporary directory.
 """
 
@@ -20,7 +21,7 @@ from pathlib import Path
 import numba
 
 from service.brdf import parse_material, read_merl, read_utia, write_merl, write_utia
-from service.engine import TableStore, compare
+from service.engine import ReferenceCache, TableStore, compare
 from service.shading import shade
 
 GGX = {"model": "ggx", "params": {"alpha_x": 0.08, "alpha_y": 0.3, "f0": 0.9}}
@@ -62,11 +63,18 @@ def main() -> None:
         for label, b in brdfs.items():
             print(f"shade {label:22s} {median_ms(lambda b=b: shade(b, st), args.repeat):7.2f} ms")
     ref, test = parse_material(GGX), parse_material(GGX_B)
-    total = median_ms(lambda: compare(ref, test, surfaces=["surface2"], store=store), args.repeat)
-    parts = compare(ref, test, surfaces=["surface2"], store=store).surfaces["surface2"]
-    print(f"full compare (shade x2 + rmse, psnr, delta_e2000, ssim, c_ssim): {total:.1f} ms")
-    print("  last run parts (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in
-                                             parts.timings_ms.items()))
+    for label, cache in (("cold reference (cache off)", ReferenceCache(0)),
+                         ("cached reference", ReferenceCache())):
+        def run(cache=cache):
+            return compare(ref, test, surfaces=["surface2"], store=store,
+                           reference_cache=cache)
+
+        total = median_ms(run, args.repeat)
+        parts = run().surfaces["surface2"]
+        print(f"full compare, {label} (shade + rmse, psnr, delta_e2000, ssim, c_ssim): "
+              f"{total:.1f} ms")
+        print("  last run parts (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in
+                                                 parts.timings_ms.items()))
 
 
 if __name__ == "__main__":

@@ -524,8 +524,12 @@ def _compare_view(reference, test, st, view, metrics, maps, region, display, tim
     prepared = cache.get(_reference_key(reference, st, view, display),
                          lambda: _prepare_reference(reference, st, display))
     ref_img = prepared.linear
+    t1 = time.perf_counter()
     test_img = shade(test, st)
-    timings["shade"] = timings.get("shade", 0.0) + 1e3 * (time.perf_counter() - t0)
+    t2 = time.perf_counter()
+    # "reference": shading and display conversion of the reference (~0 when cached)
+    timings["reference"] = timings.get("reference", 0.0) + 1e3 * (t1 - t0)
+    timings["shade"] = timings.get("shade", 0.0) + 1e3 * (t2 - t1)
     t0 = time.perf_counter()
     ctx = MetricContext.from_prepared(prepared, test_img, region)
     out = compute_metrics(ref_img, test_img, st.lit_mask, metrics, region, display, context=ctx)

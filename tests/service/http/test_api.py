@@ -534,14 +534,18 @@ def test_settings_from_env(tmp_path):
     env = {"BRDFDIFF_TABLES": str(tmp_path), "BRDFDIFF_TOKEN": "tok",
            "BRDFDIFF_CORS_ORIGINS": "http://a, http://b", "BRDFDIFF_MAX_UPLOAD_MB": "2",
            "BRDFDIFF_WORKERS": "3", "BRDFDIFF_MAX_QUEUE": "5", "BRDFDIFF_RESULTS": "7",
-           "BRDFDIFF_RESULT_TTL_S": "60", "BRDFDIFF_DEFAULT_RESOLUTION": "320x240"}
+           "BRDFDIFF_RESULT_TTL_S": "60", "BRDFDIFF_DEFAULT_RESOLUTION": "320x240",
+           "BRDFDIFF_REFERENCE_CACHE_MB": "0"}
     s = Settings.from_env(env)
     assert s.tables == tmp_path and s.token == "tok"
     assert s.cors_origins == ("http://a", "http://b")
     assert s.max_upload_bytes == 2 * 1024 * 1024 and s.workers == 3 and s.max_queue == 5
     assert s.result_capacity == 7 and s.result_ttl_s == 60
-    assert s.default_resolution == (320, 240)
+    assert s.default_resolution == (320, 240) and s.reference_cache_bytes == 0
     assert Settings.from_env({}, workers=1).workers == 1
+    assert Settings.from_env({}).reference_cache_bytes == 256 * 1024 * 1024
+    with pytest.raises(ValueError, match="reference_cache_bytes"):
+        Settings.from_env({"BRDFDIFF_REFERENCE_CACHE_MB": "-1"})
     d = Settings.from_env({})
     assert d.token is None and d.cors_origins == () and d.max_upload_bytes == 64 * 1024 * 1024
     with pytest.raises(ValueError, match="BRDFDIFF_WORKERS"):
@@ -550,6 +554,20 @@ def test_settings_from_env(tmp_path):
         Settings.from_env({"BRDFDIFF_DEFAULT_RESOLUTION": "huge"})
     with pytest.raises(ValueError, match="allowed"):
         Settings(default_resolution=(7, 7))
+
+
+def test_reference_cache_changes_no_value(http_settings, client):
+    """The same compares on a server without the reference cache give the same document."""
+    body = {"reference": {"model": "ggx", "params": {"alpha_x": 0.2}},
+            "test": {"model": "ggx", "params": {"alpha_x": 0.3}},
+            "metrics": ["rmse", "delta_e2000", "ssim", "c_ssim", "flip"]}
+    with make_client(http_settings.with_(reference_cache_bytes=0)) as off:
+        for ax in (0.3, 0.4):  # the second request reuses the reference on `client`
+            body["test"]["params"]["alpha_x"] = ax
+            a, b = client.post("/v1/compare", json=body), off.post("/v1/compare", json=body)
+            assert a.status_code == b.status_code == 200
+            assert a.json()["surfaces"]["surface2"]["metrics"] == \
+                b.json()["surfaces"]["surface2"]["metrics"]
 
 
 def test_unknown_route_and_method(client):
