@@ -6,8 +6,8 @@ Prints the median time to shade the table with (a) anisotropic GGX, (b) a UTIA t
 (c) a MERL table, beside Lambert shading (the cost floor: gather, one multiply, scatter), and
 the median time of a full compare (shade both BRDFs, then rmse, psnr, delta_e2000, ssim,
 c_ssim), with its parts: once with the reference cache off (both BRDFs shaded and converted on
-every call) and once with it on (the repeated reference is reused; the test is not).  Measured BRDF files are written with our own writers into a
-temporary directory.
+every call) and once with it on (the repeated reference is reused; the test is not).
+Measured BRDF files are written with our own writers into a temporary directory.
 """
 
 from __future__ import annotations
