@@ -34,6 +34,7 @@ from .surfaces import (
     KIND_SURFACE2,
     KIND_SURFACE3,
     height_and_gradient,
+    kernel_params,
 )
 from ._fastmath import atan2_fast
 
@@ -148,8 +149,8 @@ def cell_bounds(kind: int, packed: np.ndarray, half_size: float, n: int):
     gmax = np.empty((n, n))
     hmax = np.empty((n, n))
     _cell_bounds_kernel(
-        kind, packed, -half_size, 2 * half_size, n, _SUBSAMPLES, *singular_annulus(kind, packed),
-        zmin, zmax, gmax, hmax,
+        kind, kernel_params(packed), -half_size, 2 * half_size, n, _SUBSAMPLES,
+        *singular_annulus(kind, packed), zmin, zmax, gmax, hmax,
     )
     return zmin, zmax, gmax, hmax
 
@@ -231,7 +232,7 @@ def _next_circle_crossing(ox, oy, dx, dy, radius, t):
 
 @numba.njit(cache=True)
 def _trace_one(
-    kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, ox, oy, oz, dx, dy, dz, tmax, shadow, cut
+    kind, p, lo, n, cells, zlo, zhi, ox, oy, oz, dx, dy, dz, tmax, shadow, cut
 ):
     """Walk one ray; return the hit distance t, or -1 for no hit (shadow: any hit, t > 0)."""
     size = -2.0 * lo
@@ -302,8 +303,8 @@ def _trace_one(
     tc = t0
     while tc < t1 and 0 <= ix < n and 0 <= iy < n:
         tcell_end = min(tnx, tny, t1)
-        cmin = zmin[ix, iy]
-        cmax = zmax[ix, iy]
+        cmin = cells[ix, iy, 0]
+        cmax = cells[ix, iy, 1]
         if cmin <= cmax:
             za = oz + tc * dz
             zb = oz + tcell_end * dz
@@ -314,8 +315,8 @@ def _trace_one(
                 t_above = tcell_end
                 dg_above = 0.0
             else:
-                k = adz + hxy * gmax[ix, iy]
-                mq = hxy * hxy * hmax[ix, iy]
+                k = adz + hxy * cells[ix, iy, 2]
+                mq = hxy * hxy * cells[ix, iy, 3]
                 t = tc
                 while True:
                     steps += 1
@@ -373,12 +374,13 @@ def _trace_one(
         else:
             have_above = False
         tc = tcell_end
-        if tnx < tny:
-            ix += stepx
-            tnx += tdx
-        else:
-            iy += stepy
-            tny += tdy
+        # Branch-free advance (selects instead of a jump): which edge comes next is close to
+        # random along a ray, so a branch here is mispredicted about half the time.
+        adv_x = tnx < tny
+        ix += stepx if adv_x else 0
+        iy += 0 if adv_x else stepy
+        tnx += tdx if adv_x else 0.0
+        tny += 0.0 if adv_x else tdy
     return -1.0
 
 
@@ -410,7 +412,7 @@ def _onion_bins_xyz(x, y, z):
 
 @numba.njit(cache=True, parallel=True)
 def _render_kernel(
-    kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, cut, cam, plane_u, plane_v, basis,
+    kind, p, lo, n, cells, zlo, zhi, cut, cam, plane_u, plane_v, basis,
     light, tangent_field, th_i, ph_i, th_v, ph_v, ldist, pos, nrm, tan, mask, onion_bin, hd_bin,
 ):
     hgt, wid = plane_v.shape[0], plane_u.shape[0]
@@ -428,7 +430,7 @@ def _render_kernel(
             dy /= dl
             dz /= dl
             t = _trace_one(
-                kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi, cam[0], cam[1], cam[2],
+                kind, p, lo, n, cells, zlo, zhi, cam[0], cam[1], cam[2],
                 dx, dy, dz, 1e3, False, cut,
             )
             if t < 0.0:
@@ -522,7 +524,7 @@ def _render_kernel(
                 continue
             eps = 1e-7
             ts = _trace_one(
-                kind, p, lo, n, zmin, zmax, gmax, hmax, zlo, zhi,
+                kind, p, lo, n, cells, zlo, zhi,
                 x + eps * nx, y + eps * ny, z + eps * nz, lx, ly, lz, ld, True, cut,
             )
             if ts > 0.0:
@@ -591,7 +593,10 @@ def _prepare(kind, packed, grid):
     half = domain_half_size(kind, packed)
     zmin, zmax, gmax, hmax = cell_bounds(kind, packed, half, grid)
     finite = np.isfinite(zmin)
-    return half, zmin, zmax, gmax, hmax, float(zmin[finite].min()), float(zmax[finite].max())
+    # one (n, n, 4) array: the walk passes a single array per ray (reference counting is
+    # per array argument), and a cell's four bounds share a cache line
+    cells = np.ascontiguousarray(np.stack([zmin, zmax, gmax, hmax], axis=-1))
+    return half, cells, float(zmin[finite].min()), float(zmax[finite].max())
 
 
 def trace_rays(kind, packed, origins, directions, tmax=1e3, grid=256, shadow=False):
@@ -608,13 +613,14 @@ def trace_rays(kind, packed, origins, directions, tmax=1e3, grid=256, shadow=Fal
     -------
     ndarray of shape (N,)
     """
-    half, zmin, zmax, gmax, hmax, zlo, zhi = _prepare(kind, packed, grid)
+    half, cells, zlo, zhi = _prepare(kind, packed, grid)
+    params = kernel_params(packed)
     out = np.empty(len(origins))
     for k in range(len(origins)):
         o = origins[k]
         d = directions[k]
         out[k] = _trace_one(
-            kind, packed, -half, grid, zmin, zmax, gmax, hmax, zlo, zhi, o[0], o[1], o[2],
+            kind, params, -half, grid, cells, zlo, zhi, o[0], o[1], o[2],
             d[0], d[1], d[2], tmax, shadow, jump_radius(kind, packed),
         )
     return out
@@ -655,7 +661,7 @@ def render_directions(
     """
     if tangent_field not in TANGENT_FIELDS:
         raise ValueError(f"tangent_field must be one of {', '.join(TANGENT_FIELDS)}")
-    half, zmin, zmax, gmax, hmax, zlo, zhi = _prepare(kind, packed, grid)
+    half, cells, zlo, zhi = _prepare(kind, packed, grid)
     plane_u, plane_v, right, up, forward = camera.image_plane(width, height)
     basis = np.stack([right, up, forward])
     cam = np.asarray(camera.position, float)
@@ -672,7 +678,7 @@ def render_directions(
     previous = numba.set_parallel_chunksize(4)
     try:
         _render_kernel(
-            kind, packed, -half, grid, zmin, zmax, gmax, hmax, zlo, zhi,
+            kind, kernel_params(packed), -half, grid, cells, zlo, zhi,
             jump_radius(kind, packed), cam, plane_u, plane_v, basis, lpos,
             TANGENT_FIELDS[tangent_field],
             th_i, ph_i, th_v, ph_v, ldist, pos, nrm, tan, mask, onion_bin, hd_bin,

@@ -50,6 +50,8 @@ __all__ = [
     "surface_spec",
     "resolve_surface_params",
     "height_and_gradient",
+    "kernel_params",
+    "KERNEL_PARAMS",
     "evaluate_surface",
     "HS_RADIUS",
 ]
@@ -211,8 +213,38 @@ def resolve_surface_params(name: str, params: dict | None = None) -> tuple[dict,
     return resolved, packed
 
 
+#: Length of the parameter tuple the kernels take (the largest family has 5 parameters).
+KERNEL_PARAMS = 8
+
+
+def kernel_params(packed) -> tuple[float, ...]:
+    """The packed parameters as the fixed-length tuple the Numba kernels take.
+
+    A tuple is passed by value, whereas every call that receives an array increments and
+    decrements its reference count with atomic instructions: with the parameters as an array,
+    these took 27 % of the ray-casting time (``perf``, surface2 at 1280 x 960), because the
+    surface is evaluated about ten times per ray through non-inlined calls.  Padding to one
+    length keeps one compiled specialisation for every family.
+
+    Parameters
+    ----------
+    packed : array_like of shape (n_params,), n_params <= :data:`KERNEL_PARAMS`
+        As returned by :func:`resolve_surface_params`.
+
+    Returns
+    -------
+    tuple of :data:`KERNEL_PARAMS` floats
+        The values, then zeros.
+    """
+    values = [float(v) for v in np.asarray(packed, np.float64).ravel()]
+    if len(values) > KERNEL_PARAMS:
+        raise ValueError(f"{len(values)} surface parameters, at most {KERNEL_PARAMS} supported")
+    return tuple(values + [0.0] * (KERNEL_PARAMS - len(values)))
+
+
 # ---------------------------------------------------------------------------------------------
-# Numba kernels.  Each returns (f, df/dr, df/dphi, inside) in polar form.
+# Numba kernels.  Each returns (f, df/dr, df/dphi, inside) in polar form; ``p`` is the tuple of
+# :func:`kernel_params`.
 
 
 @numba.njit(cache=True, inline="always")
@@ -386,8 +418,8 @@ def height_and_gradient(kind, p, x, y):
     ----------
     kind : int
         Kernel id of the family (``SurfaceSpec.kind``).
-    p : ndarray of shape (n_params,)
-        Packed parameters (:func:`resolve_surface_params`).
+    p : tuple of float
+        Packed parameters (:func:`kernel_params` of :func:`resolve_surface_params`).
     x, y : float
         World coordinates (m).
 
@@ -469,6 +501,6 @@ def evaluate_surface(
     _, packed = resolve_surface_params(name, params)
     xa, ya = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64))
     out = np.empty((xa.size, 3))
-    _evaluate_many(spec.kind, packed, xa.ravel().copy(), ya.ravel().copy(), out)
+    _evaluate_many(spec.kind, kernel_params(packed), xa.ravel().copy(), ya.ravel().copy(), out)
     shape = xa.shape
     return out[:, 0].reshape(shape), out[:, 1].reshape(shape), out[:, 2].reshape(shape)
