@@ -432,9 +432,11 @@ def height_and_gradient(kind, p, x, y):
     """
     r = math.sqrt(x * x + y * y)
     if r > 1e-12:
-        c = x / r
-        sn = y / r
+        inv_r = 1.0 / r  # one division instead of four
+        c = x * inv_r
+        sn = y * inv_r
     else:
+        inv_r = 0.0
         c = 1.0
         sn = 0.0
     if kind == KIND_SPHERE:
@@ -457,8 +459,8 @@ def height_and_gradient(kind, p, x, y):
         else:
             f, fr, fphi = _surface3(p, r, c, sn)
     if r > 1e-12:
-        fx = fr * c - fphi * sn / r
-        fy = fr * sn + fphi * c / r
+        fx = fr * c - fphi * sn * inv_r
+        fy = fr * sn + fphi * c * inv_r
     else:
         fx = 0.0
         fy = 0.0
