@@ -50,7 +50,8 @@ def register(sub) -> None:
         description="Serve the brdfdiff HTTP API (/v1, OpenAPI at /docs) and the web viewer "
         "(/). Missing shipped tables are built first. Settings from BRDFDIFF_* environment "
         "variables (BRDFDIFF_TOKEN, BRDFDIFF_CORS_ORIGINS, BRDFDIFF_MAX_UPLOAD_MB, "
-        "BRDFDIFF_WORKERS, BRDFDIFF_MAX_QUEUE, BRDFDIFF_DEFAULT_RESOLUTION, ...).",
+        "BRDFDIFF_WORKERS, BRDFDIFF_MAX_QUEUE, BRDFDIFF_DEFAULT_RESOLUTION, "
+        "BRDFDIFF_REFERENCE_CACHE_MB, ...).",
     )
     s.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
     s.add_argument("--port", type=int, default=8000, help="port (default 8000)")
