@@ -31,6 +31,7 @@ from .surfaces import (
     HS_RADIUS,
     KIND_BLOB,
     KIND_SPHERE,
+    KIND_SURFACE1,
     KIND_SURFACE2,
     KIND_SURFACE3,
     height_and_gradient,
@@ -38,7 +39,8 @@ from .surfaces import (
 )
 from ._fastmath import atan2_fast
 
-__all__ = ["DirectionImage", "render_directions", "cell_bounds", "trace_rays", "TANGENT_FIELDS"]
+__all__ = ["DirectionImage", "render_directions", "cell_bounds", "pole_bounds", "trace_rays",
+           "TANGENT_FIELDS"]
 
 #: Tangent fields: radial/azimuthal reference directions or world +x, projected on the plane.
 TANGENT_FIELDS = {"radial": 0, "azimuthal": 1, "fixed": 2}
@@ -153,6 +155,77 @@ def cell_bounds(kind: int, packed: np.ndarray, half_size: float, n: int):
         *singular_annulus(kind, packed), zmin, zmax, gmax, hmax,
     )
     return zmin, zmax, gmax, hmax
+
+
+#: Cells within this many cell widths of surface1's pole get the polar bounds of
+#: :func:`pole_bounds`.
+_POLE_CELLS = 4
+
+
+def pole_bounds(kind: int, packed: np.ndarray, half_size: float, n: int,
+                zmin, zmax, gmax, hmax) -> np.ndarray:
+    """Rigorous bounds for the cells around a pole where f depends on phi at r = 0.
+
+    surface1 (Eq. 1) is ``f = s sin(na phi) (r + 1) cos(nr pi r) + cap(r)``: at r = 0 it takes
+    every value in [-s, s] depending on phi, so no gradient bound holds in a cell at the pole and
+    sampled bounds there are wrong (measured: 3 of 300 rays aimed within 2 mm of the pole
+    reported a later crossing).  In the cells within :data:`_POLE_CELLS` cell widths of the pole
+    this sets, from the formula, ``zmin``/``zmax`` to bounds of f over the cell, ``gmax`` and
+    ``hmax`` to +inf (which marks the cell), and returns ``sup |df/dr|`` and ``sup |df/dphi|``;
+    the walk then bounds ``|dg/dt| <= |d_z| + |d_xy| sup|f_r| + sup|f_phi| |dphi/dt|`` with
+    ``dphi/dt = (o_x d_y - o_y d_x) / r^2`` and a lower bound of r over each step.
+
+    Returns
+    -------
+    ndarray, shape (n, n, 2)
+        ``sup |df/dr|`` (dimensionless) and ``sup |df/dphi|`` (m) where set, else 0.  The other
+        arrays are modified in place.
+    """
+    polar = np.zeros((n, n, 2))
+    if kind != KIND_SURFACE1:
+        return polar
+    s, nr, na, big_r = (float(v) for v in packed[:4])
+    h = 2.0 * half_size / n
+    edges = -half_size + h * np.arange(n + 1)
+    lo_x, hi_x = edges[:-1, None], edges[1:, None]
+    lo_y, hi_y = edges[None, :-1], edges[None, 1:]
+    qx = np.clip(0.0, lo_x, hi_x)
+    qy = np.clip(0.0, lo_y, hi_y)
+    rmin = np.hypot(qx, qy)
+    rmax = np.hypot(np.maximum(abs(lo_x), abs(hi_x)), np.maximum(abs(lo_y), abs(hi_y)))
+    near = (rmin < _POLE_CELLS * h) & (rmax < 1.0) & (zmin <= zmax)
+    cap_lo = np.sqrt(big_r * big_r - rmax * rmax) - big_r
+    cap_hi = np.sqrt(big_r * big_r - rmin * rmin) - big_r
+    amp = s * (1.0 + rmax)  # |sin| <= 1, |(r + 1) cos| <= 1 + r
+    zmin[near] = (cap_lo - amp - 1e-9)[near]
+    zmax[near] = (cap_hi + amp + 1e-9)[near]
+    gmax[near] = np.inf
+    hmax[near] = np.inf
+    # f_r = s a db/dr + dcap/dr, db/dr = cos - (r + 1) nr pi sin;  f_phi = s na cos(na phi) b
+    fr = s * (1.0 + (1.0 + rmax) * nr * math.pi) + rmax / np.sqrt(big_r**2 - rmax**2)
+    polar[..., 0] = np.where(near, 1.0001 * fr + 1e-9, 0.0)
+    polar[..., 1] = np.where(near, 1.0001 * s * na * (1.0 + rmax) + 1e-9, 0.0)
+    return polar
+
+
+@numba.njit(cache=True, inline="always")
+def _polar_step_bound(ox, oy, dx, dy, t, adz, hxy, lperp, rho, fr_b, fphi_b):
+    """(K, longest step) for a step from t in a pole cell (see :func:`pole_bounds`).
+
+    Over a step of horizontal length <= r(t) / 2, r stays >= max(r(t) / 2, rho) with rho the
+    ray's closest approach to the pole, so ``|dphi/dt| <= lperp / max(r(t)/2, rho)^2``.
+    """
+    x = ox + t * dx
+    y = oy + t * dy
+    half = 0.5 * math.sqrt(x * x + y * y)
+    if half > rho:
+        rlo = half
+        longest = half / max(hxy, 1e-300)
+    else:
+        rlo = rho
+        longest = np.inf
+    dphi = lperp / (rlo * rlo) if rlo > 0.0 else np.inf
+    return adz + hxy * fr_b + fphi_b * dphi, longest
 
 
 @numba.njit(cache=True, inline="always")
@@ -294,6 +367,8 @@ def _trace_one(
         tny = np.inf
     hxy = math.sqrt(dx * dx + dy * dy)
     adz = abs(dz)
+    lperp = abs(ox * dy - oy * dx)  # = hxy * (closest approach of the ray's xy line to r = 0)
+    rho = lperp / hxy if hxy > 1e-300 else 0.0
     # State: the last point known to be above the surface inside the domain.
     have_above = False
     t_above = 0.0
@@ -315,14 +390,19 @@ def _trace_one(
                 t_above = tcell_end
                 dg_above = 0.0
             else:
+                polar = cells[ix, iy, 2] == np.inf  # a pole cell: per-step bounds
                 k = adz + hxy * cells[ix, iy, 2]
-                mq = hxy * hxy * cells[ix, iy, 3]
+                mq = np.inf if polar else hxy * hxy * cells[ix, iy, 3]
                 t = tc
                 while True:
                     steps += 1
                     if steps > _MAX_STEPS:
                         return -1.0
                     g, dg, inside = _g(kind, p, ox, oy, oz, dx, dy, dz, t)
+                    longest = np.inf
+                    if polar:
+                        k, longest = _polar_step_bound(ox, oy, dx, dy, t, adz, hxy, lperp, rho,
+                                                       cells[ix, iy, 4], cells[ix, iy, 5])
                     if inside:
                         if g <= 0.0:
                             if have_above:
@@ -337,7 +417,8 @@ def _trace_one(
                             t_above = t
                             g_above = g
                             dg_above = dg
-                            if g < _NEWTON_EPS and dg < 0.0:
+                            # (not in pole cells: the bracket could hold several roots)
+                            if g < _NEWTON_EPS and dg < 0.0 and not polar:
                                 tn = t + 1.5 * g / (-dg)
                                 if tn <= tcell_end:
                                     gn, dgn, insn = _g(kind, p, ox, oy, oz, dx, dy, dz, tn)
@@ -357,7 +438,7 @@ def _trace_one(
                     else:
                         have_above = False
                         step = h / _SUBSAMPLES / max(hxy, 1e-12)
-                    step = max(step, 1e-9)
+                    step = max(min(step, longest), 1e-9)
                     if cut > 0.0:
                         # f may jump on the circle r = cut (surface3's m2): never step across
                         # it; land just past it so the jump's sign change is bracketed.
@@ -592,10 +673,12 @@ def jump_radius(kind: int, packed: np.ndarray) -> float:
 def _prepare(kind, packed, grid):
     half = domain_half_size(kind, packed)
     zmin, zmax, gmax, hmax = cell_bounds(kind, packed, half, grid)
+    polar = pole_bounds(kind, packed, half, grid, zmin, zmax, gmax, hmax)
     finite = np.isfinite(zmin)
-    # one (n, n, 4) array: the walk passes a single array per ray (reference counting is
-    # per array argument), and a cell's four bounds share a cache line
-    cells = np.ascontiguousarray(np.stack([zmin, zmax, gmax, hmax], axis=-1))
+    # one (n, n, 6) array: the walk passes a single array per ray (reference counting is
+    # per array argument), and a cell's bounds share a cache line
+    cells = np.ascontiguousarray(
+        np.concatenate([np.stack([zmin, zmax, gmax, hmax], axis=-1), polar], axis=-1))
     return half, cells, float(zmin[finite].min()), float(zmax[finite].max())
 
 

@@ -194,3 +194,33 @@ def test_same_build_twice_is_identical(recipes):
     b = build_table(r).image
     for key in ("theta_i", "phi_i", "theta_v", "phi_v", "mask", "position"):
         np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
+
+
+def test_surface1_pole_first_hit():
+    """surface1 takes every value in [-s, s] at its pole (f depends on phi at r = 0), so no
+    gradient bound holds there: rays aimed within 2 mm of the pole still return the first
+    crossing (1 um sampling near the pole, 0.2 mm elsewhere, finds none earlier)."""
+    name = "surface1"
+    params = {"s": 0.12, "na": 9.0}
+    spec = surface_spec(name)
+    _, packed = resolve_surface_params(name, params)
+    rng = np.random.default_rng(11)
+    n = 300
+    target = np.column_stack([rng.uniform(-2e-3, 2e-3, n), rng.uniform(-2e-3, 2e-3, n),
+                              rng.uniform(-0.1, 0.1, n)])
+    o = np.column_stack([rng.uniform(-0.4, 0.4, n), rng.uniform(-0.4, 0.4, n), np.full(n, 0.5)])
+    d = target - o
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    t = trace_rays(spec.kind, packed, o, d)
+    assert (t > 0).mean() > 0.9
+    for k in range(n):
+        dxy = d[k, :2]
+        t_close = -(o[k, :2] @ dxy) / (dxy @ dxy)  # closest approach to the pole
+        span = 5e-3 / np.linalg.norm(dxy)
+        stop = t[k] - 1e-7 if t[k] > 0 else t_close + span
+        ts = np.concatenate([np.arange(0.0, stop, 2e-4),
+                             np.arange(max(0.0, t_close - span), min(stop, t_close + span), 1e-6)])
+        q = o[k] + ts[:, None] * d[k]
+        z, _, _ = evaluate_surface(name, params, q[:, 0], q[:, 1])
+        inside = np.isfinite(z)
+        assert np.all(q[inside, 2] - z[inside] > -1e-9), k
