@@ -50,7 +50,7 @@ def make_body(workload: str, k: int) -> dict:
     """
     if workload == "same-pair":
         return BODY
-    step = (k % 997) / 997.0  # 997 distinct roughness values, never repeated within a run
+    step = (k % 997) / 997.0  # 997 distinct roughness values, cycling
     body = {**BODY, "test": {"model": "ggx", "params": {
         "alpha_x": 0.25 + 0.2 * step, "alpha_y": 0.25, "f0": 0.05}}}
     if workload == "unique":

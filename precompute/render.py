@@ -40,7 +40,11 @@ from .surfaces import (
 from ._fastmath import atan2_fast
 
 __all__ = ["DirectionImage", "render_directions", "cell_bounds", "pole_bounds", "trace_rays",
-           "TANGENT_FIELDS"]
+           "TANGENT_FIELDS", "RENDERER_VERSION"]
+
+#: Version of the ray caster's results, stored in every table (``renderer_version``); a table
+#: store rebuilds tables written by another version.  2: rigorous bounds at surface1's pole.
+RENDERER_VERSION = 2
 
 #: Tangent fields: radial/azimuthal reference directions or world +x, projected on the plane.
 TANGENT_FIELDS = {"radial": 0, "azimuthal": 1, "fixed": 2}
@@ -194,17 +198,18 @@ def pole_bounds(kind: int, packed: np.ndarray, half_size: float, n: int,
     rmin = np.hypot(qx, qy)
     rmax = np.hypot(np.maximum(abs(lo_x), abs(hi_x)), np.maximum(abs(lo_y), abs(hi_y)))
     near = (rmin < _POLE_CELLS * h) & (rmax < 1.0) & (zmin <= zmax)
-    cap_lo = np.sqrt(big_r * big_r - rmax * rmax) - big_r
-    cap_hi = np.sqrt(big_r * big_r - rmin * rmin) - big_r
-    amp = s * (1.0 + rmax)  # |sin| <= 1, |(r + 1) cos| <= 1 + r
-    zmin[near] = (cap_lo - amp - 1e-9)[near]
-    zmax[near] = (cap_hi + amp + 1e-9)[near]
+    r_lo, r_hi = rmin[near], rmax[near]
+    cap_lo = np.sqrt(big_r * big_r - r_hi * r_hi) - big_r
+    cap_hi = np.sqrt(big_r * big_r - r_lo * r_lo) - big_r
+    amp = s * (1.0 + r_hi)  # |sin| <= 1, |(r + 1) cos| <= 1 + r
+    zmin[near] = cap_lo - amp - 1e-9
+    zmax[near] = cap_hi + amp + 1e-9
     gmax[near] = np.inf
     hmax[near] = np.inf
     # f_r = s a db/dr + dcap/dr, db/dr = cos - (r + 1) nr pi sin;  f_phi = s na cos(na phi) b
-    fr = s * (1.0 + (1.0 + rmax) * nr * math.pi) + rmax / np.sqrt(big_r**2 - rmax**2)
-    polar[..., 0] = np.where(near, 1.0001 * fr + 1e-9, 0.0)
-    polar[..., 1] = np.where(near, 1.0001 * s * na * (1.0 + rmax) + 1e-9, 0.0)
+    fr = s * (1.0 + (1.0 + r_hi) * nr * math.pi) + r_hi / np.sqrt(big_r**2 - r_hi**2)
+    polar[near, 0] = 1.0001 * fr + 1e-9  # > 0: also the walk's mark of a pole cell
+    polar[near, 1] = 1.0001 * s * na * (1.0 + r_hi) + 1e-9
     return polar
 
 
@@ -215,6 +220,8 @@ def _polar_step_bound(ox, oy, dx, dy, t, adz, hxy, lperp, rho, fr_b, fphi_b):
     Over a step of horizontal length <= r(t) / 2, r stays >= max(r(t) / 2, rho) with rho the
     ray's closest approach to the pole, so ``|dphi/dt| <= lperp / max(r(t)/2, rho)^2``.
     """
+    if hxy <= 1e-300:
+        return adz, np.inf  # a vertical ray: f is constant along it, |g'| = |d_z|
     x = ox + t * dx
     y = oy + t * dy
     half = 0.5 * math.sqrt(x * x + y * y)
@@ -390,8 +397,8 @@ def _trace_one(
                 t_above = tcell_end
                 dg_above = 0.0
             else:
-                polar = cells[ix, iy, 2] == np.inf  # a pole cell: per-step bounds
-                k = adz + hxy * cells[ix, iy, 2]
+                polar = cells[ix, iy, 4] > 0.0  # a pole cell (pole_bounds): per-step bounds
+                k = 0.0 if polar else adz + hxy * cells[ix, iy, 2]
                 mq = np.inf if polar else hxy * hxy * cells[ix, iy, 3]
                 t = tc
                 while True:

@@ -40,6 +40,7 @@ from .optimize import (
 from .scene import SCENE_RANGES, Scene
 from .tables import (
     GENERATOR,
+    RENDERER_VERSION,
     SCHEMA_VERSION,
     LoadedTable,
     TableError,
@@ -312,6 +313,7 @@ def write_stack(path: str | os.PathLike, tables: list[DirectionTable],
             a["stack_schema_version"] = STACK_SCHEMA_VERSION
             a["schema_version"] = SCHEMA_VERSION
             a["generator"] = GENERATOR
+            a["renderer_version"] = RENDERER_VERSION
             a["stack_size"] = len(tables)
             a["coverage_4d_union"] = stack_coverage(tables)
             a["coverage_4d_views"] = json.dumps([float(t.coverage_4d) for t in tables])

@@ -17,6 +17,7 @@ import h5py
 import numpy as np
 
 from .build import DirectionTable
+from .render import RENDERER_VERSION
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -149,6 +150,7 @@ def write_table(path: str | os.PathLike, table: DirectionTable, compression: str
                 "onion_histogram indexed [beta_i, alpha_i, beta_v, alpha_v]"
             )
             a["generator"] = GENERATOR
+            a["renderer_version"] = RENDERER_VERSION
             a["recipe"] = json.dumps(recipe.to_json(), sort_keys=True)
             a["content_digest"] = content_digest(
                 {k: getattr(img, k) for k in _ANGLE_DATASETS} | {"mask": img.mask}

@@ -24,6 +24,7 @@ import h5py
 import numpy as np
 
 from precompute.build import build_table
+from precompute.render import RENDERER_VERSION
 from precompute.recipes import StackRecipe, shipped_recipes, shipped_stacks, tables_dir
 from precompute.stacks import read_stack, write_stack
 from precompute.tables import LoadedTable, TableError, read_table, write_table
@@ -228,10 +229,11 @@ class TableStore:
         if path.is_file():
             try:
                 t = read_table(path)
-                if (t.width, t.height) == (w, h):
+                current = int(t.attrs.get("renderer_version", 1)) == RENDERER_VERSION
+                if (t.width, t.height) == (w, h) and (current or not self.build_missing):
                     return t
             except TableError:
-                pass  # unreadable or stale: rebuild below
+                pass  # unreadable, other size or older renderer: rebuild below
         if not self.build_missing:
             raise LookupError(f"table {name} {w}x{h} is not built ({path})")
         recipe = self.recipe(name).with_size(w, h)
@@ -248,7 +250,9 @@ class TableStore:
         if path.is_file():
             try:
                 views = read_stack(path)
-                if (views[0].width, views[0].height) == (w, h):
+                current = int(views[0].attrs.get("renderer_version", 1)) == RENDERER_VERSION
+                if (views[0].width, views[0].height) == (w, h) and (
+                        current or not self.build_missing):
                     return StackTable(path, name, views)
             except (TableError, KeyError, OSError):
                 pass
@@ -275,7 +279,12 @@ class TableStore:
 class SurfaceResult:
     """Everything computed for one surface (for a view stack: metrics are the mean over the
     views, ``views`` holds each view's values, and images and maps are the views stacked
-    vertically)."""
+    vertically).
+
+    ``reference_linear`` and ``reference_display`` of a single-view surface may be the
+    read-only arrays of the reference cache, shared with other results: copy them before
+    modifying them.
+    """
 
     name: str
     metrics: dict[str, float]
@@ -508,7 +517,9 @@ def _reference_key(reference, st: ShadingTable, view: int, display: DisplaySetti
     key = reference.cache_key() if hasattr(reference, "cache_key") else None
     if key is None:
         return None
-    return (key, st.digest, st.shape, view, tuple(sorted(display.as_dict().items())), 1.0)
+    cls = type(reference)
+    return ((cls.__module__, cls.__qualname__), key, st.shading_digest, st.shape, view,
+            repr(sorted(display.as_dict().items())), 1.0)
 
 
 def _prepare_reference(reference, st: ShadingTable, display: DisplaySettings):

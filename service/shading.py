@@ -11,6 +11,9 @@ the scene has no ambient light.  Pure numerics: no I/O.
 
 from __future__ import annotations
 
+import functools
+import hashlib
+
 from dataclasses import dataclass
 
 import numba
@@ -71,6 +74,15 @@ class ShadingTable:
     def from_table(cls, table) -> ShadingTable:
         """Build from a :class:`precompute.tables.LoadedTable`."""
         return cls.from_arrays(table.data, name=table.name, digest=table.digest)
+
+    @functools.cached_property
+    def shading_digest(self) -> str:
+        """SHA-256 over everything shading reads: the table digest (angles and mask), the lit
+        pixels' indices and their ``cos(theta_i) / d^2`` (the digest does not cover d)."""
+        h = hashlib.sha256(self.digest.encode())
+        for a in (self.index, self.geometry):
+            h.update(np.ascontiguousarray(a).tobytes())
+        return h.hexdigest()
 
     @property
     def lit_mask(self) -> np.ndarray:

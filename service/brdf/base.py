@@ -42,6 +42,17 @@ class BRDF:
 
     name: str = "brdf"
 
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # A subclass that overrides evaluate() alone (the documented protocol) must be shaded
+        # through it, not through an inherited evaluate_planar() of its parent.
+        if "evaluate" in cls.__dict__ and "evaluate_planar" not in cls.__dict__:
+            cls.evaluate_planar = BRDF._planar_from_evaluate
+
+    def _planar_from_evaluate(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+        return np.ascontiguousarray(
+            np.asarray(self.evaluate(theta_i, phi_i, theta_o, phi_o), np.float32).T)
+
     def evaluate(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         """Evaluate the BRDF for N direction pairs.
 
@@ -62,10 +73,11 @@ class BRDF:
         Subclasses implement this or :meth:`evaluate_planar` (the numba kernels write planar
         output; this default interleaves it).
         """
-        if type(self).evaluate_planar is BRDF.evaluate_planar:
+        planar = _native_planar(type(self))
+        if planar is None:
             raise NotImplementedError(f"{type(self).__name__} implements neither evaluate "
                                       "nor evaluate_planar")
-        return interleave(self.evaluate_planar(theta_i, phi_i, theta_o, phi_o))
+        return interleave(planar(self, theta_i, phi_i, theta_o, phi_o))
 
     def evaluate_planar(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         """:meth:`evaluate` in planar layout: one contiguous row per channel.
@@ -78,8 +90,7 @@ class BRDF:
         if type(self).evaluate is BRDF.evaluate:
             raise NotImplementedError(f"{type(self).__name__} implements neither evaluate "
                                       "nor evaluate_planar")
-        return np.ascontiguousarray(
-            np.asarray(self.evaluate(theta_i, phi_i, theta_o, phi_o), np.float32).T)
+        return self._planar_from_evaluate(theta_i, phi_i, theta_o, phi_o)
 
     def describe(self) -> dict:
         """Return a JSON-serialisable record that identifies this BRDF for reproducibility."""
@@ -88,14 +99,26 @@ class BRDF:
     def cache_key(self) -> tuple | None:
         """A hashable key equal for BRDFs that evaluate identically, or None (never cached).
 
-        Used by the engine's reference cache (:class:`service.engine.ReferenceCache`): two
-        BRDFs with equal keys must give identical :meth:`evaluate` output.  The default is None,
-        so a BRDF class must opt in.
+        Used by the engine's reference cache (:class:`service.engine.ReferenceCache`), which
+        also keys on the BRDF's class: two BRDFs of one class with equal keys must give
+        identical :meth:`evaluate` output.  The default is None, so a BRDF class must opt in.
         """
         return None
 
     def __repr__(self) -> str:  # pragma: no cover - debugging aid
         return f"<{type(self).__name__} {self.name!r}>"
+
+
+def _native_planar(cls):
+    """The nearest evaluate_planar in ``cls``'s MRO that is a real implementation (not the
+    base's, nor the wrapper a subclass overriding evaluate() gets), or None.  Keeps
+    ``super().evaluate(...)`` of such a subclass from recursing into its own evaluate()."""
+    for klass in cls.__mro__:
+        fn = klass.__dict__.get("evaluate_planar")
+        if fn is not None and fn is not BRDF._planar_from_evaluate and \
+                fn is not BRDF.__dict__["evaluate_planar"]:
+            return fn
+    return None
 
 
 def prepare_angles(theta_i, phi_i, theta_o, phi_o) -> tuple[np.ndarray, ...]:

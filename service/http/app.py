@@ -162,9 +162,11 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
         f"* Resolutions: {', '.join(allowed)}.\n"
         f"* CPU work runs on {settings.workers} worker thread(s) with at most "
         f"{settings.max_queue} waiting jobs; beyond that 503 with Retry-After.\n"
-        "* A reference compared on the same table again reuses its render and display images "
-        f"(up to {settings.reference_cache_bytes // (1024 * 1024)} MiB, "
-        "BRDFDIFF_REFERENCE_CACHE_MB); results are identical either way.\n"
+        + ("* A reference compared on the same table again reuses its render and display "
+           f"images (up to {settings.reference_cache_bytes // (1024 * 1024)} MiB, "
+           "BRDFDIFF_REFERENCE_CACHE_MB); results are identical either way.\n"
+           if settings.reference_cache_bytes else
+           "* The reference cache is off (BRDFDIFF_REFERENCE_CACHE_MB=0).\n") +
         "* When the server has a token (BRDFDIFF_TOKEN), POST endpoints need "
         "`Authorization: Bearer <token>` (401 otherwise).\n"
         "* Errors are `{\"detail\": \"...\"}` naming the field or file at fault."

@@ -143,7 +143,7 @@ class Settings:
                 return
             try:
                 values[key] = conv(float(raw) * scale) if conv is int else conv(raw)
-            except ValueError:
+            except (ValueError, OverflowError):  # not a number, or inf for an int setting
                 raise ValueError(f"{var}: expected a number, got {raw!r}") from None
 
         if env.get("BRDFDIFF_TABLES"):

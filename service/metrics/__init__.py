@@ -25,6 +25,7 @@ Display-domain metrics use :func:`service.display.to_display` output
 
 from __future__ import annotations
 
+import copy
 import threading
 import time
 from dataclasses import dataclass, field
@@ -254,7 +255,7 @@ class MetricContext:
         # = to_display(ref, test, mask, settings), without re-validating the inputs
         if self._prepared is not None:
             s, info = self._prepared.exposure()
-            info = dict(info)  # the prepared record is shared between contexts
+            info = copy.deepcopy(info)  # the prepared record is shared between contexts
             return self._prepared.display_lab()[0], encode_scaled(self.test_linear, s), info
         s, info = _exposure(self.ref_linear, self.mask, self.settings)
         return encode_scaled(self.ref_linear, s), encode_scaled(self.test_linear, s), info
@@ -266,7 +267,7 @@ class MetricContext:
             return
         if self._prepared is not None:
             s, info = self._prepared.exposure()
-            info = dict(info)
+            info = copy.deepcopy(info)
             r_srgb, r_luma, r_lab = self._prepared.display_lab()
         else:
             s, info = _exposure(self.ref_linear, self.mask, self.settings)

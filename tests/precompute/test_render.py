@@ -213,6 +213,9 @@ def test_surface1_pole_first_hit():
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     t = trace_rays(spec.kind, packed, o, d)
     assert (t > 0).mean() > 0.9
+    # a vertical ray exactly through the pole meets f(0) = cap(0) = 0 at z = 0
+    down = trace_rays(spec.kind, packed, np.array([[0.0, 0.0, 0.5]]), np.array([[0.0, 0.0, -1]]))
+    assert abs(down[0] - 0.5) < 1e-9
     for k in range(n):
         dxy = d[k, :2]
         t_close = -(o[k, :2] @ dxy) / (dxy @ dxy)  # closest approach to the pole

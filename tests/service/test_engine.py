@@ -85,6 +85,25 @@ def test_store_writes_tables_once(store):
     assert path.stat().st_mtime_ns == mtime
 
 
+def test_store_rebuilds_tables_of_another_renderer_version(tmp_path):
+    import h5py
+
+    from precompute.render import RENDERER_VERSION
+
+    store = TableStore(directory=tmp_path)
+    path = store.path("sphere", SIZE)
+    store.get("sphere", SIZE)
+    with h5py.File(path, "r") as f:
+        assert int(f.attrs["renderer_version"]) == RENDERER_VERSION
+    with h5py.File(path, "r+") as f:  # as written before renderer_version existed
+        del f.attrs["renderer_version"]
+    kept = TableStore(directory=tmp_path, build_missing=False).get("sphere", SIZE)
+    assert "renderer_version" not in kept.attrs  # a read-only store uses what it has
+    TableStore(directory=tmp_path).get("sphere", SIZE)
+    with h5py.File(path, "r") as f:
+        assert int(f.attrs["renderer_version"]) == RENDERER_VERSION
+
+
 def test_stack_metrics_are_the_mean_over_views(store):
     from service.metrics import compute_metrics
     from service.shading import shade

@@ -154,3 +154,53 @@ def test_prepared_reference_is_read_only_and_matches_a_fresh_context():
     bad[0, 0, 0] = np.nan
     with pytest.raises(ValueError, match="test image contains NaN"):
         MetricContext.from_prepared(prepared, bad)
+
+
+def test_lazy_path_without_cielab_metrics_matches():
+    """Metrics that need only the display or luma take the lazy path: identical images give
+    SSIM exactly 1, and the values equal a fresh context's."""
+    rng = np.random.default_rng(4)
+    ref = rng.random((60, 70, 3)).astype(np.float32)
+    mask = rng.random((60, 70)) < 0.8
+    prepared = PreparedReference(ref, mask, DisplaySettings())
+    same = compute_metrics(ref, ref, mask, ["ssim", "psnr", "flip"],
+                           context=MetricContext.from_prepared(prepared, ref.copy()))
+    assert same["values"]["ssim"] == 1.0 and same["values"]["flip"] == 0.0
+    test = (ref * 0.9).astype(np.float32)
+    for names in (["ssim"], ["rmse_display", "psnr", "flip"]):
+        a = compute_metrics(ref, test, mask, names,
+                            context=MetricContext.from_prepared(prepared, test))
+        assert a["values"] == compute_metrics(ref, test, mask, names)["values"]
+
+
+def test_subclass_overriding_evaluate_is_shaded_through_it(store):
+    from service.brdf.models import GGX
+
+    class Doubled(GGX):
+        def evaluate(self, theta_i, phi_i, theta_o, phi_o):
+            return 2.0 * super().evaluate(theta_i, phi_i, theta_o, phi_o)
+
+    cache = ReferenceCache()
+    base = GGX(alpha_x=0.2, alpha_y=0.2)
+    r = compare(Doubled(alpha_x=0.2, alpha_y=0.2), base, surfaces=["surface2"], resolution=SIZE,
+                metrics=["rmse"], store=store, reference_cache=cache)
+    assert r.surfaces["surface2"].metrics["rmse"] > 0  # not shaded as plain GGX
+    r = compare(base, base, surfaces=["surface2"], resolution=SIZE, metrics=["rmse"],
+                store=store, reference_cache=cache)
+    assert r.surfaces["surface2"].metrics["rmse"] == 0  # no cache entry shared with Doubled
+    assert cache.misses == 2
+
+
+def test_shared_exposure_record_is_not_aliased():
+    rng = np.random.default_rng(6)
+    ref = rng.random((40, 40, 3)).astype(np.float32)
+    prepared = PreparedReference(ref, None, DisplaySettings())
+    a = compute_metrics(ref, ref, None, ["rmse_display"],
+                        context=MetricContext.from_prepared(prepared, ref))["display"]
+    for value in a.values():
+        if isinstance(value, list):
+            value.append("changed")
+    b = compute_metrics(ref, ref, None, ["rmse_display"],
+                        context=MetricContext.from_prepared(prepared, ref))["display"]
+    assert all("changed" not in v for v in b.values() if isinstance(v, list))
+

@@ -546,6 +546,8 @@ def test_settings_from_env(tmp_path):
     assert Settings.from_env({}).reference_cache_bytes == 256 * 1024 * 1024
     with pytest.raises(ValueError, match="reference_cache_bytes"):
         Settings.from_env({"BRDFDIFF_REFERENCE_CACHE_MB": "-1"})
+    with pytest.raises(ValueError, match="BRDFDIFF_REFERENCE_CACHE_MB"):
+        Settings.from_env({"BRDFDIFF_REFERENCE_CACHE_MB": "inf"})
     d = Settings.from_env({})
     assert d.token is None and d.cors_origins == () and d.max_upload_bytes == 64 * 1024 * 1024
     with pytest.raises(ValueError, match="BRDFDIFF_WORKERS"):

@@ -51,6 +51,8 @@ def test_rmse_and_psnr_equal_scikit_image():
 def test_independent_of_thread_count():
     import numba
 
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs at least two numba threads")
     a, b = _pair((300, 301, 3))
     values = []
     for n in (1, numba.config.NUMBA_NUM_THREADS):
