@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from service.brdf.base import BRDF
+
 __all__ = ["ShadingTable", "shade"]
 
 
@@ -113,9 +115,8 @@ def shade(brdf, table: ShadingTable, intensity: float = 1.0) -> np.ndarray:
             f = np.ascontiguousarray(
                 planar(table.theta_i, table.phi_i, table.theta_v, table.phi_v), np.float32)
         else:  # any object with evaluate() -> (N, 3)
-            f = np.ascontiguousarray(
-                np.asarray(brdf.evaluate(table.theta_i, table.phi_i, table.theta_v,
-                                         table.phi_v), np.float32).T)
+            f = BRDF._planar_from_evaluate(brdf, table.theta_i, table.phi_i, table.theta_v,
+                                           table.phi_v)
         if f.shape != (3, table.index.size):
             raise ValueError(f"{getattr(brdf, 'name', 'brdf')}: evaluate returned shape "
                              f"{f.shape[::-1]}, expected ({table.index.size}, 3)")
