@@ -193,19 +193,16 @@ class MetricContext:
                  display: DisplaySettings = _DEFAULT_DISPLAY):
         if region not in ("image", "lit"):
             raise ValueError(f"region must be 'image' or 'lit', got {region!r}")
-        self.ref_linear, self.test_linear, self.mask = validate_images(
-            ref_linear, test_linear, mask
-        )
-        self._init_common(region, display, None)
+        self._setup(PreparedReference(ref_linear, mask, display), test_linear, region)
 
     @classmethod
     def from_prepared(cls, reference: PreparedReference, test_linear,
                       region: str = "image") -> MetricContext:
         """A context whose reference-side intermediates come from ``reference``.
 
-        Gives exactly the values of ``MetricContext(reference.linear, test_linear,
-        reference.mask, region, reference.settings)``; only the test image is validated and
-        converted.
+        ``MetricContext(ref, test, mask, region, display)`` is this with a fresh
+        ``PreparedReference(ref, mask, display)``, so both give the same values; here only the
+        test image is validated and converted.
 
         Raises
         ------
@@ -213,10 +210,14 @@ class MetricContext:
             Bad region, or a test image that is not (H, W, 3) of the reference's shape or has
             NaN/Inf values.
         """
+        ctx = cls.__new__(cls)
+        ctx._setup(reference, test_linear, region)
+        return ctx
+
+    def _setup(self, prepared: PreparedReference, test_linear, region: str) -> None:
         if region not in ("image", "lit"):
             raise ValueError(f"region must be 'image' or 'lit', got {region!r}")
-        ctx = cls.__new__(cls)
-        ref = reference.linear
+        ref = prepared.linear
         test = np.asarray(test_linear)
         if test.shape != ref.shape:
             raise ValueError(f"shape mismatch: reference {ref.shape} vs test {test.shape}")
@@ -224,20 +225,16 @@ class MetricContext:
             raise ValueError(f"test image must be numeric, got dtype {test.dtype}")
         if not np.all(np.isfinite(test)):
             raise ValueError("test image contains NaN or Inf values")
-        ctx.ref_linear = ref
-        ctx.test_linear = test.astype(np.float32, copy=False)
-        ctx.mask = reference.mask
-        ctx._init_common(region, reference.settings, reference)
-        return ctx
-
-    def _init_common(self, region, display, prepared) -> None:
+        self.ref_linear = ref
+        self.test_linear = test.astype(np.float32, copy=False)
+        self.mask = prepared.mask
         if region == "lit":
             if self.mask is None:
                 raise ValueError("region='lit' needs a mask")
             if not self.mask.any():
                 raise ValueError("region='lit': the mask selects no pixels")
         self.region = region
-        self.settings = display
+        self.settings = prepared.settings
         self._prepared = prepared
         self._cache: dict = {}
 
@@ -251,27 +248,22 @@ class MetricContext:
             self._cache[key] = fn()
         return self._cache[key]
 
+    def _exposure(self):
+        s, info = self._prepared.exposure()
+        return s, copy.deepcopy(info)  # the prepared record is shared between contexts
+
     def _disp(self):
         # = to_display(ref, test, mask, settings), without re-validating the inputs
-        if self._prepared is not None:
-            s, info = self._prepared.exposure()
-            info = copy.deepcopy(info)  # the prepared record is shared between contexts
-            return self._prepared.display_lab()[0], encode_scaled(self.test_linear, s), info
-        s, info = _exposure(self.ref_linear, self.mask, self.settings)
-        return encode_scaled(self.ref_linear, s), encode_scaled(self.test_linear, s), info
+        s, info = self._exposure()
+        return self._prepared.display_lab()[0], encode_scaled(self.test_linear, s), info
 
     def prime(self, names) -> None:
-        """Compute display images, luma and CIELAB in one fused pass per image when
-        ``names`` include a CIELAB metric (same values as the lazy properties)."""
+        """Compute the test's display image, luma and CIELAB in one fused pass when ``names``
+        include a CIELAB metric (same values as the lazy properties)."""
         if "display" in self._cache or not _LAB_METRICS.intersection(names):
             return
-        if self._prepared is not None:
-            s, info = self._prepared.exposure()
-            info = copy.deepcopy(info)
-            r_srgb, r_luma, r_lab = self._prepared.display_lab()
-        else:
-            s, info = _exposure(self.ref_linear, self.mask, self.settings)
-            r_srgb, r_luma, r_lab = color.display_lab(self.ref_linear, s)
+        s, info = self._exposure()
+        r_srgb, r_luma, r_lab = self._prepared.display_lab()
         t_srgb, t_luma, t_lab = color.display_lab(self.test_linear, s)
         self._cache["display"] = (r_srgb, t_srgb, info)
         self._cache.setdefault("luma", (r_luma, t_luma))
@@ -289,20 +281,14 @@ class MetricContext:
     @property
     def lab(self):
         """CIELAB (D65) of both display images, float32 (H, W, 3) each."""
-        if self._prepared is not None:
-            return self._get("lab", lambda: (self._prepared.display_lab()[2],
-                                             color.srgb_to_lab(self.display[1])))
-        return self._get(
-            "lab", lambda: (color.srgb_to_lab(self.display[0]), color.srgb_to_lab(self.display[1]))
-        )
+        return self._get("lab", lambda: (self._prepared.display_lab()[2],
+                                         color.srgb_to_lab(self.display[1])))
 
     @property
     def luma(self):
         """Display luma Y' = 0.2126 R' + 0.7152 G' + 0.0722 B' of both images (H, W)."""
-        if self._prepared is not None:
-            return self._get("luma", lambda: (self._prepared.display_lab()[1],
-                                              luminance(self.display[1])))
-        return self._get("luma", lambda: (luminance(self.display[0]), luminance(self.display[1])))
+        return self._get("luma", lambda: (self._prepared.display_lab()[1],
+                                          luminance(self.display[1])))
 
     def select(self, m: np.ndarray) -> np.ndarray:
         """Values of a per-pixel map (H, W[, C]) inside the region, flattened."""
