@@ -222,6 +222,12 @@ class TableStore:
                 self._view_shading[key] = views
             return views
 
+    def _usable(self, table: LoadedTable, w: int, h: int) -> bool:
+        """A table on disk serves as is when it has the size and, unless this store may not
+        build, was written by this renderer version (else it is rebuilt)."""
+        current = int(table.attrs.get("renderer_version", 1)) == RENDERER_VERSION
+        return (table.width, table.height) == (w, h) and (current or not self.build_missing)
+
     def _load_or_build(self, name: str, w: int, h: int) -> LoadedTable | StackTable:
         if self.is_stack(name):
             return self._load_or_build_stack(name, w, h)
@@ -229,8 +235,7 @@ class TableStore:
         if path.is_file():
             try:
                 t = read_table(path)
-                current = int(t.attrs.get("renderer_version", 1)) == RENDERER_VERSION
-                if (t.width, t.height) == (w, h) and (current or not self.build_missing):
+                if self._usable(t, w, h):
                     return t
             except TableError:
                 pass  # unreadable, other size or older renderer: rebuild below
@@ -250,9 +255,7 @@ class TableStore:
         if path.is_file():
             try:
                 views = read_stack(path)
-                current = int(views[0].attrs.get("renderer_version", 1)) == RENDERER_VERSION
-                if (views[0].width, views[0].height) == (w, h) and (
-                        current or not self.build_missing):
+                if self._usable(views[0], w, h):
                     return StackTable(path, name, views)
             except (TableError, KeyError, OSError):
                 pass
