@@ -76,7 +76,7 @@ N_BINS = N_NODES**4
 #: Surface parameters that are option flags or fixed sizes, not searched.
 FIXED_SURFACE_PARAMS = {"hs_scaled", "m2_threshold", "rho"}
 #: Integer-valued parameters (continuity of the surface at phi = 0).
-INTEGER_PARAMS = {"na"}
+INTEGER_PARAMS = {"na", "m"}
 #: Periodic scene parameters (degrees).
 PERIODIC_PARAMS = {"phi_v", "phi_i"}
 #: Digits kept in every evaluated value (so a recipe reproduces the evaluation exactly).
@@ -260,6 +260,7 @@ class Task:
     grid: int = 128
     fov_deg: float = 50.0
     want_bins: bool = False
+    tangent_field: str = "radial"
 
 
 def evaluate(task: Task) -> dict:
@@ -273,7 +274,8 @@ def evaluate(task: Task) -> dict:
     space = param_space(task.family)
     space.check(task.surface_params, task.scene)
     recipe = Recipe("candidate", task.family, dict(task.surface_params), Scene(**task.scene),
-                    task.width, task.height, fov_deg=task.fov_deg)
+                    task.width, task.height, tangent_field=task.tangent_field,
+                    fov_deg=task.fov_deg)
     table = build_table(recipe, grid=task.grid)
     out = {
         "score": OBJECTIVES[task.objective](table.onion_histogram),
@@ -298,6 +300,7 @@ class OptimizeConfig(AnnealConfig):
     start: str = "baseline"
     fov_deg: float = 50.0
     keep_top: int = 8
+    tangent_field: str = "radial"
 
     def validate(self) -> None:
         surface_spec(self.family)
@@ -315,9 +318,18 @@ class OptimizeConfig(AnnealConfig):
             raise ValueError("width and height must be positive")
         if self.start not in ("baseline", "random"):
             raise ValueError(f"start {self.start!r} not one of baseline, random")
+        from .render import TANGENT_FIELDS
+
+        if self.tangent_field not in TANGENT_FIELDS:
+            raise ValueError(f"tangent_field {self.tangent_field!r} not one of "
+                             f"{', '.join(TANGENT_FIELDS)}")
 
     def to_json(self) -> dict:
-        return dataclasses.asdict(self)
+        d = dataclasses.asdict(self)
+        if d["tangent_field"] == "radial":  # checkpoints written before the field existed
+            del d["tangent_field"]
+        return d
+
 
 
 @dataclass
@@ -330,6 +342,7 @@ class OptimizeResult:
     resumed: bool = False
     top: list = field(default_factory=list)
     rerank: list | None = None
+    timeline: list = field(default_factory=list)  # [evaluations, elapsed_s] per round
 
     @property
     def evals_per_s(self) -> float:
@@ -352,6 +365,8 @@ class OptimizeResult:
             "rerank": self.rerank,
             "trace_fields": TRACE_FIELDS,
             "trace": self.log,
+            "timeline_fields": ["evaluations", "elapsed_s"],
+            "timeline": self.timeline,
         }
 
 
@@ -400,7 +415,7 @@ class _SingleView:
         surface, scene = self.space.values(u)
         c = self.cfg
         return [Task(c.family, surface, scene, c.width, c.height, c.objective, c.grid,
-                     c.fov_deg)]
+                     c.fov_deg, tangent_field=c.tangent_field)]
 
     def candidate(self, current, u, results) -> dict:
         (res,) = results
@@ -442,6 +457,7 @@ class _Run:
         self.problem = _SingleView(cfg)
         self.annealer = Annealer(cfg, self.problem, evaluate)
         self.elapsed = 0.0
+        self.timeline: list = []  # [evaluations, elapsed_s] after each round (not compared)
 
     @property
     def evaluations(self) -> int:
@@ -465,6 +481,7 @@ class _Run:
             "log": an.log,
             "top": self.problem.top,
             "elapsed_s": self.elapsed,
+            "timeline": self.timeline,
         }
 
     def restore(self, state: dict) -> None:
@@ -489,6 +506,7 @@ class _Run:
         an.log = state["log"]
         self.problem.top = state["top"]
         self.elapsed = float(state["elapsed_s"])
+        self.timeline = state.get("timeline", [])
 
     def step(self, executor) -> None:
         self.annealer.step(executor)
@@ -545,6 +563,7 @@ def optimize(
             before = run.evaluations
             run.step(executor)
             run.elapsed = elapsed0 + time.perf_counter() - t_start
+            run.timeline.append([run.evaluations, round(run.elapsed, 3)])
             if bar is not None:
                 bar.update(run.evaluations - before)
                 if run.best:
@@ -566,7 +585,7 @@ def optimize(
         if own:
             executor.close()
     return OptimizeResult(cfg, run.best, run.evaluations, run.annealer.log, run.elapsed,
-                          resumed, top=run.problem.top)
+                          resumed, top=run.problem.top, timeline=run.timeline)
 
 
 def rerank(result: OptimizeResult, width: int, height: int, executor=None,
@@ -583,7 +602,7 @@ def rerank(result: OptimizeResult, width: int, height: int, executor=None,
     c = result.config
     executor = executor or SerialExecutor()
     tasks = [Task(c.family, t["surface_params"], t["scene"], width, height, c.objective, grid,
-                  c.fov_deg) for t in result.top]
+                  c.fov_deg, tangent_field=c.tangent_field) for t in result.top]
     out = executor.map(evaluate, tasks)
     rows = []
     best = None
@@ -621,7 +640,7 @@ def best_recipe(result: OptimizeResult, name: str, width: int = 640, height: int
         f"{c.width}x{c.height}"
     )
     recipe = Recipe(name, c.family, dict(b["surface_params"]), Scene(**b["scene"]), width,
-                    height, fov_deg=c.fov_deg, description=desc)
+                    height, tangent_field=c.tangent_field, fov_deg=c.fov_deg, description=desc)
     recipe.validate()
     return recipe
 

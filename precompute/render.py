@@ -20,6 +20,7 @@ change.  Everything here is numerical: arrays in, arrays out, no I/O.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -34,6 +35,7 @@ from .surfaces import (
     KIND_SURFACE1,
     KIND_SURFACE2,
     KIND_SURFACE3,
+    KIND_WAVES,
     height_and_gradient,
     kernel_params,
 )
@@ -46,8 +48,15 @@ __all__ = ["DirectionImage", "render_directions", "cell_bounds", "pole_bounds", 
 #: store rebuilds tables written by another version.  2: rigorous bounds at surface1's pole.
 RENDERER_VERSION = 2
 
-#: Tangent fields: radial/azimuthal reference directions or world +x, projected on the plane.
-TANGENT_FIELDS = {"radial": 0, "azimuthal": 1, "fixed": 2}
+#: Tangent fields: radial/azimuthal reference directions, world +x, or the swirl (the radial
+#: direction turned by a closed-form angle field), projected on the tangent plane.
+TANGENT_FIELDS = {"radial": 0, "azimuthal": 1, "fixed": 2, "swirl": 3}
+
+#: Swirl field: the reference direction has azimuth ``phi + SWIRL_TURN sin(2 pi SWIRL_FREQ x)
+#: sin(2 pi SWIRL_FREQ y)`` (radians; frequency in cycles/m), like the overlapping brushed
+#: circles of an engine-turned metal finish.
+SWIRL_TURN = math.pi
+SWIRL_FREQ = 20.0
 
 _SUBSAMPLES = 3  # samples per cell edge used for the cell bounds
 _SAFETY = 1.5  # factor on sampled gradient bounds
@@ -143,6 +152,8 @@ def singular_annulus(kind: int, packed: np.ndarray) -> tuple[float, float]:
         return 0.8 * float(packed[0]), 1.2 * float(packed[0])
     if kind in (KIND_SURFACE2, KIND_SURFACE3):
         return HS_RADIUS, HS_RADIUS
+    if kind == KIND_WAVES and packed[4] > 0.0:
+        return HS_RADIUS, HS_RADIUS
     return 0.0, 0.0
 
 
@@ -170,7 +181,65 @@ def cell_bounds(kind: int, packed: np.ndarray, half_size: float, n: int):
         kind, kernel_params(packed), -half_size, 2 * half_size, n, _SUBSAMPLES,
         *singular_annulus(kind, packed), zmin, zmax, gmax, hmax,
     )
+    if kind == KIND_WAVES:
+        _waves_bounds(packed, -half_size, 2 * half_size / n, n, zmin, zmax, gmax, hmax)
     return zmin, zmax, gmax, hmax
+
+
+def _waves_bounds(packed, lo, h, n, zmin, zmax, gmax, hmax) -> None:
+    """Rigorous cell bounds of the waves family from its formula.
+
+    ``f = T(r) w(x, y) + hs HS(r) (1 - T(r)) + cap(r)``
+    (:func:`~brdfdiff.precompute.surfaces._waves`) with ``|w| <= A = s sqrt(m)``,
+    ``|grad w| <= k A`` and ``|hess w| <= k^2 A``, ``k = 2 pi nu``.
+
+    * Cells with ``r >= 1.5 k_HS`` everywhere (all but a few): ``T = 1`` and HS is constant, so
+      ``f = w + cap``; with the cap's slope ``r / sqrt(R^2 - r^2)`` and curvature
+      ``R^2 / (R^2 - r^2)^(3/2)`` at the cell's largest radius, ``G = k A + cap'`` and
+      ``H = k^2 A + cap''`` exactly bound the gradient and second derivative, and the height
+      lies in ``[cap(r_max) - A, cap(r_min) + A]`` and within ``G`` times half a sub-cell
+      diagonal of the samples; the tighter of the two is kept.
+    * Cells that reach into the blend ring or the hemisphere keep the sampled bounds, widened
+      by twice the wave term's own bounds (a sampled gradient can miss it by that much) and
+      the quintic blend's ``|T'| <= 1.875 / D``, ``|T''| <= 5.78 / D^2`` (``D = k_HS / 2``).
+    """
+    s, nu, m, R = float(packed[0]), float(packed[1]), float(packed[2]), float(packed[3])
+    amp = s * math.sqrt(m)
+    k = 2.0 * math.pi * nu
+    edges = lo + h * np.arange(n + 1)
+    a, b = edges[:-1], edges[1:]
+    near = np.where((a <= 0.0) & (b >= 0.0), 0.0, np.minimum(np.abs(a), np.abs(b)))
+    far = np.maximum(np.abs(a), np.abs(b))
+    rmin = np.hypot(near[:, None], near[None, :])
+    rmax = np.minimum(np.hypot(far[:, None], far[None, :]), 1.0)
+    full = np.isfinite(zmin)
+    q = np.sqrt(np.maximum(R * R - rmax * rmax, 0.0))
+    # (where the protruding sphere turns vertical, R = 1 at the rim, the sampled bounds stay)
+    outer = full & (rmin >= 1.5 * HS_RADIUS) & (q > 1e-3)
+    q = np.maximum(q, 1e-3)
+    cap_slope = rmax / q
+    cap_curv = R * R / q**3
+    g_out = k * amp + cap_slope
+    h_out = k * k * amp + cap_curv
+    # sample heights are exact values of f: the sampled bounds widened by the exact G hold
+    zs_lo = zmin + (gmax - g_out) * (h / _SUBSAMPLES) * 0.7072  # undo the sampled margin ...
+    zs_hi = zmax - (gmax - g_out) * (h / _SUBSAMPLES) * 0.7072  # ... and apply G = g_out
+    cap_lo = np.sqrt(R * R - rmax * rmax) - R - amp
+    cap_hi = np.sqrt(np.maximum(R * R - rmin * rmin, 0.0)) - R + amp
+    zmin[outer] = np.maximum(zs_lo, cap_lo)[outer]
+    zmax[outer] = np.minimum(zs_hi, cap_hi)[outer]
+    gmax[outer] = g_out[outer]
+    hmax[outer] = h_out[outer]
+    inner = full & ~outer
+    width = 0.5 * HS_RADIUS
+    d1, d2 = 1.875 / width, 5.78 / width**2
+    g_wave = k * amp + d1 * amp
+    h_wave = k * k * amp + 2.0 * d1 * k * amp + d2 * amp
+    margin = 2.0 * g_wave * (h / _SUBSAMPLES) * 0.7072
+    zmin[inner] -= margin
+    zmax[inner] += margin
+    gmax[inner] += 2.0 * g_wave
+    hmax[inner] += 2.0 * h_wave
 
 
 #: Cells within this many cell widths of surface1's pole get the polar bounds of
@@ -584,8 +653,16 @@ def _render_row(
             ax, ay = 1.0, 0.0
         elif tangent_field == 0:
             ax, ay = x / r, y / r
-        else:
+        elif tangent_field == 1:
             ax, ay = -y / r, x / r
+        else:
+            # swirl: e_r turned by SWIRL_TURN sin(2 pi f x) sin(2 pi f y)
+            turn = SWIRL_TURN * math.sin(2.0 * math.pi * SWIRL_FREQ * x) * math.sin(
+                2.0 * math.pi * SWIRL_FREQ * y)
+            ct = math.cos(turn)
+            st = math.sin(turn)
+            ax = (x * ct - y * st) / r
+            ay = (y * ct + x * st) / r
         an = ax * nx + ay * ny
         tx = ax - an * nx
         ty = ay - an * ny
@@ -705,6 +782,26 @@ def jump_radius(kind: int, packed: np.ndarray) -> float:
 
 
 def _prepare(kind, packed, grid):
+    """(half size, cell bounds, lowest and highest bound) of a surface's acceleration grid.
+
+    The last few are kept (:func:`_prepare_cached`): a stack search renders one surface
+    thousands of times from different scenes, and the bounds do not depend on the scene.
+    """
+    key = (int(kind), tuple(float(v) for v in np.asarray(packed, np.float64).ravel()),
+           int(grid))
+    return _prepare_cached(key)
+
+
+@functools.lru_cache(maxsize=4)
+def _prepare_cached(key):
+    kind, packed, grid = key
+    packed = np.array(packed, np.float64)
+    # shared between calls: the kernels only read it (it stays writeable, as a read-only
+    # array would be a second numba specialisation of every kernel)
+    return _build_grid(kind, packed, grid)
+
+
+def _build_grid(kind, packed, grid):
     half = domain_half_size(kind, packed)
     zmin, zmax, gmax, hmax = cell_bounds(kind, packed, half, grid)
     polar = pole_bounds(kind, packed, half, grid, zmin, zmax, gmax, hmax)
@@ -764,9 +861,10 @@ def render_directions(
         The scene.
     width, height : int
         Image size in pixels.
-    tangent_field : {"radial", "azimuthal", "fixed"}
-        Reference direction (e_r, e_phi or world +x) projected orthogonally onto the tangent
-        plane, ``t ~ a - (a . n) n``, to give the local x axis.
+    tangent_field : {"radial", "azimuthal", "fixed", "swirl"}
+        Reference direction (e_r, e_phi, world +x, or e_r turned about z by
+        ``SWIRL_TURN sin(2 pi SWIRL_FREQ x) sin(2 pi SWIRL_FREQ y)``) projected orthogonally
+        onto the tangent plane, ``t ~ a - (a . n) n``, to give the local x axis.
     grid : int
         Cells per axis of the acceleration grid.
 

@@ -4,7 +4,8 @@
 bins (``DirectionImage.onion_bin`` of the lit pixels) covers the most of the 13^4 bins, every
 view keeping ``dark_fraction <= max_dark``.  It uses the same execution seam, chains and
 acceptance rules as :mod:`brdfdiff.precompute.optimize`; one proposal moves one view, so each
-evaluation renders one image.  (No checkpointing for stacks.)
+evaluation renders one image.  A search is resumable from its checkpoint, as the single-view
+search is.
 
 :mod:`brdfdiff.precompute.stackfile` stores and loads the stacked table form documented in
 ``tables/FORMAT.md`` ("Stacked tables").
@@ -13,22 +14,27 @@ evaluation renders one image.  (No checkpointing for stacks.)
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from .anneal import AnnealConfig, Annealer
 from .build import Recipe
 from .optimize import (
+    CHECKPOINT_VERSION,
     N_BINS,
     PERIODIC_PARAMS,
     Dim,
     SerialExecutor,
     Task,
     evaluate,
+    write_json_atomic,
 )
 from .scene import SCENE_RANGES, Scene
 from .stackfile import union_count
@@ -88,6 +94,7 @@ class StackResult:
     evaluations: int
     log: list
     wall_s: float
+    timeline: list = dataclasses.field(default_factory=list)  # [evaluations, elapsed_s]
 
     @property
     def evals_per_s(self) -> float:
@@ -133,7 +140,8 @@ class _Stack:
     def tasks(self, proposal) -> list[Task]:
         b, cfg = self.cfg.base, self.cfg
         return [Task(b.surface, dict(b.surface_params), _scene_values(u), cfg.width,
-                     cfg.height, "coverage", cfg.grid, b.fov_deg, want_bins=True)
+                     cfg.height, "coverage", cfg.grid, b.fov_deg, want_bins=True,
+                     tangent_field=b.tangent_field)
                 for u in proposal[1]]
 
     def candidate(self, current, proposal, results) -> dict:
@@ -158,60 +166,170 @@ class _Stack:
                        bool(accepted), an.best[0] if an.best else None])
 
 
-def optimize_stack(cfg: StackConfig, executor=None, progress: bool = True) -> StackResult:
-    """Anneal K scenes jointly for the union coverage (see the module docstring)."""
+class _StackRun:
+    """Mutable state of one stack search: what its checkpoint holds."""
+
+    def __init__(self, cfg: StackConfig):
+        self.cfg = cfg
+        self.annealer = Annealer(cfg, _Stack(cfg), evaluate)
+        self.elapsed = 0.0
+        self.timeline: list = []  # [evaluations, elapsed_s] after each round (not compared)
+
+    @staticmethod
+    def _views_json(views) -> list:
+        return [{"u": [float(x) for x in v["u"]], "scene": v["scene"],
+                 "bins": np.asarray(v["bins"]).tolist(), "dark": v["dark"],
+                 "coverage": v["coverage"]} for v in views]
+
+    @staticmethod
+    def _views_from_json(views) -> list:
+        return [{"u": np.array(v["u"], np.float64), "scene": v["scene"],
+                 "bins": np.array(v["bins"], np.int32), "dark": float(v["dark"]),
+                 "coverage": float(v["coverage"])} for v in views]
+
+    def state(self) -> dict:
+        an = self.annealer
+        chains = [None if ch is None else {**ch, "views": self._views_json(ch["views"])}
+                  for ch in an.chains]
+        best = None if an.best is None else [an.best[0], self._views_json(an.best[1])]
+        return {"version": CHECKPOINT_VERSION, "kind": "stack", "config": self.cfg.to_json(),
+                "rng": [r.bit_generator.state for r in an.rngs], "chains": chains,
+                "best": best, "round": an.round, "evaluations": an.evaluations,
+                "log": an.log, "elapsed_s": self.elapsed, "timeline": self.timeline}
+
+    def restore(self, state: dict) -> None:
+        if state.get("version") != CHECKPOINT_VERSION or state.get("kind") != "stack":
+            raise ValueError("checkpoint is not a stack search checkpoint of version "
+                             f"{CHECKPOINT_VERSION}")
+        mine = json.loads(json.dumps(self.cfg.to_json()))
+        for k, v in mine.items():
+            if state["config"].get(k) != v:
+                raise ValueError(f"checkpoint was written for {k}={state['config'].get(k)!r}, "
+                                 f"this run has {k}={v!r}")
+        an = self.annealer
+        for r, st in zip(an.rngs, state["rng"], strict=True):
+            r.bit_generator.state = st
+        an.chains = [None if ch is None else {**ch, "views": self._views_from_json(ch["views"])}
+                     for ch in state["chains"]]
+        b = state["best"]
+        an.best = None if b is None else (float(b[0]), self._views_from_json(b[1]))
+        an.round = int(state["round"])
+        an.evaluations = int(state["evaluations"])
+        an.log = state["log"]
+        self.elapsed = float(state["elapsed_s"])
+        self.timeline = state.get("timeline", [])
+
+
+def optimize_stack(cfg: StackConfig, executor=None, progress: bool = True,
+                   checkpoint: str | os.PathLike | None = None, checkpoint_every: int = 50,
+                   stop_after: int | None = None) -> StackResult:
+    """Anneal K scenes jointly for the union coverage (see the module docstring).
+
+    Parameters
+    ----------
+    cfg : StackConfig
+    executor : Executor, optional
+        Evaluation seam (default in-process); never changes the result.
+    progress : bool
+        tqdm bar on stderr.
+    checkpoint : path, optional
+        Resumed from when it exists; rewritten atomically every ``checkpoint_every``
+        evaluations and at the end.  A resumed run ends with the result of the uninterrupted
+        one.
+    stop_after : int, optional
+        Stop (after writing the checkpoint) once this many evaluations are done (tests).
+    """
     if cfg.views < 1 or cfg.evaluations < cfg.views:
         raise ValueError(f"need views >= 1 and evaluations >= views, got {cfg.views}, "
                          f"{cfg.evaluations}")
     cfg.base.validate()
     executor = executor or SerialExecutor()
-    an = Annealer(cfg, _Stack(cfg), evaluate)
+    run = _StackRun(cfg)
+    an = run.annealer
+    ckpt = Path(checkpoint) if checkpoint else None
+    if ckpt is not None and ckpt.is_file():
+        try:
+            state = json.loads(ckpt.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{ckpt}: checkpoint is not valid JSON ({exc.msg})") from None
+        run.restore(state)
+        for stale in ckpt.parent.glob(f".{ckpt.name}.*.tmp"):
+            stale.unlink(missing_ok=True)
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=cfg.evaluations, file=sys.stderr, unit="eval", dynamic_ncols=True,
-                   desc=f"stack K={cfg.views}")
+        bar = tqdm(total=cfg.evaluations, initial=an.evaluations, file=sys.stderr,
+                   unit="eval", dynamic_ncols=True, desc=f"stack K={cfg.views}")
     t0 = time.perf_counter()
-    while not an.done:
-        an.step(executor)
+    elapsed0 = run.elapsed
+    last_ckpt = an.evaluations
+    try:
+        while not an.done:
+            an.step(executor)
+            run.elapsed = elapsed0 + time.perf_counter() - t0
+            run.timeline.append([an.evaluations, round(run.elapsed, 3)])
+            if bar is not None:
+                bar.n = an.evaluations
+                if an.best:
+                    bar.set_postfix_str(f"best union {100 * an.best[0]:.2f} %", refresh=False)
+                bar.refresh()
+            if ckpt is not None and (
+                an.done or an.evaluations // checkpoint_every > last_ckpt // checkpoint_every
+            ):
+                write_json_atomic(ckpt, run.state())
+                last_ckpt = an.evaluations
+            if stop_after is not None and an.evaluations >= stop_after:
+                break
+    finally:
         if bar is not None:
-            bar.n = an.evaluations
-            if an.best:
-                bar.set_postfix_str(f"best union {100 * an.best[0]:.2f} %", refresh=False)
-            bar.refresh()
-    if bar is not None:
-        bar.close()
-    wall = time.perf_counter() - t0
+            bar.close()
     if an.best is None:
         raise ValueError(f"no stack satisfied dark <= {cfg.max_dark:g} in every view")
     score, views = an.best
     return StackResult(cfg, [v["scene"] for v in views], score,
                        [{"coverage": v["coverage"], "dark": v["dark"]} for v in views],
-                       an.evaluations, an.log, wall)
+                       an.evaluations, an.log, run.elapsed, run.timeline)
 
 
 def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None,
                           scheduler=None, progress: bool = True,
-                          recipe_size=(640, 480)) -> dict:
-    """Run a stack search (``brdfdiff tables optimize --stack K``) and write the stacked table
-    and the search log.
+                          recipe_size=(640, 480), checkpoint=None,
+                          checkpoint_every: int = 50) -> dict:
+    """Run a stack search (``brdfdiff tables optimize --stack K``) and write its stack recipe,
+    the stacked table and the search log.
+
+    The recipe goes to ``stacks/NAME.json`` below the recipe directory of
+    :func:`~brdfdiff.precompute.optimize.output_dirs` (so ``tables build --surface NAME``
+    finds it), or to ``out`` when given.
 
     Returns
     -------
     dict
         ``result`` (:class:`StackResult`), ``tables`` (at recipe size), ``union`` (their union
-        coverage_4d), ``stack_path`` and ``log_path``.
+        coverage_4d), ``recipe_path``, ``stack_path`` and ``log_path``.
     """
     from .build import build_table
-    from .optimize import make_executor, output_dirs, write_json_atomic
+    from .optimize import make_executor, output_dirs
+    from .recipes import StackRecipe
     from .stackfile import stack_coverage, write_stack
 
-    _, table_dir, log_dir = output_dirs(out)
+    recipe_dir, table_dir, log_dir = output_dirs(out)
     with make_executor(workers, scheduler=scheduler) as ex:
-        result = optimize_stack(cfg, ex, progress=progress)
-    recipes = result.recipes(name, *recipe_size)
-    tables = [build_table(r) for r in recipes]
+        result = optimize_stack(cfg, ex, progress=progress, checkpoint=checkpoint,
+                                checkpoint_every=checkpoint_every)
+        recipes = result.recipes(name, *recipe_size)
+        tables = ex.map(build_table, recipes)
+    search = (f"brdfdiff tables optimize --family {cfg.base.surface} --stack {cfg.views} "
+              f"--evaluations {result.evaluations} --seed {cfg.seed} --width {cfg.width} "
+              f"--height {cfg.height}")
+    stack = StackRecipe(name, f"{cfg.views} (camera, light) views of the {cfg.base.name} "
+                        f"surface, optimised jointly for union coverage ({search})",
+                        tuple(recipes))
+    stack.validate()
+    stack_dir = recipe_dir if out else recipe_dir / "stacks"
+    stack_dir.mkdir(parents=True, exist_ok=True)
+    rpath = write_json_atomic(stack_dir / f"{name}.json", stack.to_json(), indent=2)
     extra = {"stack_name": name, "recipes": [r.to_json() for r in recipes],
              "search": {"evaluations": result.evaluations, "seed": cfg.seed,
                         "width": cfg.width, "height": cfg.height,
@@ -223,7 +341,8 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
            "coverage_4d_union_recipe_size": union, "evaluations": result.evaluations,
            "wall_s": result.wall_s, "evals_per_s": result.evals_per_s,
            "trace_fields": ["evaluation", "chain", "round", "union_score", "feasible",
-                            "accepted", "best_score"], "trace": result.log}
+                            "accepted", "best_score"], "trace": result.log,
+           "timeline_fields": ["evaluations", "elapsed_s"], "timeline": result.timeline}
     lpath = write_json_atomic(log_dir / f"{name}.log.json", log)
-    return {"result": result, "tables": tables, "union": union, "stack_path": spath,
-            "log_path": lpath}
+    return {"result": result, "tables": tables, "union": union, "recipe_path": rpath,
+            "stack_path": spath, "log_path": lpath}

@@ -1,6 +1,6 @@
 """Analytic test surfaces as height fields ``z = f(r, phi)`` with analytic gradients.
 
-Five families are defined:
+Six families are defined:
 
 ``surface1``
     Havran, Filip, Myszkowski (2016), Eq. 1 (Section 4).
@@ -14,6 +14,26 @@ Five families are defined:
 ``blob``
     Our definition, in the spirit of Vangorp et al. (2007): a hemisphere whose rim radius and
     height carry a smooth low-frequency azimuthal displacement, see :func:`_blob`.
+``waves``
+    Our definition, beyond the paper: ``m`` crossed plane waves on surface2's central
+    hemisphere and protruding sphere,
+
+    .. math::
+
+        f(x, y) = T(r)\\,\\frac{s}{\\sqrt m}\\sum_{j=0}^{m-1}
+                  \\cos\\big(2\\pi\\nu\\,(x\\cos\\tfrac{\\pi j}{m} + y\\sin\\tfrac{\\pi j}{m})\\big)
+                  + h_s\\,HS(r)\\,(1 - T(r)) + \\sqrt{R^2 - r^2} - R,
+        \\qquad T(r) = TX(r, k, 1.5k),
+
+    over the unit disk, with the Appendix's ``HS`` and ``TX`` (k = 0.09 m).  Parameters:
+    amplitude ``s`` 0.001-0.05 m, frequency ``nu`` 2-60 cycles/m, ``m`` 2-7 wave directions
+    (integer), ``R`` 1-12 m, hemisphere weight ``hs`` 0-1.  The paper's surfaces are written
+    in polar coordinates: their slopes are radial or azimuthal, so with the radial tangent
+    field the frame's turn about the normal follows the normal's tilt.  Plane waves tilt the
+    normal toward every azimuth at every position, so the local frames fill more of the
+    rotation group (measured in ``docs/optimizer.md``).  Gradient: the analytic derivative
+    of each term (:func:`_waves`); the renderer adds the analytic bounds ``|w| <= s sqrt m``,
+    ``|grad w| <= 2 pi nu s sqrt m`` to its sampled cell bounds.
 
 All lengths are in metres.  The numerical kernel :func:`height_and_gradient` is a Numba
 function so that the ray caster can call it per sample; everything else is plain Python.
@@ -64,6 +84,7 @@ KIND_BLOB = 1
 KIND_SURFACE1 = 2
 KIND_SURFACE2 = 3
 KIND_SURFACE3 = 4
+KIND_WAVES = 5
 
 # Blob shape constants (our definition): rim radius modulation and height modulation.
 _BLOB_A3 = 0.12  # amplitude of the 3-lobed rim modulation
@@ -152,6 +173,18 @@ SURFACES: dict[str, SurfaceSpec] = {
             ParamRange("m2_threshold", 0.0, 0.5, -1.0, "m", "m2 clamp radius; -1 means s"),
         ),
         "Havran, Filip, Myszkowski 2016, Eq. 4 and Appendix",
+    ),
+    "waves": SurfaceSpec(
+        "waves",
+        KIND_WAVES,
+        (
+            ParamRange("s", 0.001, 0.05, 0.01, "m", "amplitude"),
+            ParamRange("nu", 2.0, 60.0, 12.0, "cycles/m", "spatial frequency of each wave"),
+            ParamRange("m", 2.0, 7.0, 3.0, "waves", "number of wave directions"),
+            ParamRange("R", 1.0, 12.0, 4.0, "m", "radius of the sphere protruding from below"),
+            ParamRange("hs", 0.0, 1.0, 1.0, "-", "weight of the central hemisphere HS"),
+        ),
+        "brdfdiff definition: crossed plane waves on a spherical cap",
     ),
 }
 
@@ -378,6 +411,34 @@ def _surface3(p, r, c0, s0):
 
 
 @numba.njit(cache=True)
+def _waves(p, x, y, r):
+    s, nu, m, R, hs = p[0], p[1], p[2], p[3], p[4]
+    mi = int(m)
+    k = 2.0 * math.pi * nu
+    w = 0.0
+    wx = 0.0
+    wy = 0.0
+    for j in range(mi):
+        sa, ca = sincos(math.pi * j / mi)
+        sw, cw = sincos(k * (x * ca + y * sa))
+        w += cw
+        wx -= k * sw * ca
+        wy -= k * sw * sa
+    norm = s / math.sqrt(mi)
+    w *= norm
+    wx *= norm
+    wy *= norm
+    t, dt = _tx(r, HS_RADIUS, 1.5 * HS_RADIUS)
+    h, dh = _hs(r)
+    cap, dcap = _cap(R, r)
+    f = t * w + hs * h * (1.0 - t) + cap
+    # radial part of the gradient: d/dr of t, h and the cap
+    gr = dt * w + hs * (dh * (1.0 - t) - h * dt) + dcap
+    inv_r = 1.0 / r if r > 1e-12 else 0.0
+    return f, t * wx + gr * x * inv_r, t * wy + gr * y * inv_r
+
+
+@numba.njit(cache=True)
 def _blob_rim(rho0, phi):
     rim = rho0 * (
         1.0 + _BLOB_A3 * math.cos(3.0 * phi) + _BLOB_A2 * math.sin(2.0 * phi + _BLOB_PHASE2)
@@ -445,6 +506,11 @@ def height_and_gradient(kind, p, x, y):
             return 0.0, 0.0, 0.0, False
         z = math.sqrt(rho * rho - r * r)
         return z, -x / z, -y / z, True
+    if kind == KIND_WAVES:
+        if r >= 1.0:
+            return 0.0, 0.0, 0.0, False
+        f, fx, fy = _waves(p, x, y, r)
+        return f, fx, fy, True
     if kind == KIND_BLOB:
         f, fr, fphi, inside = _blob(p, r, _angle(c, sn))
         if not inside:

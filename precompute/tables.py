@@ -135,8 +135,9 @@ def write_table(path: str | os.PathLike, table: DirectionTable, compression: str
             a["height"] = table.height
             a["tangent_field"] = recipe.tangent_field
             a["tangent_field_construction"] = (
-                "reference direction (radial e_r, azimuthal e_phi or world +x) projected "
-                "orthogonally onto the tangent plane: t ~ a - (a.n) n; world +x at the pole"
+                "reference direction (radial e_r, azimuthal e_phi, world +x, or for swirl e_r "
+                "turned about z by pi sin(2 pi 20 x) sin(2 pi 20 y)) projected orthogonally "
+                "onto the tangent plane: t ~ a - (a.n) n; world +x at the pole"
             )
             a["local_frame"] = "z = normal, x = tangent, y = normal x tangent; theta from z, " \
                 "phi = atan2(y, x) in [0, 2pi)"

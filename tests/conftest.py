@@ -17,6 +17,6 @@ def recipes() -> dict[str, Recipe]:
 
 @pytest.fixture(scope="session")
 def small_tables(recipes):
-    """The five shipped recipes built at 160 x 120, in memory."""
+    """The six families' shipped recipes built at 160 x 120, in memory."""
     return {n: build_table(recipes[n].with_size(*SMALL)) for n in
-            ("sphere", "blob", "surface1", "surface2", "surface3")}
+            ("sphere", "blob", "surface1", "surface2", "surface3", "waves")}

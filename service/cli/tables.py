@@ -16,7 +16,9 @@ from .types import fraction, positive_int
 
 __all__ = ["register"]
 
-FAMILIES = ("sphere", "blob", "surface1", "surface2", "surface3")
+#: Surface families, in the order of ``brdfdiff.precompute.surfaces.SURFACES`` (written out so
+#: that parsing arguments does not import numba; a test keeps the two equal).
+FAMILIES = ("sphere", "blob", "surface1", "surface2", "surface3", "waves")
 
 
 def _cmd_build(args) -> int:
@@ -117,7 +119,8 @@ def _cmd_optimize(args) -> int:
     cfg = OptimizeConfig(family=args.family, evaluations=args.evaluations, seed=args.seed,
                          width=args.width, height=args.height, objective=args.objective,
                          max_dark=args.max_dark, chains=args.chains,
-                         keep_top=max(0, args.rerank))
+                         keep_top=max(0, args.rerank), start=args.start,
+                         tangent_field=args.tangent_field)
     done = search_and_save(
         cfg, name, args.out, workers=args.workers, scheduler=args.scheduler,
         checkpoint=args.checkpoint, checkpoint_every=args.checkpoint_every,
@@ -158,7 +161,9 @@ def _cmd_stack(args) -> int:
                       max_dark=args.max_dark, chains=args.chains)
     done = stack_search_and_save(cfg, name, args.out, workers=args.workers,
                                  scheduler=args.scheduler, progress=not args.no_progress,
-                                 recipe_size=(args.recipe_width, args.recipe_height))
+                                 recipe_size=(args.recipe_width, args.recipe_height),
+                                 checkpoint=args.checkpoint,
+                                 checkpoint_every=args.checkpoint_every)
     result, tables = done["result"], done["tables"]
     print(
         f"{name}: {result.evaluations} evaluations in {result.wall_s:.1f} s "
@@ -169,7 +174,8 @@ def _cmd_stack(args) -> int:
         + ")",
         flush=True,
     )
-    print(f"  stack -> {done['stack_path']}\n  log   -> {done['log_path']}", flush=True)
+    print(f"  recipe -> {done['recipe_path']}\n  stack  -> {done['stack_path']}\n"
+          f"  log    -> {done['log_path']}", flush=True)
     print(json.dumps(result.scenes), flush=True)
     return 0
 
@@ -251,6 +257,13 @@ def _register_optimize(tsub) -> None:
     o.add_argument("--scheduler", metavar="ADDRESS",
                    help="evaluate on a Dask cluster (tcp://HOST:PORT; needs brdfdiff[dask]; "
                    "see docs/scale.md); never changes the result; --workers is then ignored")
+    o.add_argument("--tangent-field", choices=("radial", "azimuthal", "fixed", "swirl"),
+                   default="radial",
+                   help="tangent field of the searched tables (default radial; a stack "
+                   "takes its --surface-recipe's)")
+    o.add_argument("--start", choices=("baseline", "random"), default="baseline",
+                   help="where chain 0 starts: the family's shipped recipe (default) or a "
+                   "random point like the other chains")
     o.add_argument("--chains", type=positive_int, default=4, metavar="C",
                    help="annealing chains (part of the result, default 4)")
     o.add_argument("--out", metavar="DIR",

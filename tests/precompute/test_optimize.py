@@ -41,11 +41,12 @@ def _cfg(**kw):
 
 
 # ------------------------------------------------------------------ ranges
-@pytest.mark.parametrize("family", ["sphere", "blob", "surface1", "surface2", "surface3"])
+@pytest.mark.parametrize("family", ["sphere", "blob", "surface1", "surface2", "surface3",
+                                    "waves"])
 def test_space_values_always_in_range(family):
     space = param_space(family)
     n_surface = sum(d.group == "surface" for d in space.dims)
-    assert n_surface == (0 if family in ("sphere", "blob") else 4)
+    assert n_surface == {"sphere": 0, "blob": 0, "waves": 5}.get(family, 4)
     assert len(space.dims) - n_surface == 6
     rng = np.random.default_rng(0)
     u = np.zeros(len(space.dims))
@@ -324,3 +325,38 @@ def test_rerank_picks_feasible_best_at_larger_size():
     assert res.best["rerank"]["dark"] <= 0.1
     r = best_recipe(res, "t", 64, 48)
     assert build_table(r).coverage_4d == pytest.approx(res.best["rerank"]["coverage"])
+
+
+def _stack_cfg(**kw):
+    base = shipped_recipes()["waves"]
+    args = dict(base=base, views=2, evaluations=16, seed=7, width=40, height=30, chains=2)
+    args.update(kw)
+    from brdfdiff.precompute.stacks import StackConfig
+
+    return StackConfig(**args)
+
+
+def test_stack_search_of_the_waves_surface_is_deterministic():
+    from brdfdiff.precompute.stacks import optimize_stack
+
+    a = optimize_stack(_stack_cfg(), progress=False)
+    b = optimize_stack(_stack_cfg(), progress=False)
+    assert a.scenes == b.scenes and a.log == b.log and a.coverage_union == b.coverage_union
+    c = optimize_stack(_stack_cfg(seed=8), progress=False)
+    assert c.log != a.log  # the seed is what decides
+    assert [row[0] for row in a.timeline] == sorted(row[0] for row in a.timeline)
+
+
+def test_stack_search_resumes_from_its_checkpoint_identically(tmp_path):
+    from brdfdiff.precompute.stacks import optimize_stack
+
+    whole = optimize_stack(_stack_cfg(), progress=False)
+    ckpt = tmp_path / "stack.ckpt.json"
+    part = optimize_stack(_stack_cfg(), progress=False, checkpoint=ckpt, checkpoint_every=4,
+                          stop_after=8)
+    assert part.evaluations < whole.evaluations and ckpt.is_file()
+    resumed = optimize_stack(_stack_cfg(), progress=False, checkpoint=ckpt)
+    assert resumed.scenes == whole.scenes and resumed.log == whole.log
+    assert resumed.coverage_union == whole.coverage_union
+    with pytest.raises(ValueError, match="seed"):
+        optimize_stack(_stack_cfg(seed=9), progress=False, checkpoint=ckpt)

@@ -7,7 +7,7 @@ from brdfdiff.precompute.render import render_directions, trace_rays
 from brdfdiff.precompute.scene import Scene
 from brdfdiff.precompute.surfaces import evaluate_surface, resolve_surface_params, surface_spec
 
-NAMES = ("sphere", "blob", "surface1", "surface2", "surface3")
+NAMES = ("sphere", "blob", "surface1", "surface2", "surface3", "waves")
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -67,7 +67,7 @@ def test_hit_points_lie_on_their_camera_rays(small_tables, name):
     assert off_ray.max() < 2e-6  # float32 storage of positions
 
 
-@pytest.mark.parametrize("name", ("surface1", "surface2", "surface3"))
+@pytest.mark.parametrize("name", ("surface1", "surface2", "surface3", "waves"))
 def test_first_intersection_no_earlier_crossing(small_tables, name):
     """Dense sampling (0.2 mm) of g(t) in front of each hit finds no earlier crossing."""
     t = small_tables[name]
@@ -240,3 +240,23 @@ def test_surface1_pole_first_hit():
         z, _, _ = evaluate_surface(name, params, q[:, 0], q[:, 1])
         inside = np.isfinite(z)
         assert np.all(q[inside, 2] - z[inside] > -1e-9), k
+
+
+@pytest.mark.parametrize("field", ["radial", "azimuthal", "fixed", "swirl"])
+def test_tangent_follows_its_field(recipes, field):
+    """Every tangent is the field's reference direction projected on the tangent plane:
+    e_r, e_phi, world +x, or e_r turned by pi sin(2 pi 20 x) sin(2 pi 20 y) (swirl)."""
+    r = recipes["waves"]
+    t = build_table(Recipe("t", r.surface, r.surface_params, r.scene, 80, 60, field))
+    hit = t.image.mask > 0
+    p = t.image.position[hit].astype(np.float64)
+    n = t.image.normal[hit].astype(np.float64)
+    tg = t.image.tangent[hit].astype(np.float64)
+    phi = np.arctan2(p[:, 1], p[:, 0])
+    az = {"radial": phi, "azimuthal": phi + np.pi / 2, "fixed": np.zeros_like(phi),
+          "swirl": phi + np.pi * np.sin(2 * np.pi * 20 * p[:, 0])
+          * np.sin(2 * np.pi * 20 * p[:, 1])}[field]
+    a = np.column_stack([np.cos(az), np.sin(az), np.zeros_like(az)])
+    ref = a - np.sum(a * n, 1, keepdims=True) * n
+    ref /= np.linalg.norm(ref, axis=1, keepdims=True)
+    assert np.max(np.abs(ref - tg)) < 1e-4

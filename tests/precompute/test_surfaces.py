@@ -136,3 +136,55 @@ def test_surface_matches_the_appendix_formula(name, formula, params):
     expected = np.array([formula(r, ph, **params) for r, ph in pts])
     # 1e-8 m: r = 0.0899 sits where sqrt(k^2 - r^2) amplifies the rounding of r = |(x, y)|
     np.testing.assert_allclose(z, expected, rtol=0, atol=1e-8)
+
+
+# ------------------------------------------------------------------ the waves family
+def _waves_formula(x, y, s, nu, m, R, hs):
+    """The waves family written out in plain Python (docstring of brdfdiff.precompute.surfaces):
+    f = T(r) s/sqrt(m) sum_j cos(2 pi nu (x cos(pi j/m) + y sin(pi j/m)))
+        + hs HS(r) (1 - T(r)) + sqrt(R^2 - r^2) - R,  T = TX(r, k, 1.5 k)."""
+    k = 0.09
+    r = math.hypot(x, y)
+    w = sum(math.cos(2 * math.pi * nu * (x * math.cos(math.pi * j / m)
+                                         + y * math.sin(math.pi * j / m)))
+            for j in range(int(m))) * s / math.sqrt(m)
+    t = _appendix_tx(r, k, 1.5 * k)
+    return t * w + hs * _appendix_hs(r) * (1 - t) + math.sqrt(R * R - r * r) - R
+
+
+@pytest.mark.parametrize("params", [
+    {"s": 0.02, "nu": 15.6, "m": 5.0, "R": 6.1, "hs": 0.95},
+    {"s": 0.004, "nu": 55.0, "m": 2.0, "R": 1.0, "hs": 0.0},
+    {"s": 0.05, "nu": 2.0, "m": 7.0, "R": 12.0, "hs": 1.0},
+])
+def test_waves_match_their_formula(params):
+    rng = np.random.default_rng(4)
+    r = np.concatenate([[0.0, 0.05, 0.0899, 0.1, 0.12, 0.135, 0.2], rng.uniform(0, 0.99, 40)])
+    phi = rng.uniform(0, 2 * np.pi, r.size)
+    x, y = r * np.cos(phi), r * np.sin(phi)
+    z, _, _ = evaluate_surface("waves", params, x, y)
+    expected = [_waves_formula(a, b, **params) for a, b in zip(x, y, strict=True)]
+    np.testing.assert_allclose(z, expected, rtol=0, atol=1e-9)
+
+
+def test_waves_cell_bounds_hold_between_samples():
+    """The renderer's safe steps rest on the cell bounds: dense samples of f and |grad f|
+    inside every cell stay within [zmin, zmax] and below G (the analytic widening)."""
+    from brdfdiff.precompute.render import cell_bounds
+    from brdfdiff.precompute.surfaces import SURFACES
+
+    params = {"s": 0.03, "nu": 60.0, "m": 3.0, "R": 2.0, "hs": 0.0}
+    _, packed = resolve_surface_params("waves", params)
+    n = 32
+    zmin, zmax, gmax, _ = cell_bounds(SURFACES["waves"].kind, packed, 1.0, n)
+    h = 2.0 / n
+    fine = (np.arange(17) + 0.5) / 17
+    for ix, iy in [(16, 16), (20, 9), (5, 14), (16, 2), (25, 25)]:
+        xs = -1 + (ix + fine) * h
+        ys = -1 + (iy + fine) * h
+        X, Y = np.meshgrid(xs, ys, indexing="ij")
+        z, zx, zy = evaluate_surface("waves", params, X, Y)
+        ok = np.isfinite(z)
+        assert ok.any()
+        assert zmin[ix, iy] <= z[ok].min() and z[ok].max() <= zmax[ix, iy]
+        assert np.hypot(zx, zy)[ok].max() <= gmax[ix, iy]
