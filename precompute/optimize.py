@@ -284,7 +284,10 @@ def evaluate(task: Task) -> dict:
     }
     if task.want_bins:
         img = table.image
-        out["bins"] = np.unique(img.onion_bin[img.mask == 1]).astype(np.int32)
+        lit = img.mask == 1
+        out["bins"] = np.unique(img.onion_bin[lit]).astype(np.int32)
+        d = img.hd_bin[lit] % 90  # 1-degree theta_d bins (hd_bin = 90 theta_h + theta_d)
+        out["theta_d"] = [int(d.min()), int(d.max())] if d.size else None
     return out
 
 

@@ -83,7 +83,8 @@ def shipped_recipes() -> dict[str, Recipe]:
 
 @dataclass(frozen=True)
 class StackRecipe:
-    """A view stack (``tables/FORMAT.md``, "Stacked tables"): K recipes of one surface."""
+    """A view stack (``tables/FORMAT.md``, "Stacked tables"): K recipes of one surface family
+    (each view has its own scene and may have its own surface parameters)."""
 
     name: str
     description: str
@@ -110,8 +111,9 @@ class StackRecipe:
             raise ValueError(f"stack {self.name}: no views")
         for v in self.views:
             v.validate()
-            if v.surface != self.surface or v.surface_params != self.views[0].surface_params:
-                raise ValueError(f"stack {self.name}: every view must show the same surface")
+            if v.surface != self.surface:
+                raise ValueError(f"stack {self.name}: every view must show the same surface "
+                                 f"family ({self.surface}), view {v.name} shows {v.surface}")
 
     def to_json(self) -> dict:
         return {"name": self.name, "description": self.description,

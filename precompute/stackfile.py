@@ -107,6 +107,8 @@ def write_stack(path: str | os.PathLike, tables: list[DirectionTable],
             a["dark_fraction_views"] = json.dumps([float(t.dark_fraction) for t in tables])
             a["surface"] = tables[0].recipe.surface
             a["surface_params"] = json.dumps(tables[0].surface_params, sort_keys=True)
+            a["surface_params_views"] = json.dumps([t.surface_params for t in tables],
+                                                   sort_keys=True)
             a["width"] = tables[0].width
             a["height"] = tables[0].height
             for key, v in (extra_attrs or {}).items():

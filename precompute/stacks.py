@@ -54,14 +54,16 @@ def _scene_values(u) -> dict:
     return {d.name: d.value(x) for d, x in zip(_SCENE_DIMS, u, strict=True)}
 
 
-def _propose(rng, u, sigma):
-    n = len(_SCENE_DIMS)
+def _propose(rng, u, sigma, dims=_SCENE_DIMS):
+    """Gaussian step on a random subset (30 %, at least one) of ``dims``, reflected (or
+    wrapped, for azimuths) into the unit cube; always draws the same random numbers."""
+    n = len(dims)
     pick = rng.random(n) < 0.3
     pick[rng.integers(n)] = True
     step = rng.normal(0.0, sigma, n)
     out = np.array(u, dtype=np.float64)
     out[pick] += step[pick]
-    for k, d in enumerate(_SCENE_DIMS):
+    for k, d in enumerate(dims):
         if d.periodic:
             out[k] %= 1.0
         else:
@@ -73,15 +75,35 @@ def _propose(rng, u, sigma):
 @dataclass(kw_only=True)
 class StackConfig(AnnealConfig):
     """A stack search: the annealing settings of
-    :class:`~brdfdiff.precompute.anneal.AnnealConfig`, the fixed surface (from ``base``) and
-    the number of views K."""
+    :class:`~brdfdiff.precompute.anneal.AnnealConfig`, the surface (from ``base``), the number
+    of views K and two options.
+
+    Attributes
+    ----------
+    per_view_surface : bool
+        Each view also searches the surface parameters of the base's family (HFM16's surface
+        parameters, ranges of :func:`~brdfdiff.precompute.optimize.param_space`), so a view may
+        show a gentler or steeper surface than the others; otherwise every view shows the
+        base's surface.
+    theta_d_span : (float, float) or None
+        Feasible only if the stack's lit pixels reach theta_d below the first value and at or
+        above the second (degrees; 1-degree bins of ``hd_bin``); a stack short of it carries
+        the missing degrees / 90 as its violation.
+    """
 
     base: Recipe
     views: int
+    per_view_surface: bool = False
+    theta_d_span: tuple[float, float] | None = None
 
     def to_json(self) -> dict:
         d = dataclasses.asdict(self)
         d["base"] = self.base.to_json()
+        for key, off in (("per_view_surface", False), ("theta_d_span", None)):
+            if d[key] == off:  # as written before the option existed (checkpoints)
+                del d[key]
+        if "theta_d_span" in d:
+            d["theta_d_span"] = [float(v) for v in d["theta_d_span"]]
         return d
 
 
@@ -90,11 +112,12 @@ class StackResult:
     config: StackConfig
     scenes: list[dict]  # best K scenes
     coverage_union: float  # at the search size
-    per_view: list[dict]  # coverage, dark of each best view at the search size
+    per_view: list[dict]  # coverage, dark (and theta_d range) of each best view, search size
     evaluations: int
     log: list
     wall_s: float
     timeline: list = dataclasses.field(default_factory=list)  # [evaluations, elapsed_s]
+    surfaces: list[dict] = dataclasses.field(default_factory=list)  # surface params per view
 
     @property
     def evals_per_s(self) -> float:
@@ -102,12 +125,25 @@ class StackResult:
 
     def recipes(self, name: str, width: int = 640, height: int = 480) -> list[Recipe]:
         b = self.config.base
+        surfaces = self.surfaces or [dict(b.surface_params)] * len(self.scenes)
         return [
-            Recipe(f"{name}-view{k}", b.surface, dict(b.surface_params), Scene(**s), width,
+            Recipe(f"{name}-view{k}", b.surface, dict(sp), Scene(**s), width,
                    height, b.tangent_field, b.fov_deg,
                    f"view {k} of stack {name} ({len(self.scenes)} views)")
-            for k, s in enumerate(self.scenes)
+            for k, (s, sp) in enumerate(zip(self.scenes, surfaces, strict=True))
         ]
+
+
+def _span_shortfall(views, span) -> float:
+    """Degrees by which the views' lit theta_d range misses ``span`` (0 when it is met)."""
+    if span is None:
+        return 0.0
+    ranges = [v["theta_d"] for v in views if v.get("theta_d")]
+    if not ranges:
+        return float(span[1] - span[0])
+    lo = min(r[0] for r in ranges)  # lowest 1-degree bin: theta_d in [lo, lo + 1)
+    hi = max(r[1] for r in ranges)  # highest bin
+    return max(0.0, lo + 1.0 - span[0]) + max(0.0, span[1] - hi)
 
 
 class _Stack:
@@ -115,8 +151,25 @@ class _Stack:
     views; its first move renders all K, every later move re-renders one view."""
 
     def __init__(self, cfg: StackConfig):
+        from .optimize import param_space
+
         self.cfg = cfg
-        self.base_u = np.array([d.unit(getattr(cfg.base.scene, d.name)) for d in _SCENE_DIMS])
+        b = cfg.base
+        if cfg.per_view_surface:
+            self.space = param_space(b.surface)
+            self.dims = self.space.dims
+            surface = {**self.space.fixed, **dict(b.surface_params)}
+            self.base_u = self.space.unit(surface, b.scene.to_json())
+        else:
+            self.space = None
+            self.dims = _SCENE_DIMS
+            self.base_u = np.array([d.unit(getattr(b.scene, d.name)) for d in _SCENE_DIMS])
+
+    def values(self, u) -> tuple[dict, dict]:
+        """(surface parameters, scene) of one view's unit vector."""
+        if self.space is None:
+            return dict(self.cfg.base.surface_params), _scene_values(u)
+        return self.space.values(u)
 
     def rounds(self) -> int:
         cfg = self.cfg
@@ -125,39 +178,52 @@ class _Stack:
     def propose(self, c, rng, current, sigma):
         K = self.cfg.views
         if current is None:
-            units = [rng.random(6) for _ in range(K)]
+            units = [rng.random(len(self.dims)) for _ in range(K)]
             if c == 0:  # the base scene turned about z by 360 k / K degrees
                 for j in range(K):
                     u = self.base_u.copy()
-                    for i, d in enumerate(_SCENE_DIMS):
+                    for i, d in enumerate(self.dims):
                         if d.periodic:
                             u[i] = (u[i] + j / K) % 1.0
                     units[j] = u
             return None, units
         j = int(rng.integers(K))
-        return j, [_propose(rng, current["views"][j]["u"], sigma)]
+        return j, [_propose(rng, current["views"][j]["u"], sigma, self.dims)]
 
     def tasks(self, proposal) -> list[Task]:
         b, cfg = self.cfg.base, self.cfg
-        return [Task(b.surface, dict(b.surface_params), _scene_values(u), cfg.width,
-                     cfg.height, "coverage", cfg.grid, b.fov_deg, want_bins=True,
-                     tangent_field=b.tangent_field)
-                for u in proposal[1]]
+        tasks = []
+        for u in proposal[1]:
+            surface, scene = self.values(u)
+            tasks.append(Task(b.surface, surface, scene, cfg.width, cfg.height, "coverage",
+                              cfg.grid, b.fov_deg, want_bins=True,
+                              tangent_field=b.tangent_field))
+        return tasks
 
     def candidate(self, current, proposal, results) -> dict:
         j, units = proposal
-        new = [{"u": u, "scene": _scene_values(u), "bins": r["bins"], "dark": r["dark"],
-                "coverage": r["coverage"]} for u, r in zip(units, results, strict=True)]
+        new = []
+        for u, r in zip(units, results, strict=True):
+            surface, scene = self.values(u)
+            view = {"u": u, "scene": scene, "bins": r["bins"], "dark": r["dark"],
+                    "coverage": r["coverage"]}
+            if self.space is not None:
+                view["surface"] = surface
+            if self.cfg.theta_d_span is not None:
+                view["theta_d"] = r.get("theta_d")
+            new.append(view)
         if j is None:
             views = new
         else:
             views = list(current["views"])
             views[j] = new[0]
         max_dark = self.cfg.max_dark
+        short = _span_shortfall(views, self.cfg.theta_d_span)
         return {"views": views,
                 "score": union_count([v["bins"] for v in views]) / N_BINS,
-                "feasible": all(v["dark"] <= max_dark for v in views),
-                "violation": sum(max(0.0, v["dark"] - max_dark) for v in views)}
+                "feasible": all(v["dark"] <= max_dark for v in views) and short == 0.0,
+                "violation": sum(max(0.0, v["dark"] - max_dark) for v in views)
+                + short / 90.0}
 
     def on_evaluated(self, an: Annealer, c, k, cand, accepted) -> None:
         if cand["feasible"] and (an.best is None or cand["score"] > an.best[0]):
@@ -177,15 +243,13 @@ class _StackRun:
 
     @staticmethod
     def _views_json(views) -> list:
-        return [{"u": [float(x) for x in v["u"]], "scene": v["scene"],
-                 "bins": np.asarray(v["bins"]).tolist(), "dark": v["dark"],
-                 "coverage": v["coverage"]} for v in views]
+        return [{**v, "u": [float(x) for x in v["u"]], "bins": np.asarray(v["bins"]).tolist()}
+                for v in views]
 
     @staticmethod
     def _views_from_json(views) -> list:
-        return [{"u": np.array(v["u"], np.float64), "scene": v["scene"],
-                 "bins": np.array(v["bins"], np.int32), "dark": float(v["dark"]),
-                 "coverage": float(v["coverage"])} for v in views]
+        return [{**v, "u": np.array(v["u"], np.float64), "bins": np.array(v["bins"], np.int32),
+                 "dark": float(v["dark"]), "coverage": float(v["coverage"])} for v in views]
 
     def state(self) -> dict:
         an = self.annealer
@@ -285,11 +349,14 @@ def optimize_stack(cfg: StackConfig, executor=None, progress: bool = True,
         if bar is not None:
             bar.close()
     if an.best is None:
-        raise ValueError(f"no stack satisfied dark <= {cfg.max_dark:g} in every view")
+        span = "" if cfg.theta_d_span is None else (
+            f" and theta_d spanning {cfg.theta_d_span[0]:g}-{cfg.theta_d_span[1]:g} deg")
+        raise ValueError(f"no stack satisfied dark <= {cfg.max_dark:g} in every view{span}")
     score, views = an.best
-    return StackResult(cfg, [v["scene"] for v in views], score,
-                       [{"coverage": v["coverage"], "dark": v["dark"]} for v in views],
-                       an.evaluations, an.log, run.elapsed, run.timeline)
+    per_view = [{k: v[k] for k in ("coverage", "dark", "theta_d") if k in v} for v in views]
+    return StackResult(cfg, [v["scene"] for v in views], score, per_view,
+                       an.evaluations, an.log, run.elapsed, run.timeline,
+                       [v["surface"] for v in views] if cfg.per_view_surface else [])
 
 
 def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None,
@@ -322,7 +389,10 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
         tables = ex.map(build_table, recipes)
     search = (f"brdfdiff tables optimize --family {cfg.base.surface} --stack {cfg.views} "
               f"--evaluations {result.evaluations} --seed {cfg.seed} --width {cfg.width} "
-              f"--height {cfg.height}")
+              f"--height {cfg.height}"
+              + (" --per-view-surface" if cfg.per_view_surface else "")
+              + ("" if cfg.theta_d_span is None else
+                 " --theta-d-span {:g} {:g}".format(*cfg.theta_d_span)))
     stack = StackRecipe(name, f"{cfg.views} (camera, light) views of the {cfg.base.name} "
                         f"surface, optimised jointly for union coverage ({search})",
                         tuple(recipes))
@@ -336,7 +406,8 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
                         "coverage_4d_union_search": result.coverage_union}}
     spath = write_stack(table_dir / f"{name}.h5", tables, extra)
     union = stack_coverage(tables)
-    log = {"config": cfg.to_json(), "scenes": result.scenes, "per_view": result.per_view,
+    log = {"config": cfg.to_json(), "scenes": result.scenes, "surfaces": result.surfaces,
+           "per_view": result.per_view,
            "coverage_4d_union_search": result.coverage_union,
            "coverage_4d_union_recipe_size": union, "evaluations": result.evaluations,
            "wall_s": result.wall_s, "evals_per_s": result.evals_per_s,

@@ -158,7 +158,9 @@ def _cmd_stack(args) -> int:
         base = load_recipe(opt if opt.is_file() else recipes_dir() / f"{args.family}.json")
     cfg = StackConfig(base=base, views=args.stack, evaluations=args.evaluations,
                       seed=args.seed, width=args.width, height=args.height,
-                      max_dark=args.max_dark, chains=args.chains)
+                      max_dark=args.max_dark, chains=args.chains,
+                      per_view_surface=args.per_view_surface,
+                      theta_d_span=tuple(args.theta_d_span) if args.theta_d_span else None)
     done = stack_search_and_save(cfg, name, args.out, workers=args.workers,
                                  scheduler=args.scheduler, progress=not args.no_progress,
                                  recipe_size=(args.recipe_width, args.recipe_height),
@@ -286,6 +288,12 @@ def _register_optimize(tsub) -> None:
     o.add_argument("--surface-recipe", metavar="FILE",
                    help="--stack: recipe whose surface is used (default FAMILY-opt if shipped, "
                    "else FAMILY)")
+    o.add_argument("--per-view-surface", action="store_true",
+                   help="--stack: every view also searches the family's surface parameters "
+                   "(default: all views show the --surface-recipe's surface)")
+    o.add_argument("--theta-d-span", nargs=2, type=float, metavar=("LO", "HI"),
+                   help="--stack: feasible only if the views' lit pixels reach theta_d < LO "
+                   "and >= HI degrees (e.g. 2 80)")
     o.add_argument("--no-progress", action="store_true")
     o.set_defaults(func=_cmd_optimize)
 

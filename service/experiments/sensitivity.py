@@ -116,6 +116,8 @@ ANISOTROPIC_ONLY = ("flattening",)
 
 OPTIMIZED_SURFACES = ("surface1", "surface2", "surface3")
 BASELINE_SURFACE = "sphere"
+#: Row key of the blind-spot share of each pair (not a metric: no sensitivity ratio is taken).
+VISIBLE_FRACTION = "visible_fraction"
 
 CSV_FIELDS = ("material", "kind", "filter", "level", "surface", "metric", "value")
 
@@ -318,6 +320,11 @@ def run_task(task: Task, surfaces, metrics, resolution, store=None,
     for s in surfaces:
         for key, value in result.surfaces[s].metrics.items():
             rows.append((task.material, kind, task.filter, task.level, s, key, float(value)))
+        report = result.surfaces[s].blind_spot
+        if report is not None:  # the share of the BRDF difference the surface sees
+            vf = report.visible_fraction
+            rows.append((task.material, kind, task.filter, task.level, s, VISIBLE_FRACTION,
+                         float("nan") if vf is None else float(vf)))
     return rows
 
 
@@ -467,6 +474,23 @@ def sensitivity_ratios(rows, metrics, surfaces, baseline: str = BASELINE_SURFACE
     return summary
 
 
+def visible_fraction_medians(rows, surfaces) -> dict:
+    """Median ``visible_fraction`` (the blind-spot report, :mod:`brdfdiff.blindspot`) of the
+    degraded pairs (level > 0) per surface, with the number of pairs it is defined for.
+
+    Returns
+    -------
+    dict
+        ``{surface: {"median": float, "n": int}}``; NaN (n 0) where no pair had a value.
+    """
+    acc = defaultdict(list)
+    for _, _, _, level, surface, metric, value in rows:
+        if metric == VISIBLE_FRACTION and float(level) > 0 and math.isfinite(float(value)):
+            acc[surface].append(float(value))
+    return {s: {"median": float(np.median(acc[s])) if acc[s] else float("nan"),
+                "n": len(acc[s])} for s in surfaces}
+
+
 # ------------------------------------------------------------------------------------- outputs
 def write_csv(path, rows) -> Path:
     """Write the response rows (header :data:`CSV_FIELDS`); values with 17 significant digits."""
@@ -589,6 +613,7 @@ def write_summary(out_dir, result: dict, summary: dict, command: str = "") -> tu
             "MSE 10^(-PSNR/10)); ratio(S, m) = mean response on S / mean response on "
             f"{BASELINE_SURFACE}, means over all (material, filter, level > 0)"),
         "sensitivity": summary,
+        "visible_fraction": visible_fraction_medians(result["rows"], surfaces),
     }
     jpath = out_dir / "summary.json"
     jpath.write_text(json.dumps(_json_safe(doc), indent=2, allow_nan=False) + "\n")
@@ -599,7 +624,13 @@ def write_summary(out_dir, result: dict, summary: dict, command: str = "") -> tu
            f"{result['tasks']} (material, filter, level) tasks, {len(result['metrics'])} metrics, "
            f"{result['seconds']:.0f} s with {result['workers']} worker(s), metrics over "
            f"{'the lit pixels' if result.get('region') == 'lit' else 'the whole image'}.", "",
-           doc["definition"] + ".", "", summary_markdown(summary, surfaces), ""]
+           doc["definition"] + ".", "", summary_markdown(summary, surfaces), "",
+           "Median visible_fraction of the degraded pairs (share of the BRDF difference in "
+           "the onion cells the surface sees; brdfdiff.blindspot):", "",
+           "| surface | median visible_fraction | pairs |", "|---|---|---|"]
+    md += [f"| {name} | {_fmt(v['median'])} | {v['n']} |"
+           for name, v in doc["visible_fraction"].items()]
+    md += [""]
     if result["skipped"]:
         md += ["Skipped metrics: " + "; ".join(f"{k} ({v})" for k, v in
                                                 result["skipped"].items()), ""]

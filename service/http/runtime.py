@@ -121,13 +121,14 @@ class WorkPool:
 
 @dataclass
 class StoredSurface:
-    """Images of one surface kept for download: linear float32 and 8-bit display."""
+    """Images of one surface kept for download: linear and display images (float32; the
+    display ones in [0, 1], quantised to 8 bits when their PNG is encoded)."""
 
     maps: dict[str, np.ndarray]
     reference_linear: np.ndarray
     test_linear: np.ndarray
-    reference_display: np.ndarray  # uint8 (H, W, 3)
-    test_display: np.ndarray  # uint8 (H, W, 3)
+    reference_display: np.ndarray  # float32 (H, W, 3), may be the reference cache's array
+    test_display: np.ndarray  # float32 (H, W, 3)
     blind_spot: object = None  # brdfdiff.blindspot.BlindSpotReport (its picture on demand)
 
     def nbytes(self) -> int:

@@ -360,3 +360,31 @@ def test_stack_search_resumes_from_its_checkpoint_identically(tmp_path):
     assert resumed.coverage_union == whole.coverage_union
     with pytest.raises(ValueError, match="seed"):
         optimize_stack(_stack_cfg(seed=9), progress=False, checkpoint=ckpt)
+
+
+def test_stack_with_per_view_surfaces_and_a_theta_d_span():
+    """Per-view surface parameters stay in the family's ranges and reach the recipes; the
+    theta_d span is a feasibility rule: the best stack meets it, and a span no view can reach
+    leaves no feasible stack."""
+    from brdfdiff.precompute.stacks import optimize_stack
+
+    cfg = _stack_cfg(per_view_surface=True, theta_d_span=(40.0, 41.0), evaluations=24)
+    a = optimize_stack(cfg, progress=False)
+    b = optimize_stack(_stack_cfg(per_view_surface=True, theta_d_span=(40.0, 41.0),
+                                  evaluations=24), progress=False)
+    assert a.log == b.log and a.surfaces == b.surfaces
+    assert len(a.surfaces) == 2 and a.surfaces[0] != a.surfaces[1]
+    space = param_space("waves")
+    for sp, sc in zip(a.surfaces, a.scenes, strict=True):
+        space.check(sp, sc)
+    lo = min(v["theta_d"][0] for v in a.per_view)
+    hi = max(v["theta_d"][1] for v in a.per_view)
+    assert lo < 40 and hi >= 41
+    recipes = a.recipes("t", 40, 30)
+    assert [r.surface_params for r in recipes] == a.surfaces
+    tables = [build_table(r) for r in recipes]
+    from brdfdiff.precompute.stackfile import stack_coverage
+
+    assert stack_coverage(tables) == pytest.approx(a.coverage_union)
+    with pytest.raises(ValueError, match="theta_d spanning"):
+        optimize_stack(_stack_cfg(theta_d_span=(0.0, 90.0)), progress=False)

@@ -148,3 +148,20 @@ def test_bad_names_raise_value_error():
         sx.available_metrics(["nosuch"])
     metrics, skipped = sx.available_metrics(["ssim", "ms_ssim"], (160, 120))
     assert metrics == ["ssim"] and "ms_ssim" in skipped
+
+
+def test_visible_fraction_of_every_pair_and_its_median(cli_run):
+    """Each pair carries the blind-spot report's visible_fraction (undefined, NaN, for the
+    identical level-0 pairs); the summary gives its median over the degraded pairs."""
+    out, _ = cli_run
+    rows = sx.read_csv(out / "sensitivity.csv")
+    vf = [r for r in rows if r[5] == sx.VISIBLE_FRACTION]
+    assert all(math.isnan(r[6]) for r in vf if r[3] == 0.0)
+    degraded = {s: sorted(r[6] for r in vf if r[3] > 0 and r[4] == s)
+                for s in ("sphere", "surface2")}
+    summary = json.loads((out / "summary.json").read_text())["visible_fraction"]
+    for s, values in degraded.items():
+        assert len(values) == 6 and all(0.0 <= v <= 1.0 for v in values)
+        assert summary[s]["n"] == 6
+        assert summary[s]["median"] == pytest.approx((values[2] + values[3]) / 2)
+    assert "median visible_fraction" in (out / "summary.md").read_text()

@@ -67,11 +67,13 @@ def _compute(service, ref, tests: list, o: dict) -> list[tuple[dict, dict]]:
                            implementation=o.get("implementation", "fast"))
     out = []
     for result in results:
+        # the display images stay float: they are quantised only if their PNG is asked for
+        # (most clients read the numbers only; that saves 1-2 ms per compare), and the
+        # reference's is the reference cache's shared array
         kept = {n: StoredSurface(maps=s.maps, reference_linear=s.reference_linear,
                                  test_linear=s.test_linear,
-                                 reference_display=encode.to_uint8(s.reference_display),
-                                 test_display=encode.to_uint8(s.test_display),
-                                 blind_spot=s.blind_spot)
+                                 reference_display=s.reference_display,
+                                 test_display=s.test_display, blind_spot=s.blind_spot)
                 for n, s in result.surfaces.items()}
         out.append((result.to_json(), kept))
     return out
