@@ -186,9 +186,31 @@ class _Stack:
                         if d.periodic:
                             u[i] = (u[i] + j / K) % 1.0
                     units[j] = u
+                if self.cfg.theta_d_span is not None:
+                    self._seed_span(units)
             return None, units
         j = int(rng.integers(K))
         return j, [_propose(rng, current["views"][j]["u"], sigma, self.dims)]
+
+    def _seed_span(self, units) -> None:
+        """Chain 0 under a theta_d span: its first view looks along the light (the light on
+        the camera's line: theta_d near 0) and, with per-view surfaces, its last one shows the
+        family's gentlest surface between a grazing camera and a grazing light opposite it
+        (theta_d above 80 with no shadows); the chain then anneals from there."""
+        idx = {d.name: i for i, d in enumerate(self.dims)}
+        retro = units[0]
+        retro[idx["theta_i"]] = retro[idx["theta_v"]]
+        retro[idx["phi_i"]] = retro[idx["phi_v"]]
+        if self.space is None or len(units) < 2:
+            return
+        gentle = units[-1]
+        for d in self.dims:
+            if d.group == "surface":
+                # smallest amplitude and frequency, flattest cap, no hemisphere
+                gentle[idx[d.name]] = 1.0 if d.name == "R" else 0.0
+        for name, value in (("theta_v", 80.0), ("theta_i", 80.0)):
+            gentle[idx[name]] = self.dims[idx[name]].unit(value)
+        gentle[idx["phi_i"]] = (gentle[idx["phi_v"]] + 0.5) % 1.0
 
     def tasks(self, proposal) -> list[Task]:
         b, cfg = self.cfg.base, self.cfg

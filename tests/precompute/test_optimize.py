@@ -388,3 +388,17 @@ def test_stack_with_per_view_surfaces_and_a_theta_d_span():
     assert stack_coverage(tables) == pytest.approx(a.coverage_union)
     with pytest.raises(ValueError, match="theta_d spanning"):
         optimize_stack(_stack_cfg(theta_d_span=(0.0, 90.0)), progress=False)
+
+
+def test_theta_d_span_2_80_is_feasible_from_the_seeded_start():
+    """Chain 0's seeded views (along the light; the gentlest surface between a grazing camera
+    and a grazing light opposite) meet the issue's 2-80 degree theta_d span from the start."""
+    from brdfdiff.precompute.stacks import optimize_stack
+
+    res = optimize_stack(_stack_cfg(per_view_surface=True, theta_d_span=(2.0, 80.0),
+                                    evaluations=8, chains=2, width=64, height=48),
+                         progress=False)
+    lo = min(v["theta_d"][0] for v in res.per_view)
+    hi = max(v["theta_d"][1] for v in res.per_view)
+    assert lo < 2 and hi >= 80
+    assert all(v["dark"] <= 0.1 for v in res.per_view)
