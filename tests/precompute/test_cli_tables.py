@@ -143,3 +143,45 @@ def test_stack_build_info_plot_export(tmp_path):
     x, y = v1[:, 1].astype(int), v1[:, 2].astype(int)
     np.testing.assert_allclose(v1[:, 4], np.degrees(stack.views[1].data["theta_i"][y, x]),
                                atol=1e-5)
+
+
+def test_waves_and_its_stacks_are_built_compared_and_checked(tmp_path):
+    """The sixth family and its two stacks are shipped recipes: `tables build` builds them,
+    `compare` and `check` accept them (issue 15's "done when")."""
+    from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
+
+    assert shipped_recipes()["waves"].tangent_field == "swirl"
+    stacks = shipped_stacks()
+    assert len(stacks["waves-stack4"].views) == 4 and len(stacks["waves-stack8"].views) == 8
+    out = tmp_path / "t"
+    r = run("tables", "build", "--surface", "waves", "--surface", "waves-stack4",
+            "--surface", "waves-stack8", "--width", "48", "--height", "36", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    for name in ("waves", "waves-stack4", "waves-stack8"):
+        assert (out / f"{name}.h5").is_file(), name
+    doc = json.loads(run("tables", "info", str(out / "waves-stack8.h5")).stdout)
+    assert doc["kind"] == "stack" and doc["stack_size"] == 8
+    env = dict(os.environ, BRDFDIFF_TABLES=str(tmp_path / "store"))
+    ggx = '{"model": "ggx", "params": {"alpha_x": 0.1, "alpha_y": 0.3, "f0": 0.04}}'
+    ggx2 = '{"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.3, "f0": 0.04}}'
+    js = tmp_path / "r.json"
+    c = subprocess.run([sys.executable, "-m", "brdfdiff.cli", "compare", ggx, ggx2,
+                        "--surface", "waves", "--surface", "waves-stack4", "--resolution",
+                        "48x36", "--json", str(js)], capture_output=True, text=True, env=env,
+                       timeout=600)
+    assert c.returncode == 0, c.stderr
+    result = json.loads(js.read_text())["surfaces"]
+    assert result["waves"]["metrics"]["delta_e2000"] > 0
+    assert len(result["waves-stack4"]["views"]) == 4
+    g = subprocess.run([sys.executable, "-m", "brdfdiff.cli", "check", ggx, ggx2,
+                        "--surface", "waves-stack8", "--resolution", "48x36",
+                        "--fail-above", "delta_e2000=50", "--quiet"], capture_output=True,
+                       text=True, env=env, timeout=600)
+    assert g.returncode == 0, g.stdout + g.stderr
+
+
+def test_cli_families_are_the_surface_registry():
+    from brdfdiff.cli.tables import FAMILIES
+    from brdfdiff.precompute.surfaces import SURFACES
+
+    assert FAMILIES == tuple(SURFACES)

@@ -36,3 +36,13 @@ def test_compare_on_a_stack_reports_views(client):
     assert surface["metrics"]["delta_e2000"] > 0
     png = client.get(surface["maps"]["flip"])
     assert png.status_code == 200 and png.headers["content-type"] == "image/png"
+
+
+def test_waves_and_its_stacks_are_served(client):
+    items = {s["name"]: s for s in client.get("/v1/surfaces").json()}
+    for name in ("waves", "waves-stack4", "waves-stack8"):
+        assert name in items and 0 < items[name]["coverage_4d"] < 1
+    r = client.post("/v1/compare", json={"reference": GGX_A, "test": GGX_B,
+                                         "surfaces": ["waves-stack8"]})
+    assert r.status_code == 200, r.text
+    assert len(r.json()["surfaces"]["waves-stack8"]["views"]) == 8
