@@ -13,7 +13,8 @@ size it builds the table(s) in memory and prints:
 * the light-view separation band: the angle between the directions to the light and to the
   camera at the lit pixels, 1st to 99th percentile (a single point light and camera fix it up
   to the field of view and the light distance);
-* the theta_d range over the lit pixels (0.1th to 99.9th percentile; Rusinkiewicz 1998).
+* the theta_d range over the lit pixels: lowest to highest 1-degree bin of ``hd_bin``
+  (Rusinkiewicz 1998), the rule of ``tables optimize --theta-d-span``.
 
 ``--figure`` writes the theta_h / theta_d histograms (HFM16 Fig. 14) of the names side by side
 at the first size.  Nothing is cached: every figure is recomputed from the recipes.
@@ -57,10 +58,10 @@ def _separation_deg(table) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(np.sum(to_light * to_cam, axis=1), -1.0, 1.0)))
 
 
-def _theta_d_deg(table) -> np.ndarray:
+def _theta_d_bins(table) -> np.ndarray:
+    """1-degree theta_d bins of the lit pixels (bin d holds theta_d in [d, d + 1) degrees)."""
     hd = table.image.hd_bin
-    d = hd[hd >= 0] % 90
-    return d.astype(np.float64) + 0.5  # 1-degree bins, centres
+    return (hd[hd >= 0] % 90).astype(np.int64)
 
 
 def measure(name: str, width: int, height: int) -> dict:
@@ -69,13 +70,13 @@ def measure(name: str, width: int, height: int) -> dict:
     tables = [build_table(r) for r in _views(name, width, height)]
     bins = np.unique(np.concatenate([t.image.onion_bin[t.image.mask == 1] for t in tables]))
     sep = np.concatenate([_separation_deg(t) for t in tables])
-    td = np.concatenate([_theta_d_deg(t) for t in tables])
+    td = np.concatenate([_theta_d_bins(t) for t in tables])
     return {
         "name": name, "views": len(tables), "width": width, "height": height,
         "coverage_4d": bins.size / N_NODES**4,
         "dark": max(t.dark_fraction for t in tables),
         "separation": np.percentile(sep, [1, 99]),
-        "theta_d": np.percentile(td, [0.1, 99.9]),
+        "theta_d": (int(td.min()), int(td.max()) + 1),
         "seconds": time.perf_counter() - t0,
         "tables": tables,
     }
@@ -113,7 +114,7 @@ def main() -> None:
     args = ap.parse_args()
     sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes]
     print("| name | views | size | coverage_4d | dark (max) | separation 1-99 % [deg] | "
-          "theta_d 0.1-99.9 % [deg] | build s |")
+          "theta_d min-max [deg] | build s |")
     print("|---|---|---|---|---|---|---|---|")
     first = []
     for name in args.names:
