@@ -360,9 +360,9 @@ def _str_list(value, where: str, key: str) -> tuple[str, ...]:
 
 
 def _check_surfaces(surfaces, where: str) -> None:
-    from brdfdiff.precompute.recipes import shipped_recipes
+    from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
 
-    known = shipped_recipes()
+    known = [*shipped_recipes(), *shipped_stacks()]  # a view stack gates like a surface
     bad = [s for s in surfaces if s not in known]
     if bad:
         raise ValueError(f"{where}: unknown surface {', '.join(map(repr, bad))}; available: "
