@@ -95,6 +95,7 @@ class TableStore:
         self._recipes = shipped_recipes()
         self._stacks = shipped_stacks()
         self._lock = threading.Lock()
+        self._building: dict[tuple[str, int, int], threading.Lock] = {}  # one per table
         self._tables: dict[tuple[str, int, int], LoadedTable | StackTable] = {}
         self._shading: dict[tuple[str, int, int], ShadingTable] = {}
         self._view_shading: dict[tuple[str, int, int], list[ShadingTable]] = {}
@@ -146,13 +147,24 @@ class TableStore:
         return (r.name, int(w), int(h))
 
     def get(self, name: str, size: tuple[int, int] | None = None) -> LoadedTable:
-        """The table ``name`` at ``size``, reading or building it once."""
+        """The table ``name`` at ``size``, reading or building it once.
+
+        A build holds only that table's lock: lookups of other tables (and the service's
+        requests on them) go on while a stack is built in the background.
+        """
         key = self._key(name, size)
         with self._lock:
             table = self._tables.get(key)
+            if table is not None:
+                return table
+            build_lock = self._building.setdefault(key, threading.Lock())
+        with build_lock:
+            with self._lock:
+                table = self._tables.get(key)
             if table is None:
                 table = self._load_or_build(*key)
-                self._tables[key] = table
+                with self._lock:
+                    self._tables[key] = table
             return table
 
     def shading(self, name: str, size: tuple[int, int] | None = None) -> ShadingTable:

@@ -14,6 +14,7 @@ import logging
 import shutil
 import tempfile
 import threading
+import time
 import weakref
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -85,11 +86,25 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
     allowed = service.allowed_resolutions
 
     def run_warmup():
+        # the paper's five tables and the kernels first (then /v1/health is ready); the other
+        # recipes and the view stacks (4-8 renders each) are built after that in this thread,
+        # and a request for one meanwhile waits for that table only (TableStore builds under
+        # a per-table lock)
+        from brdfdiff.precompute.recipes import SHIPPED
+
+        names = store.names()
+        first = [n for n in names if n in SHIPPED] or names[:1]
         try:
-            report = warm(store, resolution=settings.default_resolution, log=log.info,
-                          state=service.readiness)
+            report = warm(store, surfaces=first, resolution=settings.default_resolution,
+                          log=log.info, state=service.readiness)
             log.info("ready: %d tables in %.1f s, kernels in %.1f s", len(report["tables"]),
                      report["tables_s"], report["kernels_s"])
+            t0 = time.perf_counter()
+            rest = [n for n in names if n not in first]
+            for name in rest:
+                store.get(name, settings.default_resolution)
+            log.info("the other %d tables and stacks ready in %.1f s", len(rest),
+                     time.perf_counter() - t0)
         except Exception:  # serve anyway: kernels compile on demand, errors go per request
             log.exception("warm-up failed; serving without it")
 
