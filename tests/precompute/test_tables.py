@@ -139,3 +139,16 @@ def test_content_digest_changes_with_data(small_surface2):
     data["mask"] = data["mask"].copy()
     data["mask"][0, 0] ^= 1
     assert content_digest(data) != d1
+
+
+def test_waves_table_round_trip(tmp_path, small_tables):
+    """A small table of the new family (swirl field) is written and read back unchanged."""
+    table = small_tables["waves"]
+    t = read_table(write_table(tmp_path / "waves.h5", table))
+    for key in ("theta_i", "phi_i", "theta_v", "phi_v", "mask", "position", "normal",
+                "tangent"):
+        np.testing.assert_array_equal(t[key], getattr(table.image, key))
+    assert t.attrs["surface"] == "waves" and t.attrs["tangent_field"] == "swirl"
+    assert t.attrs["surface_params"] == table.surface_params
+    assert t.attrs["coverage_4d"] == pytest.approx(table.coverage_4d)
+    assert table.coverage_4d > 0.1 and table.dark_fraction <= 0.1
