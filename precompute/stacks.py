@@ -89,17 +89,23 @@ class StackConfig(AnnealConfig):
         Feasible only if the stack's lit pixels reach theta_d below the first value and at or
         above the second (degrees; 1-degree bins of ``hd_bin``); a stack short of it carries
         the missing degrees / 90 as its violation.
+    start : list of dict, optional
+        Every chain's first state: K views ``{"scene": {...}, "surface_params": {...}}``
+        (a stack recipe's views), e.g. to refine a stack found at a small size at the recipe
+        size with a low temperature; otherwise chain 0 starts from ``base`` and the others at
+        random points.
     """
 
     base: Recipe
     views: int
     per_view_surface: bool = False
     theta_d_span: tuple[float, float] | None = None
+    start: list[dict] | None = None
 
     def to_json(self) -> dict:
         d = dataclasses.asdict(self)
         d["base"] = self.base.to_json()
-        for key, off in (("per_view_surface", False), ("theta_d_span", None)):
+        for key, off in (("per_view_surface", False), ("theta_d_span", None), ("start", None)):
             if d[key] == off:  # as written before the option existed (checkpoints)
                 del d[key]
         if "theta_d_span" in d:
@@ -179,6 +185,8 @@ class _Stack:
         K = self.cfg.views
         if current is None:
             units = [rng.random(len(self.dims)) for _ in range(K)]
+            if self.cfg.start is not None:  # every chain from the given stack
+                return None, [self._unit(v) for v in self.cfg.start]
             if c == 0:  # the base scene turned about z by 360 k / K degrees
                 for j in range(K):
                     u = self.base_u.copy()
@@ -191,6 +199,13 @@ class _Stack:
             return None, units
         j = int(rng.integers(K))
         return j, [_propose(rng, current["views"][j]["u"], sigma, self.dims)]
+
+    def _unit(self, view: dict) -> np.ndarray:
+        """Unit vector of one given view (``{"scene", "surface_params"}``)."""
+        if self.space is None:
+            return np.array([d.unit(view["scene"][d.name]) for d in _SCENE_DIMS])
+        surface = {**self.space.fixed, **view["surface_params"]}
+        return self.space.unit(surface, view["scene"])
 
     def _seed_span(self, units) -> None:
         """Chain 0 under a theta_d span: its first view looks along the light (the light on
@@ -328,6 +343,8 @@ def optimize_stack(cfg: StackConfig, executor=None, progress: bool = True,
     if cfg.views < 1 or cfg.evaluations < cfg.views:
         raise ValueError(f"need views >= 1 and evaluations >= views, got {cfg.views}, "
                          f"{cfg.evaluations}")
+    if cfg.start is not None and len(cfg.start) != cfg.views:
+        raise ValueError(f"start: {len(cfg.start)} views given for a stack of {cfg.views}")
     cfg.base.validate()
     executor = executor or SerialExecutor()
     run = _StackRun(cfg)
@@ -414,7 +431,10 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
               f"--height {cfg.height}"
               + (" --per-view-surface" if cfg.per_view_surface else "")
               + ("" if cfg.theta_d_span is None else
-                 " --theta-d-span {:g} {:g}".format(*cfg.theta_d_span)))
+                 " --theta-d-span {:g} {:g}".format(*cfg.theta_d_span))
+              + (" --start-stack STACK" if cfg.start else "")
+              + ("" if cfg.t0 == 0.05 else f" --t0 {cfg.t0:g}")
+              + ("" if cfg.sigma0 == 0.2 else f" --sigma0 {cfg.sigma0:g}"))
     stack = StackRecipe(name, f"{cfg.views} (camera, light) views of the {cfg.base.name} "
                         f"surface, optimised jointly for union coverage ({search})",
                         tuple(recipes))

@@ -156,11 +156,24 @@ def _cmd_stack(args) -> int:
     else:
         opt = recipes_dir() / f"{args.family}-opt.json"
         base = load_recipe(opt if opt.is_file() else recipes_dir() / f"{args.family}.json")
+    start = None
+    if args.start_stack:
+        from brdfdiff.precompute.recipes import load_stack_recipe, shipped_stacks
+
+        known = shipped_stacks()
+        stack = (known[args.start_stack] if args.start_stack in known
+                 else load_stack_recipe(args.start_stack))
+        start = [{"scene": v.scene.to_json(), "surface_params": dict(v.surface_params)}
+                 for v in stack.views]
+        if not args.surface_recipe:
+            base = stack.views[0]
+    extra = {k: getattr(args, k) for k in ("t0", "sigma0") if getattr(args, k) is not None}
     cfg = StackConfig(base=base, views=args.stack, evaluations=args.evaluations,
                       seed=args.seed, width=args.width, height=args.height,
                       max_dark=args.max_dark, chains=args.chains,
                       per_view_surface=args.per_view_surface,
-                      theta_d_span=tuple(args.theta_d_span) if args.theta_d_span else None)
+                      theta_d_span=tuple(args.theta_d_span) if args.theta_d_span else None,
+                      start=start, **extra)
     done = stack_search_and_save(cfg, name, args.out, workers=args.workers,
                                  scheduler=args.scheduler, progress=not args.no_progress,
                                  recipe_size=(args.recipe_width, args.recipe_height),
@@ -294,6 +307,13 @@ def _register_optimize(tsub) -> None:
     o.add_argument("--theta-d-span", nargs=2, type=float, metavar=("LO", "HI"),
                    help="--stack: feasible only if the views' lit pixels reach theta_d < LO "
                    "and >= HI degrees (e.g. 2 80)")
+    o.add_argument("--start-stack", metavar="NAME|FILE",
+                   help="--stack: every chain starts from this stack's views (a shipped stack "
+                   "or a stack recipe file), e.g. to refine it at the recipe size")
+    o.add_argument("--t0", type=float, default=None, metavar="T",
+                   help="--stack: first temperature (relative score change; default 0.05)")
+    o.add_argument("--sigma0", type=float, default=None, metavar="S",
+                   help="--stack: first proposal step in unit coordinates (default 0.2)")
     o.add_argument("--no-progress", action="store_true")
     o.set_defaults(func=_cmd_optimize)
 

@@ -402,3 +402,22 @@ def test_theta_d_span_2_80_is_feasible_from_the_seeded_start():
     hi = max(v["theta_d"][1] for v in res.per_view)
     assert lo < 2 and hi >= 80
     assert all(v["dark"] <= 0.1 for v in res.per_view)
+
+
+def test_stack_search_can_start_from_a_given_stack():
+    """``start`` puts every chain at the given views: with only the first states' budget the
+    best is that stack (its union at the search size), and it never gets worse from there."""
+    from brdfdiff.precompute.stacks import optimize_stack
+
+    first = optimize_stack(_stack_cfg(per_view_surface=True), progress=False)
+    start = [{"scene": sc, "surface_params": sp}
+             for sc, sp in zip(first.scenes, first.surfaces, strict=True)]
+    again = optimize_stack(_stack_cfg(per_view_surface=True, start=start, evaluations=4),
+                           progress=False)
+    assert again.scenes == first.scenes and again.surfaces == first.surfaces
+    assert again.coverage_union == pytest.approx(first.coverage_union)
+    more = optimize_stack(_stack_cfg(per_view_surface=True, start=start, evaluations=12,
+                                     t0=0.002, sigma0=0.05), progress=False)
+    assert more.coverage_union >= first.coverage_union
+    with pytest.raises(ValueError, match="3 views given for a stack of 2"):
+        optimize_stack(_stack_cfg(start=start + start[:1]), progress=False)
