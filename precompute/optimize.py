@@ -384,6 +384,21 @@ def write_json_atomic(path: str | os.PathLike, data: Any, indent: int | None = N
     return atomic.write_json_atomic(path, data, indent=indent, allow_nan=True)
 
 
+def read_checkpoint(path: Path | None) -> dict | None:
+    """The state in checkpoint ``path`` (None when there is none), for a resume; removes the
+    temporary file a run killed while writing leaves (the checkpoint itself is whole: atomic
+    rename).  ``ValueError`` naming the file when it is not valid JSON."""
+    if path is None or not path.is_file():
+        return None
+    try:
+        state = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: checkpoint is not valid JSON ({exc.msg})") from None
+    for stale in path.parent.glob(f".{path.name}.*.tmp"):
+        stale.unlink(missing_ok=True)
+    return state
+
+
 class _SingleView:
     """The :class:`~brdfdiff.precompute.anneal.Problem` of a single-view search: one render
     per move; a chain state is one candidate (its unit vector ``u``, parameters and scores)."""
@@ -539,17 +554,10 @@ def optimize(
     run = _Run(cfg)
     resumed = False
     ckpt = Path(checkpoint) if checkpoint else None
-    if ckpt is not None and ckpt.is_file():
-        try:
-            state = json.loads(ckpt.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{ckpt}: checkpoint is not valid JSON ({exc.msg})") from None
+    state = read_checkpoint(ckpt)
+    if state is not None:
         run.restore(state)
         resumed = True
-        # a run killed while writing leaves its temporary file (the checkpoint itself is
-        # whole: atomic rename); a resume removes it
-        for stale in ckpt.parent.glob(f".{ckpt.name}.*.tmp"):
-            stale.unlink(missing_ok=True)
     own = executor is None
     executor = executor or SerialExecutor()
     bar = None

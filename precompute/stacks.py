@@ -34,6 +34,7 @@ from .optimize import (
     SerialExecutor,
     Task,
     evaluate,
+    read_checkpoint,
     write_json_atomic,
 )
 from .scene import SCENE_RANGES, Scene
@@ -350,14 +351,9 @@ def optimize_stack(cfg: StackConfig, executor=None, progress: bool = True,
     run = _StackRun(cfg)
     an = run.annealer
     ckpt = Path(checkpoint) if checkpoint else None
-    if ckpt is not None and ckpt.is_file():
-        try:
-            state = json.loads(ckpt.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{ckpt}: checkpoint is not valid JSON ({exc.msg})") from None
+    state = read_checkpoint(ckpt)
+    if state is not None:
         run.restore(state)
-        for stale in ckpt.parent.glob(f".{ckpt.name}.*.tmp"):
-            stale.unlink(missing_ok=True)
     bar = None
     if progress:
         from tqdm import tqdm
