@@ -114,7 +114,12 @@ class ServiceState:
             raise ApiError(422, str(exc)) from None
 
 
-def get_service(request: Request) -> ServiceState:
+# The dependencies are ``async def`` although they never await: FastAPI runs a plain ``def``
+# dependency on its thread pool, a hand-off per dependency and request (three on a compare,
+# about 0.3 ms of one client's latency in all); these only read memory, so they run inline.
+
+
+async def get_service(request: Request) -> ServiceState:
     """Dependency: the app's :class:`ServiceState`."""
     return request.app.state.service
 
@@ -124,9 +129,9 @@ Service = Annotated[ServiceState, Depends(get_service)]
 _BEARER = HTTPBearer(auto_error=False, description="BRDFDIFF_TOKEN, when the server has one")
 
 
-def require_token(service: Service,
-                  creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_BEARER)]
-                  ) -> None:
+async def require_token(service: Service,
+                        creds: Annotated[HTTPAuthorizationCredentials | None,
+                                         Depends(_BEARER)]) -> None:
     """Dependency of POST routes: 401 unless the bearer token matches (when one is set)."""
     token = service.settings.token
     if not token:
@@ -136,7 +141,7 @@ def require_token(service: Service,
                        headers={"WWW-Authenticate": "Bearer"})
 
 
-def require_ready(service: Service) -> None:
+async def require_ready(service: Service) -> None:
     """Dependency of compare and render: 503 with Retry-After while the warm-up runs."""
     r = service.readiness
     if not r.ready:
