@@ -46,6 +46,12 @@ class WarmupState:
         What is being done now.
     error : str or None
         Why the warm-up failed (the service still serves; kernels then compile on demand).
+    background : str
+        What ``brdfdiff serve`` does after ready: ``"none"`` (nothing to do), ``"building"``
+        (the other recipes and the view stacks are being built or loaded; they compete with
+        requests for the cores), ``"done"`` or ``"failed"``.
+    background_left : int
+        Tables of the background step not yet built or loaded.
     """
 
     phase: str = "pending"
@@ -53,6 +59,8 @@ class WarmupState:
     total: int = 0
     current: str = ""
     error: str | None = None
+    background: str = "none"
+    background_left: int = 0
     started: float = field(default_factory=time.monotonic)
     finished: float | None = None
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
@@ -71,7 +79,8 @@ class WarmupState:
             end = self.finished if self.finished is not None else time.monotonic()
             return {"phase": self.phase, "done": self.done, "total": self.total,
                     "current": self.current, "elapsed_s": round(end - self.started, 2),
-                    "error": self.error}
+                    "error": self.error, "background": self.background,
+                    "background_left": self.background_left}
 
 
 def _kernel_pairs(tmp: Path):

@@ -101,12 +101,17 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
                      report["tables_s"], report["kernels_s"])
             t0 = time.perf_counter()
             rest = [n for n in names if n not in first]
-            for name in rest:
+            service.readiness.update(background="building", background_left=len(rest))
+            for k, name in enumerate(rest):
                 store.get(name, settings.default_resolution)
+                service.readiness.update(background_left=len(rest) - k - 1)
+            service.readiness.update(background="done")
             log.info("the other %d tables and stacks ready in %.1f s", len(rest),
                      time.perf_counter() - t0)
         except Exception:  # serve anyway: kernels compile on demand, errors go per request
             log.exception("warm-up failed; serving without it")
+            if service.readiness.background == "building":
+                service.readiness.update(background="failed")
 
     @asynccontextmanager
     async def lifespan(_app):

@@ -210,7 +210,8 @@ class Health(BaseModel):
     warmup: dict[str, Any] = Field(
         default_factory=dict,
         description="start-up warm-up: phase (pending, tables, kernels, ready, failed), "
-        "done, total, current step, elapsed_s, error")
+        "done, total, current step, elapsed_s, error; background (none, building, done: "
+        "the other recipes and the view stacks, built after ready) and background_left")
     tables: dict[str, Any]
     resolutions: list[list[int]]
     default_resolution: list[int] | None

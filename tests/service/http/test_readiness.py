@@ -52,4 +52,13 @@ def test_real_warmup_thread_reaches_ready(http_settings):
         r = c.post("/v1/compare", json={"reference": GGX_A, "test": GGX_B})
         assert r.status_code == 200
         assert time.perf_counter() - t0 < 5.0  # compiled already: no stall on first compare
+        # then the other recipes and the stacks are built in the background, and health says
+        # when that is over (benchmarks wait for it)
+        while time.monotonic() < deadline:
+            w = c.get("/v1/health").json()["warmup"]
+            if w["background"] != "building":
+                break
+            assert w["background_left"] > 0
+            time.sleep(0.05)
+        assert w["background"] in ("none", "done") and w["background_left"] == 0, w
     assert 503 in seen  # the warm-up takes at least one poll
