@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brdfdiff.precompute.allocator import tune_allocator
 from brdfdiff.precompute.build import build_table
 from brdfdiff.precompute.render import RENDERER_VERSION
 from brdfdiff.precompute.recipes import StackRecipe, shipped_recipes, shipped_stacks, tables_dir
@@ -427,7 +428,14 @@ def compare(
     ------
     ValueError
         Unknown metric, map or resolution; LookupError for an unknown surface.
+
+    Notes
+    -----
+    The first call sets the C heap's mmap and trim thresholds for this process
+    (:func:`brdfdiff.precompute.allocator.tune_allocator`; ``BRDFDIFF_MALLOC_TUNE=0`` turns
+    that off): image buffers are then reused between compares, not faulted in afresh.
     """
+    tune_allocator()
     store = store or default_store()
     cache = reference_cache if reference_cache is not None else _DEFAULT_REFERENCE_CACHE
     display = display or DisplaySettings()

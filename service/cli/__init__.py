@@ -56,6 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the ``brdfdiff`` command line; returns the exit code."""
+    from brdfdiff.precompute.allocator import tune_allocator
+
+    tune_allocator()  # before the first large buffer: image buffers stay in the heap
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
