@@ -76,7 +76,7 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
         pool=WorkPool(settings.workers, settings.max_queue,
                       cores=max(1, _cores() // settings.processes)),
         results=ResultStore(settings.result_capacity, settings.result_ttl_s,
-                            settings.result_max_bytes),
+                            settings.result_max_bytes, settings.result_images),
         reference_cache=ReferenceCache(settings.reference_cache_bytes),
         readiness=WarmupState(phase="pending" if warmup else "ready"),
         brdfs=BrdfStore(data_dir / "brdfs", settings.brdf_memory_bytes,

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import asyncio
-import functools
+import concurrent.futures
 import math
+import queue
 import secrets
 import threading
 import time
-from collections import OrderedDict
-from concurrent.futures import ThreadPoolExecutor
+from collections import OrderedDict, deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,6 +64,12 @@ class WorkPool:
 
     Notes
     -----
+    A job goes to the worker that became idle last (a stack, not a queue).  Each worker thread
+    that runs numba's parallel kernels has its own OpenMP team, whose threads spin for a few
+    milliseconds after each kernel; handing one client's successive jobs to the same worker
+    reuses its warm team, where a queue would alternate between workers and leave the other
+    team spinning on the cores the next job needs.
+
     The admission counter is only touched from the event loop thread, so it needs no lock.
     """
 
@@ -75,9 +81,52 @@ class WorkPool:
         self._running = 0
         self._running_lock = threading.Lock()
         self._mean_s = 0.2
-        self._executor = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="brdfdiff",
-                                            initializer=_share_cores,
-                                            initargs=(workers, self.cores))
+        self._lock = threading.Lock()
+        self._idle: list[queue.SimpleQueue] = []  # the inboxes of idle workers, last idle on top
+        self._backlog: deque = deque()  # jobs waiting for a worker
+        self._closed = False
+        self._threads = []
+        for k in range(workers):
+            inbox = queue.SimpleQueue()
+            t = threading.Thread(target=self._worker, args=(inbox,), name=f"brdfdiff_{k}",
+                                 daemon=True)
+            self._threads.append((t, inbox))
+            t.start()
+
+    def _worker(self, inbox: queue.SimpleQueue) -> None:
+        _share_cores(self.workers, self.cores)
+        job = None
+        while True:
+            if job is None:
+                with self._lock:
+                    if self._backlog:
+                        job = self._backlog.popleft()
+                    else:
+                        self._idle.append(inbox)
+                if job is None:
+                    job = inbox.get()
+            if job is _STOP:
+                return
+            future, fn, args, kwargs = job
+            job = None
+            if not future.set_running_or_notify_cancel():
+                continue
+            try:
+                future.set_result(self._job(fn, args, kwargs))
+            except BaseException as exc:  # noqa: BLE001 - handed to the awaiting request
+                future.set_exception(exc)
+
+    def _submit(self, fn, args, kwargs) -> concurrent.futures.Future:
+        future = concurrent.futures.Future()
+        job = (future, fn, args, kwargs)
+        with self._lock:
+            if self._closed:
+                raise RuntimeError("the work pool is shut down")
+            if self._idle:
+                self._idle.pop().put(job)
+            else:
+                self._backlog.append(job)
+        return future
 
     def _job(self, fn, args, kwargs):
         import numba
@@ -107,16 +156,29 @@ class WorkPool:
         self.pending += 1
         t0 = time.perf_counter()
         try:
-            loop = asyncio.get_running_loop()
-            return await loop.run_in_executor(self._executor,
-                                              functools.partial(self._job, fn, args, kwargs))
+            return await asyncio.wrap_future(self._submit(fn, args, kwargs))
         finally:
             self.pending -= 1
             self._mean_s = 0.9 * self._mean_s + 0.1 * (time.perf_counter() - t0)
 
     def shutdown(self) -> None:
-        """Stop the threads (running jobs finish)."""
-        self._executor.shutdown(wait=True, cancel_futures=True)
+        """Stop the threads: running jobs finish, waiting ones are cancelled."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            backlog, self._backlog = list(self._backlog), deque()
+        for future, *_ in backlog:
+            future.cancel()
+        for _, inbox in self._threads:
+            inbox.put(_STOP)
+        for t, _ in self._threads:
+            if t is not threading.current_thread():
+                t.join()
+
+
+#: Tells a worker thread to exit.
+_STOP = object()
 
 
 @dataclass
@@ -141,17 +203,22 @@ class StoredSurface:
 
 @dataclass
 class StoredResult:
-    """One compare result: its JSON document and the images behind its URLs."""
+    """One compare result: its JSON document, its recipe and the images behind its URLs.
+
+    ``surfaces`` is None once the store has let go of the images (they are recomputed from
+    ``recipe`` when one is asked for); ``encoded`` keeps the PNG/EXR bytes already sent.
+    """
 
     id: str
     document: dict
-    surfaces: dict[str, StoredSurface]
+    surfaces: dict[str, StoredSurface] | None
+    recipe: dict | None = None
     created: float = field(default_factory=lambda: time.monotonic())
     encoded: dict = field(default_factory=dict)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def nbytes(self) -> int:
-        return sum(s.nbytes() for s in self.surfaces.values())
+        return sum(s.nbytes() for s in (self.surfaces or {}).values())
 
 
 class ResultStore:
@@ -166,13 +233,22 @@ class ResultStore:
     max_bytes : int
         Memory budget for the kept images; the oldest results are evicted to stay under it
         (the newest is always kept).
+    image_capacity : int, optional
+        Of those, how many of the newest keep their image arrays (default: all).  An older
+        result keeps its document and recipe only (its ``surfaces`` become None) and its
+        images are recomputed when asked for.  A client that reads numbers only then costs
+        no memory per result beyond the window, and the engine reuses the freed buffers
+        instead of faulting in new ones (about 7 MB per 640x480 result).
     """
 
-    def __init__(self, capacity: int, ttl_s: float, max_bytes: int):
+    def __init__(self, capacity: int, ttl_s: float, max_bytes: int,
+                 image_capacity: int | None = None):
         self.capacity = capacity
         self.ttl_s = ttl_s
         self.max_bytes = max_bytes
+        self.image_capacity = capacity if image_capacity is None else max(0, image_capacity)
         self._items: OrderedDict[str, StoredResult] = OrderedDict()
+        self._with_images: OrderedDict[str, None] = OrderedDict()
         self._bytes = 0
         self._lock = threading.Lock()
 
@@ -190,14 +266,28 @@ class ResultStore:
 
     def _drop(self, key: str) -> None:
         item = self._items.pop(key)
+        self._with_images.pop(key, None)
         self._bytes -= item.nbytes()
 
+    def _release_images(self, key: str) -> None:
+        self._with_images.pop(key)
+        item = self._items[key]
+        self._bytes -= item.nbytes()
+        item.surfaces = None
+
     def put(self, item: StoredResult) -> None:
-        """Keep ``item``, evicting expired, then oldest, results to respect the bounds."""
+        """Keep ``item``, evicting expired, then oldest, results to respect the bounds, and
+        releasing the images of those beyond the newest ``image_capacity``."""
         with self._lock:
             self._expire(time.monotonic())
+            if item.id in self._items:
+                self._drop(item.id)
             self._items[item.id] = item
             self._bytes += item.nbytes()
+            if item.surfaces is not None:
+                self._with_images[item.id] = None
+            while len(self._with_images) > self.image_capacity:
+                self._release_images(next(iter(self._with_images)))
             while len(self._items) > self.capacity or (
                     self._bytes > self.max_bytes and len(self._items) > 1):
                 self._drop(next(iter(self._items)))

@@ -13,6 +13,8 @@ Variable                           Meaning                                      
 ``BRDFDIFF_MAX_QUEUE``             requests waiting for a worker before 503        32
 ``BRDFDIFF_RESULTS``               results kept in memory per process              64
 ``BRDFDIFF_RESULT_TTL_S``          seconds a result (and its map URLs) is kept     900
+``BRDFDIFF_RESULT_IMAGES``         of those, the newest that keep their images in  8
+                                   memory (older: recomputed on first download)
 ``BRDFDIFF_DEFAULT_RESOLUTION``    table size when a request names none (WxH)      recipe size
 ``BRDFDIFF_REFERENCE_CACHE_MB``    memory for reused reference renders (MiB),      256
                                    0 off
@@ -85,6 +87,10 @@ class Settings:
         Results kept in memory for the map and render downloads (oldest evicted first).
     result_ttl_s : float
         Seconds a result stays downloadable.
+    result_images : int
+        Of the kept results, how many of the newest keep their images in memory (default 8);
+        an older one's images are recomputed from its recipe on first download (one compare's
+        time), so a client reading numbers only holds no image memory beyond these.
     result_max_bytes : int
         Memory budget of the kept results (oldest evicted first).
     resolutions : tuple of (int, int)
@@ -124,6 +130,7 @@ class Settings:
     max_queue: int = 32
     result_capacity: int = 64
     result_ttl_s: float = 900.0
+    result_images: int = 8
     result_max_bytes: int = 1024 * 1024 * 1024
     resolutions: tuple[tuple[int, int], ...] = RESOLUTIONS
     default_resolution: tuple[int, int] | None = None
@@ -143,6 +150,8 @@ class Settings:
                              "positive")
         if self.max_batch < 1 or self.processes < 1:
             raise ValueError("max_batch and processes must be >= 1")
+        if self.result_images < 0:
+            raise ValueError("result_images (BRDFDIFF_RESULT_IMAGES) must be >= 0")
         if self.brdf_memory_bytes < 0 or self.brdf_disk_bytes < 0:
             raise ValueError("brdf_memory_bytes and brdf_disk_bytes must be >= 0")
         if self.reference_cache_bytes < 0:
@@ -199,6 +208,7 @@ class Settings:
         number("BRDFDIFF_MAX_QUEUE", int, "max_queue")
         number("BRDFDIFF_RESULTS", int, "result_capacity")
         number("BRDFDIFF_RESULT_TTL_S", float, "result_ttl_s")
+        number("BRDFDIFF_RESULT_IMAGES", int, "result_images")
         number("BRDFDIFF_REFERENCE_CACHE_MB", int, "reference_cache_bytes", 1024 * 1024)
         if env.get("BRDFDIFF_DEFAULT_RESOLUTION"):
             try:

@@ -92,7 +92,7 @@ def _publish(service, root: str, doc: dict, kept: dict, recipe: dict) -> dict:
         if kept[n].blind_spot is not None:
             s["blind_spot_image"] = f"{base}/{BLIND_SPOT_IMAGE}.png{q}"
     doc = {"id": rid, "expires_in_s": service.settings.result_ttl_s, **doc}
-    results.put(StoredResult(id=rid, document=doc, surfaces=kept))
+    results.put(StoredResult(id=rid, document=doc, surfaces=kept, recipe=recipe))
     if service.shared_results:  # another process may be asked for its maps
         service.result_disk.put(rid, doc, recipe, time.time())
     return doc
@@ -176,7 +176,7 @@ def _rebuild(service, rid: str, record: dict) -> StoredResult:
     except ApiError as exc:
         raise ApiError(exc.status, f"result {rid!r}: {exc.detail}") from None
     [(_, kept)] = _compute(service, ref, [test], recipe["options"])
-    item = StoredResult(id=rid, document=record["document"], surfaces=kept)
+    item = StoredResult(id=rid, document=record["document"], surfaces=kept, recipe=recipe)
     service.results.put(item)
     return item
 
@@ -242,8 +242,9 @@ async def result_image(
         if data is not None:
             return Response(data, media_type=media, headers=headers)
     if data is None:
-        if item is None:
-            record = service.result_disk.get(result_id)
+        if item is None or item.surfaces is None:  # kept elsewhere, or its images released
+            record = ({"document": item.document, "recipe": item.recipe} if item is not None
+                      else service.result_disk.get(result_id))
             if record is None:
                 raise ApiError(404, f"result {result_id!r}: unknown or expired")
             item = await service.run(_rebuild, service, result_id, record)

@@ -50,6 +50,57 @@ def test_work_pool_bounded():
         pool.shutdown()
 
 
+def test_work_pool_reuses_the_last_idle_worker_and_runs_jobs_side_by_side():
+    from brdfdiff.http.runtime import WorkPool
+
+    pool = WorkPool(workers=3, max_queue=4)
+
+    def name():
+        return threading.current_thread().name
+
+    async def scenario():
+        # three at once: three workers, each job on its own thread
+        barrier = threading.Barrier(3, timeout=10)
+
+        def meet():
+            barrier.wait()
+            return name()
+
+        together = await asyncio.gather(*(pool.run(meet) for _ in range(3)))
+        # then one client's jobs, one after another, with every worker idle: always the same
+        # (warm) worker, not the one that has waited longest
+        alone = [await pool.run(name) for _ in range(12)]
+        # an exception reaches the awaiting caller, and the worker carries on
+        with pytest.raises(ZeroDivisionError):
+            await pool.run(lambda: 1 / 0)
+        return alone, together, await pool.run(lambda: 7)
+
+    try:
+        alone, together, after = asyncio.run(scenario())
+    finally:
+        pool.shutdown()
+    assert len(set(alone)) == 1 and alone[0].startswith("brdfdiff_")
+    assert len(set(together)) == 3 and after == 7
+
+
+def test_work_pool_shutdown_cancels_waiting_jobs():
+    from brdfdiff.http.runtime import WorkPool
+
+    pool = WorkPool(workers=1, max_queue=2)
+    gate = threading.Event()
+
+    async def scenario():
+        running = asyncio.ensure_future(pool.run(gate.wait, 10))
+        waiting = asyncio.ensure_future(pool.run(lambda: "never"))
+        await asyncio.sleep(0.05)
+        threading.Timer(0.1, gate.set).start()
+        await asyncio.get_running_loop().run_in_executor(None, pool.shutdown)
+        return await running, await asyncio.gather(waiting, return_exceptions=True)
+
+    ran, (waited,) = asyncio.run(scenario())
+    assert ran is True and isinstance(waited, asyncio.CancelledError)
+
+
 def test_result_store_bounds(monkeypatch):
     from brdfdiff.http import runtime
 
@@ -71,6 +122,31 @@ def test_result_store_bounds(monkeypatch):
     small.put(item(0))
     small.put(item(1))
     assert small.get("0") is None and small.get("1")  # over the byte budget
+
+
+def test_result_store_image_window():
+    from brdfdiff.http import runtime
+
+    z = np.zeros((4, 4, 3), np.float32)
+
+    def item(i):
+        return runtime.StoredResult(id=str(i), document={"i": i}, recipe={"i": i}, surfaces={
+            "s": runtime.StoredSurface({}, z, z, z, z)})
+
+    per_item = item(0).nbytes()
+    store = runtime.ResultStore(capacity=5, ttl_s=100, max_bytes=10**9, image_capacity=2)
+    for i in range(4):
+        store.put(item(i))
+    # all four documents kept; only the two newest hold images, and the byte count says so
+    assert [store.get(str(i)).document["i"] for i in range(4)] == [0, 1, 2, 3]
+    assert [store.get(str(i)).surfaces is None for i in range(4)] == [True, True, False, False]
+    assert store._bytes == 2 * per_item
+    store.put(item(0))  # a result put again (recomputed images) joins the window anew
+    assert store.get("0").surfaces is not None and store.get("2").surfaces is None
+    assert store._bytes == 2 * per_item and len(store) == 4
+    zero = runtime.ResultStore(capacity=5, ttl_s=100, max_bytes=10**9, image_capacity=0)
+    zero.put(item(9))
+    assert zero.get("9").surfaces is None and zero._bytes == 0
 
 
 # ------------------------------------------------------------------------------ security

@@ -308,3 +308,41 @@ def test_blind_spot_in_the_result_and_its_picture(client):
     assert "blind_spot" not in off and "blind_spot_image" not in off
     bad = _compare(client, blind_spot_samples=9)
     assert "blind_spot_samples" in _detail(bad, 422)
+
+
+def test_released_images_are_recomputed_identically(http_settings):
+    # a window of one result with images: the first result's images are released when the
+    # second is made, and are then recomputed from its recipe, byte for byte the same
+    with make_client(http_settings, result_images=1) as c:
+        first = _compare(c, maps=["delta_e2000", "abs_diff"]).json()
+        s = first["surfaces"]["surface2"]
+        urls = [s["maps"]["delta_e2000"], s["renders"]["test"],
+                s["maps"]["abs_diff"].replace(".png", ".exr")]
+        before = [c.get(u).content for u in urls[:1]]  # one encoded while still held
+        service = c.app.state.service
+        _compare(c, test={"model": "ggx", "params": {"alpha_x": 0.4, "alpha_y": 0.4}})
+        held = service.results.get(first["id"])
+        assert held is not None and held.surfaces is None  # document kept, images let go
+        assert c.get(f"/v1/results/{first['id']}").json() == first
+        after = [c.get(u) for u in urls]
+        assert all(r.status_code == 200 for r in after)
+        assert after[0].content == before[0]
+    # the same images from a service that never released them
+    with make_client(http_settings) as c:
+        again = _compare(c, maps=["delta_e2000", "abs_diff"]).json()
+        s2 = again["surfaces"]["surface2"]
+        fresh = [c.get(u).content for u in (s2["maps"]["delta_e2000"], s2["renders"]["test"],
+                                           s2["maps"]["abs_diff"].replace(".png", ".exr"))]
+    assert [r.content for r in after[:2]] == fresh[:2]
+    from brdfdiff.imageio import read_exr
+
+    def exr(data, path):
+        path.write_bytes(data)
+        return read_exr(path)
+
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as tmp:
+        np.testing.assert_array_equal(exr(after[2].content, Path(tmp) / "a.exr"),
+                                      exr(fresh[2], Path(tmp) / "b.exr"))
