@@ -1,18 +1,21 @@
 """Single-client HTTP overhead of ``POST /v1/compare`` over the in-process engine.
 
-    python bench/bench_http.py [--repeat 40] [--rounds 3] [--tables DIR] [--processes N]
+    python bench/bench_http.py [--repeat 40] [--rounds 3] [--block 10] [--tables DIR]
+        [--processes N] [--workers N]
 
-Starts ``brdfdiff serve`` on a free loopback port, then alternates blocks of in-process
-:func:`brdfdiff.engine.compare` calls and blocks of HTTP requests from one client (httpx,
-keep-alive) on the same GGX pair (surface2, 640x480, default metrics, blind-spot report on), so
-both are measured in the same run on the same machine state.  Two workloads: ``same-pair``
-(the reference and the test repeat) and ``vary-test`` (one reference, a new test roughness per
-request: a fitting loop).  Prints the medians and the overhead (HTTP - engine), target <= 5 ms.
+Starts ``brdfdiff serve`` on a free loopback port and waits until it is ready and done with
+its background builds, then alternates short blocks (``--block``, each after one untimed call)
+of in-process :func:`brdfdiff.engine.compare` calls and of HTTP requests from one client
+(httpx, keep-alive) on the same GGX pair (surface2, 640x480, default metrics, blind-spot
+report on), so both are measured in the same run on the same machine state.  Two workloads:
+``same-pair`` (the reference and the test repeat) and ``vary-test`` (one reference, a new test
+roughness per request: a fitting loop).  Prints the medians and their difference (HTTP -
+engine), target <= 5 ms.
 
-On a shared machine the two medians drift with the load of other processes, so the script also
-prints the paired overhead: per request, the client's latency minus the engine time the server
-itself measured for that request (the ``timings_ms`` of the response, summed over its parts),
-whose median is insensitive to that drift.
+It also prints the paired overhead: per request, the client's latency minus the engine time the
+server itself measured for that request (the ``timings_ms`` of the response, summed over its
+parts).  That is the cost of the HTTP layer alone; the difference of the medians also includes
+whatever makes the server's engine slower or faster than this process's.
 """
 
 from __future__ import annotations
@@ -45,7 +48,12 @@ def _engine_call(store, cache, body):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=40, help="calls per block")
-    ap.add_argument("--rounds", type=int, default=3, help="engine/HTTP block pairs")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds of --repeat calls per side")
+    ap.add_argument("--block", type=int, default=10,
+                    help="timed calls per side before switching (default 10), after one "
+                    "untimed call: short blocks let the machine's drift hit both sides alike, "
+                    "and the untimed call absorbs the switch (the previous side's OpenMP "
+                    "threads spin for a few ms after their last kernel)")
     ap.add_argument("--tables", help="table directory (default BRDFDIFF_TABLES or user cache)")
     ap.add_argument("--processes", type=int, default=1, help="server processes")
     ap.add_argument("--workers", type=int, help="server worker threads per process")
@@ -65,18 +73,20 @@ def main(argv=None) -> int:
             for workload in ("same-pair", "vary-test"):
                 eng, web, paired = [], [], []
                 k = 0
-                for _ in range(3):  # warm both paths
+                for _ in range(10):  # warm both paths
                     _engine_call(store, cache, make_body(workload, k))
                     client.post("/v1/compare", json=make_body(workload, k)).raise_for_status()
                     k += 1
-                for _ in range(args.rounds):
-                    for _ in range(args.repeat):
+                for _ in range(max(1, args.rounds * args.repeat // args.block)):
+                    _engine_call(store, cache, make_body(workload, k))  # untimed: the switch
+                    for _ in range(args.block):
                         body = make_body(workload, k)
                         k += 1
                         t0 = time.perf_counter()
                         _engine_call(store, cache, body)
                         eng.append(time.perf_counter() - t0)
-                    for _ in range(args.repeat):
+                    client.post("/v1/compare", json=make_body(workload, k)).raise_for_status()
+                    for _ in range(args.block):
                         body = make_body(workload, k)
                         k += 1
                         t0 = time.perf_counter()
@@ -97,13 +107,14 @@ def main(argv=None) -> int:
     print(f"server {base}: {args.processes} process(es), {health['workers']} worker thread(s) "
           f"each; engine in this process with {numba.get_num_threads()} numba thread(s)")
     print(f"GGX pair on surface2 640x480, default metrics, blind spot on; median of "
-          f"{args.rounds} x {args.repeat} per side, blocks alternated")
+          f"{args.rounds} x {args.repeat} per side, alternated in blocks of {args.block}")
     worst = 0.0
     for workload, (e, w, pair) in out.items():
-        worst = max(worst, pair)
+        worst = max(worst, w - e)
         print(f"{workload:10s} engine {e:6.1f} ms   HTTP {w:6.1f} ms   difference {w - e:+6.1f} ms"
               f"   paired overhead {pair:5.1f} ms   (target <= {TARGET_MS:g})")
-    print("target (paired) " + ("met" if worst <= TARGET_MS else "NOT met"))
+    print("target (difference of the medians, both workloads) "
+          + ("met" if worst <= TARGET_MS else "NOT met"))
     return 0
 
 
