@@ -101,7 +101,7 @@ def start_server(tables: str | None, workers: int | None, reference_cache_mb: in
             r = httpx.get(base + "/v1/health", timeout=1)
             # ready, and done with the background builds (the other recipes and the stacks),
             # which would otherwise compete with the measured requests for the cores
-            if r.status_code == 200 and r.json()["warmup"].get("background") != "building":
+            if r.status_code == 200 and r.json().get("warmup", {}).get("background") != "building":
                 return proc, base
         except httpx.HTTPError:
             pass

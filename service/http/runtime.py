@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import bisect
 import concurrent.futures
 import math
 import queue
@@ -57,18 +58,22 @@ class WorkPool:
         Jobs that may wait for a thread; one more raises :class:`Saturated` instead of queueing.
     cores : int, optional
         Cores this pool may use for numba's parallel kernels (default: the CPUs of this
-        process; ``brdfdiff serve --processes N`` passes cores / N).  A job that starts while
-        ``k`` jobs run gets ``cores // k`` numba threads (at least 1): a lone request uses
-        every core, a full pool one core per job, so one client's latency is the in-process
-        engine's and the throughput under load is unchanged.
+        process; ``brdfdiff serve --processes N`` passes cores / N).  Worker 0 takes every job
+        that arrives while it is idle; a job it starts while ``k`` jobs run gets ``cores // k``
+        numba threads (at least 1), and the other workers' jobs get one.  So a lone request
+        uses every core (one client's latency is the in-process engine's) and a full pool one
+        core per job.
 
     Notes
     -----
-    A job goes to the worker that became idle last (a stack, not a queue).  Each worker thread
-    that runs numba's parallel kernels has its own OpenMP team, whose threads spin for a few
-    milliseconds after each kernel; handing one client's successive jobs to the same worker
-    reuses its warm team, where a queue would alternate between workers and leave the other
-    team spinning on the cores the next job needs.
+    A job goes to the idle worker with the lowest index, and only worker 0 runs numba's
+    parallel kernels on more than one thread; the others always run them on one.  Each thread
+    that starts a parallel kernel with several threads gets its own OpenMP team, and libgomp
+    (numba's OpenMP layer on Linux) stops spinning between kernels, waking its threads through
+    the kernel instead, as soon as the threads it manages outnumber the cores
+    (``gomp_throttled_spin_count_var``, 100 spins instead of 300,000).  A second team would
+    make every kernel of every later job slower; with one, a lone job keeps the in-process
+    engine's speed (measured: 2-3 ms of a 25 ms compare with two workers that each had a team).
 
     The admission counter is only touched from the event loop thread, so it needs no lock.
     """
@@ -82,18 +87,18 @@ class WorkPool:
         self._running_lock = threading.Lock()
         self._mean_s = 0.2
         self._lock = threading.Lock()
-        self._idle: list[queue.SimpleQueue] = []  # the inboxes of idle workers, last idle on top
+        self._idle: list[tuple[int, queue.SimpleQueue]] = []  # (index, inbox) of idle workers
         self._backlog: deque = deque()  # jobs waiting for a worker
         self._closed = False
         self._threads = []
         for k in range(workers):
             inbox = queue.SimpleQueue()
-            t = threading.Thread(target=self._worker, args=(inbox,), name=f"brdfdiff_{k}",
+            t = threading.Thread(target=self._worker, args=(k, inbox), name=f"brdfdiff_{k}",
                                  daemon=True)
             self._threads.append((t, inbox))
             t.start()
 
-    def _worker(self, inbox: queue.SimpleQueue) -> None:
+    def _worker(self, index: int, inbox: queue.SimpleQueue) -> None:
         _share_cores(self.workers, self.cores)
         job = None
         while True:
@@ -102,7 +107,7 @@ class WorkPool:
                     if self._backlog:
                         job = self._backlog.popleft()
                     else:
-                        self._idle.append(inbox)
+                        bisect.insort(self._idle, (index, inbox), key=lambda w: w[0])
                 if job is None:
                     job = inbox.get()
             if job is _STOP:
@@ -112,7 +117,7 @@ class WorkPool:
             if not future.set_running_or_notify_cancel():
                 continue
             try:
-                future.set_result(self._job(fn, args, kwargs))
+                future.set_result(self._job(fn, args, kwargs, index == 0))
             except BaseException as exc:  # noqa: BLE001 - handed to the awaiting request
                 future.set_exception(exc)
 
@@ -123,20 +128,20 @@ class WorkPool:
             if self._closed:
                 raise RuntimeError("the work pool is shut down")
             if self._idle:
-                self._idle.pop().put(job)
+                self._idle.pop(0)[1].put(job)
             else:
                 self._backlog.append(job)
         return future
 
-    def _job(self, fn, args, kwargs):
+    def _job(self, fn, args, kwargs, parallel: bool = True):
         import numba
 
         with self._running_lock:
             self._running += 1
             running = self._running
         try:
-            numba.set_num_threads(max(1, min(numba.config.NUMBA_NUM_THREADS,
-                                             self.cores // running)))
+            threads = self.cores // running if parallel else 1
+            numba.set_num_threads(max(1, min(numba.config.NUMBA_NUM_THREADS, threads)))
             return fn(*args, **kwargs)
         finally:
             with self._running_lock:

@@ -50,13 +50,16 @@ def test_work_pool_bounded():
         pool.shutdown()
 
 
-def test_work_pool_reuses_the_last_idle_worker_and_runs_jobs_side_by_side():
+def test_work_pool_prefers_worker_0_and_runs_jobs_side_by_side():
+    import numba
+
     from brdfdiff.http.runtime import WorkPool
 
-    pool = WorkPool(workers=3, max_queue=4)
+    cores = numba.config.NUMBA_NUM_THREADS
+    pool = WorkPool(workers=3, max_queue=4, cores=cores)
 
     def name():
-        return threading.current_thread().name
+        return threading.current_thread().name, numba.get_num_threads()
 
     async def scenario():
         # three at once: three workers, each job on its own thread
@@ -67,8 +70,8 @@ def test_work_pool_reuses_the_last_idle_worker_and_runs_jobs_side_by_side():
             return name()
 
         together = await asyncio.gather(*(pool.run(meet) for _ in range(3)))
-        # then one client's jobs, one after another, with every worker idle: always the same
-        # (warm) worker, not the one that has waited longest
+        # then one client's jobs, one after another, with every worker idle: always worker 0
+        # with every core, not the worker that has waited longest
         alone = [await pool.run(name) for _ in range(12)]
         # an exception reaches the awaiting caller, and the worker carries on
         with pytest.raises(ZeroDivisionError):
@@ -79,8 +82,11 @@ def test_work_pool_reuses_the_last_idle_worker_and_runs_jobs_side_by_side():
         alone, together, after = asyncio.run(scenario())
     finally:
         pool.shutdown()
-    assert len(set(alone)) == 1 and alone[0].startswith("brdfdiff_")
-    assert len(set(together)) == 3 and after == 7
+    assert set(alone) == {("brdfdiff_0", cores)}
+    # side by side: three threads; the others never start a multi-thread OpenMP team
+    assert {n for n, _ in together} == {"brdfdiff_0", "brdfdiff_1", "brdfdiff_2"}
+    assert all(t == 1 for n, t in together if n != "brdfdiff_0")
+    assert after == 7
 
 
 def test_work_pool_shutdown_cancels_waiting_jobs():
