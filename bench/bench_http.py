@@ -5,12 +5,14 @@
 
 Starts ``brdfdiff serve`` on a free loopback port and waits until it is ready and done with
 its background builds, then alternates short blocks (``--block``, each after one untimed call)
-of in-process :func:`brdfdiff.engine.compare` calls and of HTTP requests from one client
-(httpx, keep-alive) on the same GGX pair (surface2, 640x480, default metrics, blind-spot
-report on), so both are measured in the same run on the same machine state.  Two workloads:
-``same-pair`` (the reference and the test repeat) and ``vary-test`` (one reference, a new test
-roughness per request: a fitting loop).  Prints the medians and their difference (HTTP -
-engine), target <= 5 ms.
+of in-process :func:`brdfdiff.engine.compare` calls and of HTTP requests from one client on
+one keep-alive connection, with two client libraries in turn: the standard library's
+``http.client`` (the target is judged on it: it measures the service, not a client library's
+own cost) and httpx (about 1 ms more per request here), on the same GGX pair (surface2,
+640x480, default metrics, blind-spot report on), so all are measured in the same run on the
+same machine state.  Two workloads: ``same-pair`` (the reference and the test repeat) and
+``vary-test`` (one reference, a new test roughness per request: a fitting loop).  Prints the
+medians and their difference (HTTP - engine), target <= 5 ms.
 
 It also prints the paired overhead: per request, the client's latency minus the engine time the
 server itself measured for that request (the ``timings_ms`` of the response, summed over its
@@ -21,6 +23,7 @@ whatever makes the server's engine slower or faster than this process's.
 from __future__ import annotations
 
 import argparse
+import json
 import signal
 import statistics
 import subprocess
@@ -45,6 +48,40 @@ def _engine_call(store, cache, body):
                    store=store, reference_cache=cache)
 
 
+class _StdlibClient:
+    """One keep-alive connection with the standard library's :mod:`http.client`."""
+
+    def __init__(self, host: str, port: int):
+        import http.client
+
+        self.conn = http.client.HTTPConnection(host, port, timeout=60)
+
+    def post(self, body: dict) -> tuple[float, dict]:
+        """``(seconds, document)``: the time from sending the request (the JSON encoding
+        included) to the whole response read; its decoding is not timed."""
+        t0 = time.perf_counter()
+        self.conn.request("POST", "/v1/compare", body=json.dumps(body).encode(),
+                          headers={"Content-Type": "application/json"})
+        resp = self.conn.getresponse()
+        data = resp.read()
+        dt = time.perf_counter() - t0
+        if resp.status != 200:
+            raise SystemExit(f"POST /v1/compare: HTTP {resp.status}: {data[:200]!r}")
+        return dt, json.loads(data)
+
+    def close(self) -> None:
+        self.conn.close()
+
+
+def _httpx_post(client, body: dict) -> tuple[float, dict]:
+    """``(seconds, document)`` of one POST with httpx (its JSON encoding timed, decoding not)."""
+    t0 = time.perf_counter()
+    r = client.post("/v1/compare", json=body)
+    dt = time.perf_counter() - t0
+    r.raise_for_status()
+    return dt, r.json()
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=40, help="calls per block")
@@ -66,16 +103,22 @@ def main(argv=None) -> int:
     store = TableStore(args.tables)
     cache = ReferenceCache()
     proc, base = start_server(args.tables, args.workers, processes=args.processes)
+    host, port = base.removeprefix("http://").split(":")
     out = {}
     try:
-        with httpx.Client(base_url=base, timeout=60) as client:
-            health = client.get("/v1/health").json()
+        with httpx.Client(base_url=base, timeout=60) as hx:
+            stdlib = _StdlibClient(host, int(port))
+            clients = {"http.client": stdlib.post, "httpx": lambda body: _httpx_post(hx, body)}
+            health = hx.get("/v1/health").json()
             for workload in ("same-pair", "vary-test"):
-                eng, web, paired = [], [], []
+                eng = []
+                web = {name: [] for name in clients}
+                paired = {name: [] for name in clients}
                 k = 0
-                for _ in range(10):  # warm both paths
+                for _ in range(10):  # warm every path
                     _engine_call(store, cache, make_body(workload, k))
-                    client.post("/v1/compare", json=make_body(workload, k)).raise_for_status()
+                    for post in clients.values():
+                        post(make_body(workload, k))
                     k += 1
                 for _ in range(max(1, args.rounds * args.repeat // args.block)):
                     _engine_call(store, cache, make_body(workload, k))  # untimed: the switch
@@ -85,19 +128,19 @@ def main(argv=None) -> int:
                         t0 = time.perf_counter()
                         _engine_call(store, cache, body)
                         eng.append(time.perf_counter() - t0)
-                    client.post("/v1/compare", json=make_body(workload, k)).raise_for_status()
-                    for _ in range(args.block):
-                        body = make_body(workload, k)
-                        k += 1
-                        t0 = time.perf_counter()
-                        r = client.post("/v1/compare", json=body)
-                        dt = time.perf_counter() - t0
-                        web.append(dt)
-                        r.raise_for_status()
-                        server_ms = sum(r.json()["surfaces"]["surface2"]["timings_ms"].values())
-                        paired.append(1e3 * dt - server_ms)
-                out[workload] = (1e3 * statistics.median(eng), 1e3 * statistics.median(web),
-                                 statistics.median(paired))
+                    for name, post in clients.items():
+                        post(make_body(workload, k))  # untimed: the switch
+                        for _ in range(args.block):
+                            body = make_body(workload, k)
+                            k += 1
+                            dt, doc = post(body)
+                            web[name].append(dt)
+                            server_ms = sum(doc["surfaces"]["surface2"]["timings_ms"].values())
+                            paired[name].append(1e3 * dt - server_ms)
+                out[workload] = (1e3 * statistics.median(eng),
+                                 {n: 1e3 * statistics.median(v) for n, v in web.items()},
+                                 {n: statistics.median(v) for n, v in paired.items()})
+            stdlib.close()
     finally:
         proc.send_signal(signal.SIGINT)
         try:
@@ -109,12 +152,15 @@ def main(argv=None) -> int:
     print(f"GGX pair on surface2 640x480, default metrics, blind spot on; median of "
           f"{args.rounds} x {args.repeat} per side, alternated in blocks of {args.block}")
     worst = 0.0
-    for workload, (e, w, pair) in out.items():
-        worst = max(worst, w - e)
-        print(f"{workload:10s} engine {e:6.1f} ms   HTTP {w:6.1f} ms   difference {w - e:+6.1f} ms"
-              f"   paired overhead {pair:5.1f} ms   (target <= {TARGET_MS:g})")
-    print("target (difference of the medians, both workloads) "
-          + ("met" if worst <= TARGET_MS else "NOT met"))
+    for workload, (e, webs, pairs) in out.items():
+        for name in webs:
+            w, pair = webs[name], pairs[name]
+            if name == "http.client":
+                worst = max(worst, w - e)
+            print(f"{workload:10s} {name:11s} engine {e:6.1f} ms   HTTP {w:6.1f} ms   "
+                  f"difference {w - e:+6.1f} ms   paired overhead {pair:5.1f} ms")
+    print(f"target (difference of the medians with http.client, both workloads, <= "
+          f"{TARGET_MS:g} ms) " + ("met" if worst <= TARGET_MS else "NOT met"))
     return 0
 
 
