@@ -12,7 +12,9 @@ own cost) and httpx (about 1 ms more per request here), on the same GGX pair (su
 640x480, default metrics, blind-spot report on), so all are measured in the same run on the
 same machine state.  Two workloads: ``same-pair`` (the reference and the test repeat) and
 ``vary-test`` (one reference, a new test roughness per request: a fitting loop).  Prints the
-medians and their difference (HTTP - engine), target <= 5 ms.
+overhead: per round, the median of an HTTP block minus the median of the engine block just
+before it, and the median of that over the rounds (target <= 5 ms), which cancels the drift of
+a shared machine between rounds; and, beside it, the difference of the overall medians.
 
 It also prints the paired overhead: per request, the client's latency minus the engine time the
 server itself measured for that request (the ``timings_ms`` of the response, summed over its
@@ -86,8 +88,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=40, help="calls per block")
     ap.add_argument("--rounds", type=int, default=3, help="rounds of --repeat calls per side")
-    ap.add_argument("--block", type=int, default=10,
-                    help="timed calls per side before switching (default 10), after one "
+    ap.add_argument("--block", type=int, default=6,
+                    help="timed calls per side before switching (default 6), after one "
                     "untimed call: short blocks let the machine's drift hit both sides alike, "
                     "and the untimed call absorbs the switch (the previous side's OpenMP "
                     "threads spin for a few ms after their last kernel)")
@@ -114,6 +116,7 @@ def main(argv=None) -> int:
                 eng = []
                 web = {name: [] for name in clients}
                 paired = {name: [] for name in clients}
+                block_diff = {name: [] for name in clients}
                 k = 0
                 for _ in range(10):  # warm every path
                     _engine_call(store, cache, make_body(workload, k))
@@ -122,24 +125,31 @@ def main(argv=None) -> int:
                     k += 1
                 for _ in range(max(1, args.rounds * args.repeat // args.block)):
                     _engine_call(store, cache, make_body(workload, k))  # untimed: the switch
+                    block = []
                     for _ in range(args.block):
                         body = make_body(workload, k)
                         k += 1
                         t0 = time.perf_counter()
                         _engine_call(store, cache, body)
-                        eng.append(time.perf_counter() - t0)
+                        block.append(time.perf_counter() - t0)
+                    eng += block
                     for name, post in clients.items():
                         post(make_body(workload, k))  # untimed: the switch
+                        times = []
                         for _ in range(args.block):
                             body = make_body(workload, k)
                             k += 1
                             dt, doc = post(body)
-                            web[name].append(dt)
+                            times.append(dt)
                             server_ms = sum(doc["surfaces"]["surface2"]["timings_ms"].values())
                             paired[name].append(1e3 * dt - server_ms)
+                        web[name] += times
+                        block_diff[name].append(
+                            1e3 * (statistics.median(times) - statistics.median(block)))
                 out[workload] = (1e3 * statistics.median(eng),
                                  {n: 1e3 * statistics.median(v) for n, v in web.items()},
-                                 {n: statistics.median(v) for n, v in paired.items()})
+                                 {n: statistics.median(v) for n, v in paired.items()},
+                                 {n: statistics.median(v) for n, v in block_diff.items()})
             stdlib.close()
     finally:
         proc.send_signal(signal.SIGINT)
@@ -152,15 +162,16 @@ def main(argv=None) -> int:
     print(f"GGX pair on surface2 640x480, default metrics, blind spot on; median of "
           f"{args.rounds} x {args.repeat} per side, alternated in blocks of {args.block}")
     worst = 0.0
-    for workload, (e, webs, pairs) in out.items():
+    for workload, (e, webs, pairs, diffs) in out.items():
         for name in webs:
-            w, pair = webs[name], pairs[name]
+            w, pair, d = webs[name], pairs[name], diffs[name]
             if name == "http.client":
-                worst = max(worst, w - e)
-            print(f"{workload:10s} {name:11s} engine {e:6.1f} ms   HTTP {w:6.1f} ms   "
-                  f"difference {w - e:+6.1f} ms   paired overhead {pair:5.1f} ms")
-    print(f"target (difference of the medians with http.client, both workloads, <= "
-          f"{TARGET_MS:g} ms) " + ("met" if worst <= TARGET_MS else "NOT met"))
+                worst = max(worst, d)
+            print(f"{workload:10s} {name:11s} engine {e:5.1f} ms  HTTP {w:5.1f} ms  "
+                  f"overhead {d:+4.1f} ms (difference of medians {w - e:+4.1f})  "
+                  f"paired {pair:3.1f} ms")
+    print(f"target (overhead with http.client, both workloads, <= {TARGET_MS:g} ms) "
+          + ("met" if worst <= TARGET_MS else "NOT met"))
     return 0
 
 
