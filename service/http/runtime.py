@@ -33,20 +33,6 @@ def _cores() -> int:
     return max(1, cores or 1)
 
 
-def _share_cores(workers: int, cores: int) -> None:
-    """Give each worker thread its share of the cores for numba's parallel kernels.
-
-    Without this, ``workers`` concurrent jobs each start a team of all-core OpenMP threads and
-    the oversubscribed teams spin against each other (measured: a 2-thread compare takes twice
-    its single-thread time when another runs beside it).  ``numba.set_num_threads`` is
-    per calling thread.  This is the floor; :meth:`WorkPool._job` raises it for a job that
-    runs alone.
-    """
-    import numba
-
-    numba.set_num_threads(max(1, min(numba.config.NUMBA_NUM_THREADS, cores // workers)))
-
-
 class WorkPool:
     """CPU work off the event loop: ``workers`` threads and at most ``max_queue`` waiting jobs.
 
@@ -99,7 +85,6 @@ class WorkPool:
             t.start()
 
     def _worker(self, index: int, inbox: queue.SimpleQueue) -> None:
-        _share_cores(self.workers, self.cores)
         job = None
         while True:
             if job is None:
@@ -134,6 +119,9 @@ class WorkPool:
         return future
 
     def _job(self, fn, args, kwargs, parallel: bool = True):
+        # numba.set_num_threads is per calling thread; every job sets its own share, so
+        # concurrent jobs never start all-core teams that spin against each other (measured:
+        # a 2-thread compare takes twice its single-thread time when another runs beside it)
         import numba
 
         with self._running_lock:
