@@ -164,9 +164,10 @@ async def compare_batch(request: Request, service: Service, body: BatchRequest):
                          "timings_ms": {"total": round(1e3 * (time.perf_counter() - t0), 3)}})
 
 
-def _rebuild(service, rid: str, record: dict) -> StoredResult:
+def _rebuild(service, rid: str, record: dict, created: float | None = None) -> StoredResult:
     """Worker job: recompute the images of a result from its recipe (kept by another process,
-    or evicted from this one's memory) and keep it in memory."""
+    evicted from this one's memory, or past its image window) and keep it in memory;
+    ``created`` (monotonic seconds) keeps the lifetime of a result this process holds."""
     from ..bodies import resolve_brdf
 
     recipe = record["recipe"]
@@ -177,6 +178,8 @@ def _rebuild(service, rid: str, record: dict) -> StoredResult:
         raise ApiError(exc.status, f"result {rid!r}: {exc.detail}") from None
     [(_, kept)] = _compute(service, ref, [test], recipe["options"])
     item = StoredResult(id=rid, document=record["document"], surfaces=kept, recipe=recipe)
+    if created is not None:
+        item.created = created
     service.results.put(item)
     return item
 
@@ -247,7 +250,8 @@ async def result_image(
                       else service.result_disk.get(result_id))
             if record is None:
                 raise ApiError(404, f"result {result_id!r}: unknown or expired")
-            item = await service.run(_rebuild, service, result_id, record)
+            item = await service.run(_rebuild, service, result_id, record,
+                                     item.created if item is not None else None)
         s = item.surfaces[sname]
         data = await service.pool.run(_encode, stem, ext, s, sname)
         with item.lock:

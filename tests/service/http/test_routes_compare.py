@@ -326,6 +326,9 @@ def test_released_images_are_recomputed_identically(http_settings):
         assert c.get(f"/v1/results/{first['id']}").json() == first
         after = [c.get(u) for u in urls]
         assert all(r.status_code == 200 for r in after)
+        # recomputed, held again, with the lifetime it had (not a new one)
+        again_held = service.results.get(first["id"])
+        assert again_held.surfaces is not None and again_held.created == held.created
         assert after[0].content == before[0]
     # the same images from a service that never released them
     with make_client(http_settings) as c:
