@@ -31,9 +31,11 @@ from .optimize import (
     N_BINS,
     PERIODIC_PARAMS,
     Dim,
+    ParamSpace,
     SerialExecutor,
     Task,
     evaluate,
+    param_space,
     read_checkpoint,
     write_json_atomic,
 )
@@ -49,28 +51,6 @@ __all__ = [
 _SCENE_DIMS = tuple(
     Dim(n, lo, hi, "scene", periodic=n in PERIODIC_PARAMS) for n, (lo, hi) in SCENE_RANGES.items()
 )
-
-
-def _scene_values(u) -> dict:
-    return {d.name: d.value(x) for d, x in zip(_SCENE_DIMS, u, strict=True)}
-
-
-def _propose(rng, u, sigma, dims=_SCENE_DIMS):
-    """Gaussian step on a random subset (30 %, at least one) of ``dims``, reflected (or
-    wrapped, for azimuths) into the unit cube; always draws the same random numbers."""
-    n = len(dims)
-    pick = rng.random(n) < 0.3
-    pick[rng.integers(n)] = True
-    step = rng.normal(0.0, sigma, n)
-    out = np.array(u, dtype=np.float64)
-    out[pick] += step[pick]
-    for k, d in enumerate(dims):
-        if d.periodic:
-            out[k] %= 1.0
-        else:
-            x = out[k] % 2.0
-            out[k] = 2.0 - x if x > 1.0 else x
-    return out
 
 
 @dataclass(kw_only=True)
@@ -158,24 +138,21 @@ class _Stack:
     views; its first move renders all K, every later move re-renders one view."""
 
     def __init__(self, cfg: StackConfig):
-        from .optimize import param_space
-
         self.cfg = cfg
         b = cfg.base
+        # the searched dimensions of one view: the scene, and with per-view surfaces the
+        # family's surface parameters too (optimize.param_space); the moves, the unit cube
+        # and its values are ParamSpace's, as in a single-view search
         if cfg.per_view_surface:
             self.space = param_space(b.surface)
-            self.dims = self.space.dims
-            surface = {**self.space.fixed, **dict(b.surface_params)}
-            self.base_u = self.space.unit(surface, b.scene.to_json())
         else:
-            self.space = None
-            self.dims = _SCENE_DIMS
-            self.base_u = np.array([d.unit(getattr(b.scene, d.name)) for d in _SCENE_DIMS])
+            self.space = ParamSpace(b.surface, _SCENE_DIMS, dict(b.surface_params))
+        self.dims = self.space.dims
+        self.base_u = self._unit({"scene": b.scene.to_json(),
+                                  "surface_params": dict(b.surface_params)})
 
     def values(self, u) -> tuple[dict, dict]:
         """(surface parameters, scene) of one view's unit vector."""
-        if self.space is None:
-            return dict(self.cfg.base.surface_params), _scene_values(u)
         return self.space.values(u)
 
     def rounds(self) -> int:
@@ -199,13 +176,11 @@ class _Stack:
                     self._seed_span(units)
             return None, units
         j = int(rng.integers(K))
-        return j, [_propose(rng, current["views"][j]["u"], sigma, self.dims)]
+        return j, [self.space.propose(rng, current["views"][j]["u"], sigma)]
 
     def _unit(self, view: dict) -> np.ndarray:
         """Unit vector of one given view (``{"scene", "surface_params"}``)."""
-        if self.space is None:
-            return np.array([d.unit(view["scene"][d.name]) for d in _SCENE_DIMS])
-        surface = {**self.space.fixed, **view["surface_params"]}
+        surface = {**self.space.fixed, **view.get("surface_params", {})}
         return self.space.unit(surface, view["scene"])
 
     def _seed_span(self, units) -> None:
@@ -217,7 +192,7 @@ class _Stack:
         retro = units[0]
         retro[idx["theta_i"]] = retro[idx["theta_v"]]
         retro[idx["phi_i"]] = retro[idx["phi_v"]]
-        if self.space is None or len(units) < 2:
+        if not self.cfg.per_view_surface or len(units) < 2:
             return
         gentle = units[-1]
         for d in self.dims:
@@ -245,7 +220,7 @@ class _Stack:
             surface, scene = self.values(u)
             view = {"u": u, "scene": scene, "bins": r["bins"], "dark": r["dark"],
                     "coverage": r["coverage"]}
-            if self.space is not None:
+            if self.cfg.per_view_surface:
                 view["surface"] = surface
             if self.cfg.theta_d_span is not None:
                 view["theta_d"] = r.get("theta_d")
