@@ -85,26 +85,32 @@ class WorkPool:
             t.start()
 
     def _worker(self, index: int, inbox: queue.SimpleQueue) -> None:
-        job = None
-        while True:
-            if job is None:
-                with self._lock:
-                    if self._backlog:
-                        job = self._backlog.popleft()
-                    else:
-                        bisect.insort(self._idle, (index, inbox), key=lambda w: w[0])
-                if job is None:
-                    job = inbox.get()
-            if job is _STOP:
-                return
+        with self._lock:
+            bisect.insort(self._idle, (index, inbox), key=lambda w: w[0])
+        job = inbox.get()
+        while job is not _STOP:
             future, fn, args, kwargs = job
-            job = None
-            if not future.set_running_or_notify_cancel():
-                continue
-            try:
-                future.set_result(self._job(fn, args, kwargs, index == 0))
-            except BaseException as exc:  # noqa: BLE001 - handed to the awaiting request
-                future.set_exception(exc)
+            outcome = None
+            if future.set_running_or_notify_cancel():
+                try:
+                    outcome = (self._job(fn, args, kwargs, index == 0), None)
+                except BaseException as exc:  # noqa: BLE001 - handed to the awaiting request
+                    outcome = (None, exc)
+            # available again before the caller hears of the result, so the job it submits
+            # next comes back to this worker (worker 0 for one client's requests)
+            with self._lock:
+                job = self._backlog.popleft() if self._backlog else None
+                if job is None:
+                    bisect.insort(self._idle, (index, inbox), key=lambda w: w[0])
+            if outcome is not None:
+                result, exc = outcome
+                if exc is None:
+                    future.set_result(result)
+                else:
+                    future.set_exception(exc)
+                outcome = result = exc = None
+            if job is None:
+                job = inbox.get()
 
     def _submit(self, fn, args, kwargs) -> concurrent.futures.Future:
         future = concurrent.futures.Future()
@@ -241,7 +247,6 @@ class ResultStore:
         self.max_bytes = max_bytes
         self.image_capacity = capacity if image_capacity is None else max(0, image_capacity)
         self._items: OrderedDict[str, StoredResult] = OrderedDict()
-        self._with_images: OrderedDict[str, None] = OrderedDict()
         self._bytes = 0
         self._lock = threading.Lock()
 
@@ -259,14 +264,17 @@ class ResultStore:
 
     def _drop(self, key: str) -> None:
         item = self._items.pop(key)
-        self._with_images.pop(key, None)
         self._bytes -= item.nbytes()
 
-    def _release_images(self, key: str) -> None:
-        self._with_images.pop(key)
-        item = self._items[key]
-        self._bytes -= item.nbytes()
-        item.surfaces = None
+    def _release_old_images(self) -> None:
+        held = 0
+        for item in reversed(self._items.values()):  # newest first
+            if item.surfaces is None:
+                continue
+            held += 1
+            if held > self.image_capacity:
+                self._bytes -= item.nbytes()
+                item.surfaces = None
 
     def put(self, item: StoredResult) -> None:
         """Keep ``item``, evicting expired, then oldest, results to respect the bounds, and
@@ -277,10 +285,7 @@ class ResultStore:
                 self._drop(item.id)
             self._items[item.id] = item
             self._bytes += item.nbytes()
-            if item.surfaces is not None:
-                self._with_images[item.id] = None
-            while len(self._with_images) > self.image_capacity:
-                self._release_images(next(iter(self._with_images)))
+            self._release_old_images()
             while len(self._items) > self.capacity or (
                     self._bytes > self.max_bytes and len(self._items) > 1):
                 self._drop(next(iter(self._items)))
