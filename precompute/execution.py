@@ -109,10 +109,30 @@ _WORKER_SHARED = None
 
 
 def _init_worker(threads: int, shared) -> None:
-    """Process-pool initializer: numba threads, and the run's shared object (sent once)."""
+    """Process-pool initializer: numba threads, and the run's shared object (sent once).
+
+    A worker ignores SIGINT: Ctrl-C in a terminal reaches every process of the foreground
+    group, and only the parent should react (it terminates its workers, see
+    :meth:`ProcessExecutor.map`), not each worker with a traceback of its own.
+    """
     global _WORKER_SHARED
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _leave_on_sigterm)
     _set_numba_threads(threads)
     _WORKER_SHARED = shared
+
+
+def _leave_on_sigterm(signum, _frame) -> None:
+    """A worker terminated by its parent (:meth:`ProcessExecutor.terminate`): release this
+    process's semaphores (numba's threading-layer lock among them), then leave at once.  The
+    default action would kill it before they are unregistered, and multiprocessing's resource
+    tracker would then warn of "leaked semaphore objects" on the user's terminal."""
+    import multiprocessing.util
+
+    multiprocessing.util._run_finalizers(0)  # what a worker runs when it exits normally
+    os._exit(128 + signum)
 
 
 def _call_with_shared(fn, task):
@@ -182,9 +202,11 @@ class ProcessExecutor(_Base):
                     results[futures[f]] = f.result()
                     if on_done:
                         on_done()
-        except BaseException:
+        except BaseException as exc:
             for f in pending:
                 f.cancel()
+            if isinstance(exc, KeyboardInterrupt):
+                self.terminate()  # the running tasks are abandoned, not waited for
             raise
         return results
 
@@ -193,6 +215,19 @@ class ProcessExecutor(_Base):
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
             self._shared = None
+
+    def terminate(self) -> None:
+        """Stop the worker processes now (SIGTERM), abandoning their tasks, and reap them."""
+        if self._pool is None:
+            return
+        processes = list(getattr(self._pool, "_processes", {}).values())
+        for proc in processes:
+            proc.terminate()
+        for proc in processes:
+            proc.join(5)
+        self._pool.shutdown(wait=True, cancel_futures=True)
+        self._pool = None
+        self._shared = None
 
 
 # ------------------------------------------------------------------------- Dask distributed

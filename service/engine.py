@@ -147,11 +147,13 @@ class TableStore:
             raise ValueError(f"resolution {w}x{h} outside 1..{MAX_SIDE}")
         return (r.name, int(w), int(h))
 
-    def get(self, name: str, size: tuple[int, int] | None = None) -> LoadedTable:
+    def get(self, name: str, size: tuple[int, int] | None = None, stop=None) -> LoadedTable:
         """The table ``name`` at ``size``, reading or building it once.
 
         A build holds only that table's lock: lookups of other tables (and the service's
-        requests on them) go on while a stack is built in the background.
+        requests on them) go on while a stack is built in the background.  ``stop`` (a
+        :class:`threading.Event`) is checked between the views of a stack build: once set,
+        :class:`brdfdiff.warmup.Stopped` is raised and nothing is written.
         """
         key = self._key(name, size)
         with self._lock:
@@ -163,7 +165,7 @@ class TableStore:
             with self._lock:
                 table = self._tables.get(key)
             if table is None:
-                table = self._load_or_build(*key)
+                table = self._load_or_build(*key, stop=stop)
                 with self._lock:
                     self._tables[key] = table
             return table
@@ -198,9 +200,9 @@ class TableStore:
         current = int(table.attrs.get("renderer_version", 1)) == RENDERER_VERSION
         return (table.width, table.height) == (w, h) and (current or not self.build_missing)
 
-    def _load_or_build(self, name: str, w: int, h: int) -> LoadedTable | StackTable:
+    def _load_or_build(self, name: str, w: int, h: int, stop=None) -> LoadedTable | StackTable:
         if self.is_stack(name):
-            return self._load_or_build_stack(name, w, h)
+            return self._load_or_build_stack(name, w, h, stop)
         path = self.path(name, (w, h))
         if path.is_file():
             try:
@@ -220,7 +222,7 @@ class TableStore:
             self.log(f"built table {name} {w}x{h} in {time.perf_counter() - t0:.2f} s -> {path}")
         return read_table(path)
 
-    def _load_or_build_stack(self, name: str, w: int, h: int) -> StackTable:
+    def _load_or_build_stack(self, name: str, w: int, h: int, stop=None) -> StackTable:
         path = self.path(name, (w, h))
         if path.is_file():
             try:
@@ -233,7 +235,13 @@ class TableStore:
             raise LookupError(f"stack {name} {w}x{h} is not built ({path})")
         stack: StackRecipe = self._stacks[name].with_size(w, h)
         t0 = time.perf_counter()
-        tables = [build_table(v) for v in stack.views]
+        tables = []
+        for view in stack.views:
+            if stop is not None and stop.is_set():
+                from .warmup import Stopped
+
+                raise Stopped(f"build of stack {name} {w}x{h} stopped; nothing written")
+            tables.append(build_table(view))
         self.directory.mkdir(parents=True, exist_ok=True)
         write_stack(path, tables, extra_attrs={"stack_name": name,
                                               "recipes": [v.to_json() for v in stack.views]})

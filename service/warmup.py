@@ -25,8 +25,17 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["WarmupState", "warm", "warm_kernels", "synthetic_table", "is_warm", "mark_warm",
-           "start_kernel_warmup"]
+__all__ = ["WarmupState", "Stopped", "warm", "warm_kernels", "synthetic_table", "is_warm",
+           "mark_warm", "start_kernel_warmup"]
+
+
+class Stopped(Exception):
+    """A warm-up (or a background build) was asked to stop; nothing half-done is left."""
+
+
+def _check(stop) -> None:
+    if stop is not None and stop.is_set():
+        raise Stopped("stopped")
 
 #: Size of the throw-away table the kernels are compiled on (pixels).
 KERNEL_TABLE_SIZE = (240, 180)
@@ -39,7 +48,8 @@ class WarmupState:
     Attributes
     ----------
     phase : str
-        ``"pending"``, ``"tables"``, ``"kernels"``, ``"ready"`` or ``"failed"``.
+        ``"pending"``, ``"tables"``, ``"kernels"``, ``"ready"``, ``"failed"`` or
+        ``"stopped"`` (the service is shutting down).
     done, total : int
         Steps finished and steps in all (tables, then kernel groups).
     current : str
@@ -63,6 +73,7 @@ class WarmupState:
     background_left: int = 0
     started: float = field(default_factory=time.monotonic)
     finished: float | None = None
+    helper: object = field(default=None, repr=False)  # the kernel-compiling process, if any
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     def update(self, **kw) -> None:
@@ -150,7 +161,7 @@ def synthetic_table(size=KERNEL_TABLE_SIZE, seed: int = 0):
                                                "mask")}))
 
 
-def warm_kernels(log=None, on_step=None) -> int:
+def warm_kernels(log=None, on_step=None, stop=None) -> int:
     """Compile (or load from numba's cache) every kernel of the comparison path.
 
     The comparisons run on :func:`synthetic_table` (no rendering), so this does not compile
@@ -162,6 +173,9 @@ def warm_kernels(log=None, on_step=None) -> int:
         Receives one line per step.
     on_step : callable, optional
         ``on_step(label)`` before each step (progress).
+    stop : threading.Event, optional
+        Checked before each step; once set, :class:`Stopped` is raised (the steps already run
+        stay in numba's cache, which numba writes atomically).
 
     Returns
     -------
@@ -179,6 +193,7 @@ def warm_kernels(log=None, on_step=None) -> int:
         store.add("sphere", synthetic_table())
         n = 0
         for label, ref, test in _kernel_pairs(tmp):
+            _check(stop)
             n += 1
             if on_step:
                 on_step(label)
@@ -246,6 +261,18 @@ def start_kernel_warmup():
         return None
 
 
+def stop_helper(helper, timeout: float = 2.0) -> None:
+    """Terminate the process of :func:`start_kernel_warmup` (if it still runs) and reap it."""
+    if helper is None or helper.poll() is not None:
+        return
+    helper.terminate()
+    try:
+        helper.wait(timeout)
+    except Exception:  # noqa: BLE001 - it ignored SIGTERM: kill it
+        helper.kill()
+        helper.wait()
+
+
 def _warm_encoders(surface) -> None:
     """The kernels that turn a result into images (8-bit display, heat maps), for both the
     read-only arrays of the reference cache and the writable ones of a test."""
@@ -271,7 +298,7 @@ def kernel_steps() -> int:
 
 
 def warm(store=None, surfaces=None, resolution=None, log=None,
-         state: WarmupState | None = None, kernels: bool = True) -> dict:
+         state: WarmupState | None = None, kernels: bool = True, stop=None) -> dict:
     """Build the tables and compile the kernels.
 
     Parameters
@@ -288,6 +315,10 @@ def warm(store=None, surfaces=None, resolution=None, log=None,
         Updated as the warm-up goes (the service's ``/v1/health`` reads it).
     kernels : bool
         Also compile the kernels (step 2).
+    stop : threading.Event, optional
+        Checked between tables, while the second process compiles (every 0.1 s) and between
+        kernel steps: once set, the second process is terminated and :class:`Stopped` is
+        raised (a table being built is finished and written whole, or not written at all).
 
     Returns
     -------
@@ -301,10 +332,11 @@ def warm(store=None, surfaces=None, resolution=None, log=None,
     names = list(surfaces or store.names())
     helper = start_kernel_warmup() if kernels and not is_warm() else None
     total = len(names) + (kernel_steps() if kernels else 0)
-    state.update(phase="tables", total=total, done=0, started=time.monotonic())
+    state.update(phase="tables", total=total, done=0, started=time.monotonic(), helper=helper)
     t0 = time.perf_counter()
     try:
         for name in names:
+            _check(stop)
             state.update(current=f"table {name}")
             t = time.perf_counter()
             store.get(name, resolution)
@@ -315,19 +347,25 @@ def warm(store=None, surfaces=None, resolution=None, log=None,
         n = 0
         if kernels:
             state.update(phase="kernels", current="compiling in a second process")
-            if helper is not None:
-                helper.wait()  # it compiled into the cache: loading below is quick
+            if helper is not None:  # it compiles into the cache: loading below is quick
+                if stop is None:
+                    helper.wait()
+                while stop is not None and helper.poll() is None and not stop.wait(0.1):
+                    pass
+            _check(stop)
 
             def step(label):
                 state.update(current=label, done=min(state.done + 1, total))
 
-            n = warm_kernels(log=log, on_step=step)
+            n = warm_kernels(log=log, on_step=step, stop=stop)
         t2 = time.perf_counter()
-    except Exception as exc:
-        if helper is not None and helper.poll() is None:
-            helper.terminate()
-        state.update(phase="failed", error=f"{type(exc).__name__}: {exc}",
-                     finished=time.monotonic())
+    except BaseException as exc:  # also KeyboardInterrupt and Stopped: no orphaned helper
+        stop_helper(helper)
+        if isinstance(exc, Stopped):
+            state.update(phase="stopped", error=None, finished=time.monotonic())
+        else:
+            state.update(phase="failed", error=f"{type(exc).__name__}: {exc}",
+                         finished=time.monotonic())
         raise
     state.update(phase="ready", done=total, current="", finished=time.monotonic())
     return {"tables": names, "comparisons": n, "tables_s": round(t1 - t0, 3),

@@ -5,7 +5,9 @@ subparsers and sets ``func``; a command parses its arguments, calls the library 
 Numerics and file formats live below (``brdfdiff.engine``, ``brdfdiff.precompute``, ...).
 
 Exit codes: 0 success, 1 a check failed (``check``), 2 bad input or usage (one line on
-stderr, no traceback).
+stderr, no traceback), 130 interrupted by Ctrl-C (SIGINT; one line on stderr, no traceback;
+worker processes are terminated).  ``serve`` exits 0 when stopped by SIGINT or SIGTERM
+(``docs/service.md``).
 
 To add a command: a new module here with ``register(sub)``, and one line in :data:`COMMANDS`.
 """
@@ -45,7 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="brdfdiff",
         description="Compare BRDFs from single optimized images (Havran, Filip, Myszkowski 2016).",
-        epilog="Exit codes: 0 success, 1 a check failed, 2 bad input or usage.",
+        epilog="Exit codes: 0 success, 1 a check failed, 2 bad input or usage, 130 interrupted "
+        "(Ctrl-C); serve exits 0 when stopped by SIGINT or SIGTERM.",
     )
     parser.add_argument("--version", action="version", version=f"brdfdiff {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -60,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
 
     tune_allocator()  # before the first large buffer: image buffers stay in the heap
     parser = build_parser()
+    interrupted = False
     try:
         args = parser.parse_args(argv)
         return int(args.func(args) or 0)
@@ -73,5 +77,14 @@ def main(argv: list[str] | None = None) -> int:
             msg = f"{exc.filename}: {exc.strerror}"
         print(f"brdfdiff: error: {msg.splitlines()[0]}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C: one line, the shell's status for SIGINT
+        interrupted = True
+    if interrupted:
+        # the interrupted frames may hold a process pool in a reference cycle; collect it
+        # now, so that its queues' semaphores are released before the interpreter exits
+        # (else multiprocessing's resource tracker warns of leaked semaphores)
+        import gc
+
+        gc.collect()
+        print("brdfdiff: interrupted", file=sys.stderr)
         return 130

@@ -21,11 +21,9 @@ __all__ = ["register"]
 
 
 def _cmd_serve(args) -> int:
-    import uvicorn
-
     from brdfdiff.engine import TableStore
-
     from brdfdiff.http.app import create_app
+    from brdfdiff.http.server import serve
     from brdfdiff.http.settings import Settings
 
     settings = Settings.from_env(tables=args.tables, workers=args.workers,
@@ -48,14 +46,15 @@ def _cmd_serve(args) -> int:
         return _serve_processes(args, settings, store, log)
     app = create_app(settings, store=store, warmup=not args.no_warmup)
     log.info("serving on http://%s:%d (docs at /docs, viewer at /)", args.host, args.port)
-    uvicorn.run(app, host=args.host, port=args.port, log_level=args.log_level,
-                access_log=args.access_log)
-    return 0
+    return serve(app, host=args.host, port=args.port, log_level=args.log_level,
+                 access_log=args.access_log)
 
 
 def _serve_processes(args, settings, store, log) -> int:
     """Run ``settings.processes`` uvicorn worker processes on one port."""
     import uvicorn
+
+    from brdfdiff.http.server import SHUTDOWN_GRACE_S
 
     n = settings.processes
     private = None
@@ -78,7 +77,8 @@ def _serve_processes(args, settings, store, log) -> int:
              settings.workers, os.environ["NUMBA_NUM_THREADS"], data_dir)
     try:
         uvicorn.run("brdfdiff.http.app:app_from_env", factory=True, workers=n, host=args.host,
-                    port=args.port, log_level=args.log_level, access_log=args.access_log)
+                    port=args.port, log_level=args.log_level, access_log=args.access_log,
+                    timeout_graceful_shutdown=SHUTDOWN_GRACE_S + 1.0)
     finally:
         if private is not None:
             shutil.rmtree(private, ignore_errors=True)

@@ -185,11 +185,11 @@ def _shared_store(shared: GateShared):
         from brdfdiff.engine import TableStore
 
         class _ShippedStore(TableStore):
-            def _load_or_build(self, name, w, h):
+            def _load_or_build(self, name, w, h, stop=None):
                 try:
                     return shared.tables[(name, w, h)]
                 except KeyError:  # not shipped (cannot happen for the run's pairs)
-                    return super()._load_or_build(name, w, h)
+                    return super()._load_or_build(name, w, h, stop=stop)
 
         _SHARED_STORES.clear()  # one run at a time per worker: drop older runs' tables
         store = _SHARED_STORES[shared.token] = _ShippedStore(directory=shared.tables_dir,

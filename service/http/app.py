@@ -89,25 +89,36 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
         # the paper's five tables and the kernels first (then /v1/health is ready); the other
         # recipes and the view stacks (4-8 renders each) are built after that in this thread,
         # and a request for one meanwhile waits for that table only (TableStore builds under
-        # a per-table lock)
+        # a per-table lock).  A stop (service.stopping) ends it between tables and between
+        # the views of a stack; a table being rendered is finished and written whole first.
         from brdfdiff.precompute.recipes import SHIPPED
+        from brdfdiff.warmup import Stopped
 
+        stop = service.stopping
         names = store.names()
         first = [n for n in names if n in SHIPPED] or names[:1]
         try:
             report = warm(store, surfaces=first, resolution=settings.default_resolution,
-                          log=log.info, state=service.readiness)
+                          log=log.info, state=service.readiness, stop=stop)
             log.info("ready: %d tables in %.1f s, kernels in %.1f s", len(report["tables"]),
                      report["tables_s"], report["kernels_s"])
             t0 = time.perf_counter()
             rest = [n for n in names if n not in first]
             service.readiness.update(background="building", background_left=len(rest))
             for k, name in enumerate(rest):
-                store.get(name, settings.default_resolution)
+                if stop.is_set():
+                    raise Stopped("stopped")
+                store.get(name, settings.default_resolution, stop=stop)
                 service.readiness.update(background_left=len(rest) - k - 1)
             service.readiness.update(background="done")
             log.info("the other %d tables and stacks ready in %.1f s", len(rest),
                      time.perf_counter() - t0)
+        except Stopped:
+            log.info("warm-up stopped by the shutdown (phase %s, %d background tables left; "
+                     "they are built on the next start)", service.readiness.phase,
+                     service.readiness.background_left)
+            if service.readiness.background == "building":
+                service.readiness.update(background="stopped")
         except Exception:  # serve anyway: kernels compile on demand, errors go per request
             log.exception("warm-up failed; serving without it")
             if service.readiness.background == "building":
@@ -115,10 +126,20 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
 
     @asynccontextmanager
     async def lifespan(_app):
+        import asyncio
+
+        from .server import SHUTDOWN_JOIN_S
+
+        service.loop = asyncio.get_running_loop()
         if warmup:
-            threading.Thread(target=run_warmup, name="brdfdiff-warmup", daemon=True).start()
+            service.background = threading.Thread(target=run_warmup, name="brdfdiff-warmup",
+                                                  daemon=True)
+            service.background.start()
         yield
-        service.pool.shutdown()
+        if not service.stop(SHUTDOWN_JOIN_S):
+            log.warning("shutdown: a worker or background build still runs after %.0f s; "
+                        "it is abandoned (no file is half-written: tables are written under "
+                        "a temporary name, then renamed)", SHUTDOWN_JOIN_S)
         if private_dir is not None:
             shutil.rmtree(private_dir, ignore_errors=True)
 

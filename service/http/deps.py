@@ -70,6 +70,44 @@ class ServiceState:
     shared_results: bool = True
     csv_cache: dict = field(default_factory=dict)
     csv_lock: threading.Lock = field(default_factory=threading.Lock)
+    stopping: threading.Event = field(default_factory=threading.Event)
+    background: threading.Thread | None = None  # the warm-up and background builds
+    loop: object = None  # the event loop serving the app (set at start-up)
+    stop_deadline: float | None = None  # monotonic time by which stop() gives up
+
+    def begin_shutdown(self, grace_s: float) -> None:
+        """The first step of a stop (safe to call from a signal handler): background builds
+        stop after the table they are on, the work pool admits nothing more, waiting jobs
+        get 503 now and running ones 503 after ``grace_s`` unless they finish first."""
+        self.stopping.set()
+        loop = self.loop
+        if loop is not None and not loop.is_closed():
+            loop.call_soon_threadsafe(self.pool.drain, grace_s)
+
+    def stop(self, timeout: float) -> bool:
+        """Stop every thread and process of this service, waiting at most ``timeout`` s.
+
+        Returns
+        -------
+        bool
+            True when the worker threads and the background thread have ended (the
+            interpreter may then finalise); False when one still runs after ``timeout``.
+        """
+        import time
+
+        from brdfdiff.warmup import stop_helper
+
+        if self.stop_deadline is None:  # a second call waits only what is left of the first
+            self.stop_deadline = time.monotonic() + timeout
+        deadline = self.stop_deadline
+        self.stopping.set()
+        stop_helper(self.readiness.helper,
+                    timeout=max(0.1, min(timeout / 3, deadline - time.monotonic())))
+        clean = self.pool.shutdown(timeout=max(0.0, deadline - time.monotonic()))
+        if self.background is not None:
+            self.background.join(max(0.0, deadline - time.monotonic()))
+            clean = clean and not self.background.is_alive()
+        return clean
 
     @property
     def allowed_resolutions(self) -> list[str]:

@@ -15,15 +15,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Saturated", "WorkPool", "StoredSurface", "StoredResult", "ResultStore"]
+__all__ = ["Saturated", "ShuttingDown", "WorkPool", "StoredSurface", "StoredResult",
+           "ResultStore"]
 
 
 class Saturated(Exception):
     """Every worker is busy and the wait queue is full; ``retry_after`` in seconds."""
 
-    def __init__(self, retry_after: int):
-        super().__init__(f"server busy, retry after {retry_after} s")
+    def __init__(self, retry_after: int, message: str | None = None):
+        super().__init__(message or f"server busy, retry after {retry_after} s")
         self.retry_after = retry_after
+
+
+class ShuttingDown(Saturated):
+    """The service is stopping: a job that had not started, or did not finish within the
+    drain time, is answered 503 (``Retry-After: 1``: another replica, or this one restarted)."""
+
+    def __init__(self):
+        super().__init__(1, "server shutting down; retry on another instance or after restart")
 
 
 def _cores() -> int:
@@ -76,6 +85,9 @@ class WorkPool:
         self._idle: list[tuple[int, queue.SimpleQueue]] = []  # (index, inbox) of idle workers
         self._backlog: deque = deque()  # jobs waiting for a worker
         self._closed = False
+        self._draining = False
+        self._stopped = False
+        self._awaited: set = set()  # asyncio futures of running jobs (event loop thread only)
         self._threads = []
         for k in range(workers):
             inbox = queue.SimpleQueue()
@@ -117,7 +129,7 @@ class WorkPool:
         job = (future, fn, args, kwargs)
         with self._lock:
             if self._closed:
-                raise RuntimeError("the work pool is shut down")
+                raise ShuttingDown()
             if self._idle:
                 self._idle.pop(0)[1].put(job)
             else:
@@ -148,32 +160,76 @@ class WorkPool:
         ------
         Saturated
             When ``workers + max_queue`` jobs are already admitted.
+        ShuttingDown
+            When the pool is draining (:meth:`drain`): the job was not started, or it did not
+            finish within the drain time (it still runs to its end on its worker).
         """
         if self.pending >= self.capacity:
             wait = self._mean_s * self.pending / self.workers
             raise Saturated(max(1, math.ceil(wait)))
         self.pending += 1
         t0 = time.perf_counter()
+        awaited = asyncio.wrap_future(self._submit(fn, args, kwargs))
+        self._awaited.add(awaited)
         try:
-            return await asyncio.wrap_future(self._submit(fn, args, kwargs))
+            return await awaited
+        except asyncio.CancelledError:
+            # the drain cancelled the future, not the request's task: answer 503
+            if self._draining and not asyncio.current_task().cancelling():
+                raise ShuttingDown() from None
+            raise
         finally:
+            self._awaited.discard(awaited)
             self.pending -= 1
             self._mean_s = 0.9 * self._mean_s + 0.1 * (time.perf_counter() - t0)
 
-    def shutdown(self) -> None:
-        """Stop the threads: running jobs finish, waiting ones are cancelled."""
+    def drain(self, grace_s: float) -> None:
+        """Begin a shutdown (on the event loop thread): admit no more jobs, answer the
+        waiting ones :class:`ShuttingDown` now and the running ones after ``grace_s`` seconds
+        unless they finish first.  Running jobs are never interrupted; :meth:`shutdown` waits
+        for them."""
         with self._lock:
-            if self._closed:
-                return
             self._closed = True
+            self._draining = True
+            backlog, self._backlog = list(self._backlog), deque()
+        for future, *_ in backlog:
+            if future.set_running_or_notify_cancel():
+                future.set_exception(ShuttingDown())
+        if self._awaited:
+            loop = asyncio.get_running_loop()
+            for awaited in list(self._awaited):
+                loop.call_later(grace_s, awaited.cancel)
+
+    def shutdown(self, timeout: float | None = None) -> bool:
+        """Stop the threads: waiting jobs are cancelled, running ones finish.
+
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds to wait for the running jobs in all (default: as long as they take).
+
+        Returns
+        -------
+        bool
+            True when every worker thread has ended; False when one still runs a job after
+            ``timeout`` (the caller then must not finalise the interpreter under it: see
+            :mod:`brdfdiff.http.server`).
+        """
+        with self._lock:
+            first = not self._stopped
+            self._stopped = self._closed = True
             backlog, self._backlog = list(self._backlog), deque()
         for future, *_ in backlog:
             future.cancel()
-        for _, inbox in self._threads:
-            inbox.put(_STOP)
+        if first:
+            for _, inbox in self._threads:
+                inbox.put(_STOP)
+        deadline = None if timeout is None else time.monotonic() + timeout
         for t, _ in self._threads:
             if t is not threading.current_thread():
-                t.join()
+                t.join(None if deadline is None else max(0.0, deadline - time.monotonic()))
+        return not any(t.is_alive() for t, _ in self._threads
+                       if t is not threading.current_thread())
 
 
 #: Tells a worker thread to exit.

@@ -209,7 +209,7 @@ class Health(BaseModel):
     version: str
     warmup: dict[str, Any] = Field(
         default_factory=dict,
-        description="start-up warm-up: phase (pending, tables, kernels, ready, failed), "
+        description="start-up warm-up: phase (pending, tables, kernels, ready, failed, stopped), "
         "done, total, current step, elapsed_s, error; background (none, building, done: "
         "the other recipes and the view stacks, built after ready) and background_left")
     tables: dict[str, Any]
