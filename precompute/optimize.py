@@ -712,6 +712,7 @@ def search_and_save(cfg: OptimizeConfig, name: str, out=None, *, workers=None,
         ``result`` (:class:`OptimizeResult`), ``recipe``, ``table`` (at recipe size),
         ``build_s``, ``workers`` and the ``recipe_path``, ``table_path``, ``log_path`` written.
     """
+    from .tablefiles import table_file_name
     from .tables import write_table
 
     recipe_dir, table_dir, log_dir = output_dirs(out)
@@ -728,7 +729,7 @@ def search_and_save(cfg: OptimizeConfig, name: str, out=None, *, workers=None,
     table = build_table(recipe)
     build_s = time.perf_counter() - t0
     rpath = write_json_atomic(recipe_dir / f"{name}.json", recipe.to_json(), indent=2)
-    tpath = write_table(table_dir / f"{name}.h5", table)
+    tpath = write_table(table_dir / table_file_name(name, recipe.width, recipe.height), table)
     log = result.log_json()
     log["recipe"] = recipe.to_json()
     log["recipe_size_coverage_4d"] = table.coverage_4d

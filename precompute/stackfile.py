@@ -19,6 +19,7 @@ import numpy as np
 from .atomic import atomic_path, commit
 from .build import DirectionTable, build_table
 from .coverage import N_NODES
+from .tablefiles import recipe_digest
 from .tables import (
     GENERATOR,
     RENDERER_VERSION,
@@ -37,6 +38,7 @@ from .tables import (
 )
 
 __all__ = [
+    "BuildStopped",
     "STACK_SCHEMA_VERSION",
     "stack_coverage",
     "write_stack",
@@ -111,6 +113,7 @@ def write_stack(path: str | os.PathLike, tables: list[DirectionTable],
                                                    sort_keys=True)
             a["width"] = tables[0].width
             a["height"] = tables[0].height
+            a["recipe_digest"] = recipe_digest([t.recipe.to_json() for t in tables])
             for key, v in (extra_attrs or {}).items():
                 a[key] = v if isinstance(v, str | int | float) else json.dumps(v, sort_keys=True)
         commit(tmp, final)
@@ -301,10 +304,15 @@ def stack_info(path: str | os.PathLike) -> dict:
             "surface_params": a["surface_params"], "width": stack.width,
             "height": stack.height, "coverage_4d": a["coverage_4d"],
             "coverage_4d_views": a["coverage_4d_views"], "dark_fraction": a["dark_fraction"],
-            "views": views, "content_digest": stack.digest}
+            "views": views, "content_digest": stack.digest,
+            "recipe_digest": recipe_digest([v.attrs["recipe"] for v in stack.views])}
 
 
-def build_to_file(recipe, path: str | os.PathLike) -> dict:
+class BuildStopped(Exception):
+    """A build was asked to stop (:func:`build_to_file`'s ``stop``); nothing was written."""
+
+
+def build_to_file(recipe, path: str | os.PathLike, stop=None) -> dict:
     """Build a table recipe or a stack recipe and write it to ``path`` (atomically).
 
     Parameters
@@ -313,7 +321,11 @@ def build_to_file(recipe, path: str | os.PathLike) -> dict:
         A single table (:class:`~brdfdiff.precompute.build.Recipe`) or a view stack
         (:class:`~brdfdiff.precompute.recipes.StackRecipe`, anything with ``views``).
     path : path-like
-        The ``.h5`` file to write.
+        The ``.h5`` file to write (:func:`brdfdiff.precompute.tablefiles.table_file_name`
+        names it in a table directory).
+    stop : threading.Event, optional
+        Checked before each view of a stack: once set, :class:`BuildStopped` is raised and
+        nothing is written.
 
     Returns
     -------
@@ -327,7 +339,11 @@ def build_to_file(recipe, path: str | os.PathLike) -> dict:
         final = write_table(path, table)
         return {"path": final, "views": 1, "coverage_4d": float(table.coverage_4d),
                 "dark_fraction": float(table.dark_fraction)}
-    tables = [build_table(v) for v in views]
+    tables = []
+    for view in views:
+        if stop is not None and stop.is_set():
+            raise BuildStopped(f"build of stack {recipe.name} stopped; nothing written")
+        tables.append(build_table(view))
     final = write_stack(path, tables, extra_attrs={"stack_name": recipe.name,
                                                    "recipes": [v.to_json() for v in views]})
     return {"path": final, "views": len(tables), "coverage_4d": stack_coverage(tables),

@@ -390,6 +390,7 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
     from .optimize import make_executor, output_dirs
     from .recipes import StackRecipe
     from .stackfile import stack_coverage, write_stack
+    from .tablefiles import table_file_name
 
     recipe_dir, table_dir, log_dir = output_dirs(out)
     with make_executor(workers, scheduler=scheduler) as ex:
@@ -417,7 +418,8 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
              "search": {"evaluations": result.evaluations, "seed": cfg.seed,
                         "width": cfg.width, "height": cfg.height,
                         "coverage_4d_union_search": result.coverage_union}}
-    spath = write_stack(table_dir / f"{name}.h5", tables, extra)
+    spath = write_stack(table_dir / table_file_name(name, stack.width, stack.height), tables,
+                        extra)
     union = stack_coverage(tables)
     log = {"config": cfg.to_json(), "scenes": result.scenes, "surfaces": result.surfaces,
            "per_view": result.per_view,

@@ -18,6 +18,7 @@ import numpy as np
 from .atomic import commit, temp_path
 from .build import DirectionTable
 from .render import RENDERER_VERSION
+from .tablefiles import recipe_digest
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -152,6 +153,7 @@ def write_table(path: str | os.PathLike, table: DirectionTable, compression: str
             a["generator"] = GENERATOR
             a["renderer_version"] = RENDERER_VERSION
             a["recipe"] = json.dumps(recipe.to_json(), sort_keys=True)
+            a["recipe_digest"] = recipe_digest(recipe)
             a["content_digest"] = content_digest(
                 {k: getattr(img, k) for k in _ANGLE_DATASETS} | {"mask": img.mask}
             )
@@ -275,4 +277,5 @@ def table_info(path: str | os.PathLike) -> dict:
         },
         "generator": a["generator"],
         "content_digest": t.digest,
+        "recipe_digest": a.get("recipe_digest") or recipe_digest(a["recipe"]),
     }

@@ -12,6 +12,7 @@ memory.
 from __future__ import annotations
 
 import functools
+import logging
 import platform
 import threading
 import time
@@ -22,11 +23,11 @@ from pathlib import Path
 import numpy as np
 
 from brdfdiff.precompute.allocator import tune_allocator
-from brdfdiff.precompute.build import build_table
+from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks, tables_dir
 from brdfdiff.precompute.render import RENDERER_VERSION
-from brdfdiff.precompute.recipes import StackRecipe, shipped_recipes, shipped_stacks, tables_dir
-from brdfdiff.precompute.stackfile import StackTable, read_stack_table, write_stack
-from brdfdiff.precompute.tables import LoadedTable, TableError, read_table, write_table
+from brdfdiff.precompute.stackfile import StackTable, build_to_file, read_stack_table
+from brdfdiff.precompute.tablefiles import mismatch, table_file_name
+from brdfdiff.precompute.tables import LoadedTable, TableError, read_table
 
 from .display import DisplaySettings
 from .validate import MAX_SIDE
@@ -42,6 +43,8 @@ from .metrics import (
 )
 from .reference_cache import ReferenceCache
 from .shading import ShadingTable, shade
+
+_log = logging.getLogger("brdfdiff.tables")
 
 __all__ = [
     "TableStore",
@@ -81,10 +84,12 @@ class TableStore:
     ----------
     directory : path, optional
         Where built tables live (default :func:`brdfdiff.precompute.userdirs.tables_dir`: the
-        user cache or ``$BRDFDIFF_TABLES``).  A table at its recipe size is ``NAME.h5``; other
-        sizes are ``NAME@WxH.h5``.
+        user cache or ``$BRDFDIFF_TABLES``).  The table ``NAME`` at ``W`` x ``H`` is the file
+        ``NAME@WxH.h5`` (:mod:`brdfdiff.precompute.tablefiles`).
     build_missing : bool
-        Build (and write) a table that is not on disk; otherwise raise ``LookupError``.
+        Build (and write) a table that is not on disk, or whose file does not match (another
+        size, renderer version or recipe: reported with a warning, then replaced); otherwise
+        raise ``LookupError`` saying why.
     log : callable, optional
         Called with a progress line when a table is built.
     """
@@ -123,12 +128,12 @@ class TableStore:
         return r.width, r.height
 
     def path(self, name: str, size: tuple[int, int] | None = None) -> Path:
-        """File of the table ``name`` at ``size`` (W, H); names come only from the recipes."""
+        """File of the table ``name`` at ``size`` (W, H; default the recipe's):
+        ``NAME@WxH.h5`` (:func:`brdfdiff.precompute.tablefiles.table_file_name`, the one
+        naming rule); names come only from the recipes."""
         r = self.recipe(name)
         w, h = size or (r.width, r.height)
-        if (w, h) == (r.width, r.height):
-            return self.directory / f"{r.name}.h5"
-        return self.directory / f"{r.name}@{w}x{h}.h5"
+        return self.directory / table_file_name(r.name, w, h)
 
     def add(self, name: str, table, size: tuple[int, int] | None = None) -> None:
         """Serve ``table`` (a :class:`~brdfdiff.precompute.tables.LoadedTable`, in memory) as
@@ -153,7 +158,7 @@ class TableStore:
         A build holds only that table's lock: lookups of other tables (and the service's
         requests on them) go on while a stack is built in the background.  ``stop`` (a
         :class:`threading.Event`) is checked between the views of a stack build: once set,
-        :class:`brdfdiff.warmup.Stopped` is raised and nothing is written.
+        :class:`brdfdiff.precompute.stackfile.BuildStopped` is raised and nothing is written.
         """
         key = self._key(name, size)
         with self._lock:
@@ -194,61 +199,58 @@ class TableStore:
                 self._view_shading[key] = views
             return views
 
-    def _usable(self, table: LoadedTable, w: int, h: int) -> bool:
-        """A table on disk serves as is when it has the size and, unless this store may not
-        build, was written by this renderer version (else it is rebuilt)."""
-        current = int(table.attrs.get("renderer_version", 1)) == RENDERER_VERSION
-        return (table.width, table.height) == (w, h) and (current or not self.build_missing)
+    def check_file(self, name: str, size: tuple[int, int] | None = None):
+        """Read the file of ``name`` at ``size`` and say whether it may serve.
+
+        Returns
+        -------
+        (table, reasons) : (LoadedTable or StackTable or None, list of str)
+            ``table`` is None when there is no file or it cannot be read (``reasons`` then
+            says why, or is empty for no file).  A table read with reasons does not serve:
+            another size, renderer version or recipe (:func:`~brdfdiff.precompute.tablefiles.
+            mismatch`).  A store that may not build accepts a table of another renderer
+            version (it has nothing better).
+        """
+        w, h = size or self.default_size(name)
+        path = self.path(name, (w, h))
+        if not path.is_file():
+            return None, []
+        try:
+            table = self._read(name, path)
+        except (TableError, KeyError, OSError) as exc:
+            return None, [f"it cannot be read ({exc})"]
+        reasons = mismatch(table, self.recipe(name).with_size(w, h), RENDERER_VERSION)
+        if not self.build_missing:
+            reasons = [r for r in reasons if "renderer version" not in r]
+        return table, reasons
 
     def _load_or_build(self, name: str, w: int, h: int, stop=None) -> LoadedTable | StackTable:
-        if self.is_stack(name):
-            return self._load_or_build_stack(name, w, h, stop)
         path = self.path(name, (w, h))
-        if path.is_file():
-            try:
-                t = read_table(path)
-                if self._usable(t, w, h):
-                    return t
-            except TableError:
-                pass  # unreadable, other size or older renderer: rebuild below
-        if not self.build_missing:
-            raise LookupError(f"table {name} {w}x{h} is not built ({path})")
+        table, reasons = self.check_file(name, (w, h))
+        if table is not None and not reasons:
+            return table
+        what = "stack" if self.is_stack(name) else "table"
+        if reasons:
+            note = f"{path}: not used, {'; '.join(reasons)}"
+            if not self.build_missing:
+                raise LookupError(f"{what} {name} {w}x{h}: {note}")
+            _log.warning("%s; rebuilding it (the file is replaced)", note)
+            if self.log:
+                self.log(f"replacing {path}: {'; '.join(reasons)}")
+        elif not self.build_missing:
+            raise LookupError(f"{what} {name} {w}x{h} is not built ({path})")
         recipe = self.recipe(name).with_size(w, h)
         t0 = time.perf_counter()
-        table = build_table(recipe)
         self.directory.mkdir(parents=True, exist_ok=True)
-        write_table(path, table)
+        done = build_to_file(recipe, path, stop=stop)
         if self.log:
-            self.log(f"built table {name} {w}x{h} in {time.perf_counter() - t0:.2f} s -> {path}")
-        return read_table(path)
-
-    def _load_or_build_stack(self, name: str, w: int, h: int, stop=None) -> StackTable:
-        path = self.path(name, (w, h))
-        if path.is_file():
-            try:
-                stack = read_stack_table(path, name)
-                if self._usable(stack.views[0], w, h):
-                    return stack
-            except (TableError, KeyError, OSError):
-                pass
-        if not self.build_missing:
-            raise LookupError(f"stack {name} {w}x{h} is not built ({path})")
-        stack: StackRecipe = self._stacks[name].with_size(w, h)
-        t0 = time.perf_counter()
-        tables = []
-        for view in stack.views:
-            if stop is not None and stop.is_set():
-                from .warmup import Stopped
-
-                raise Stopped(f"build of stack {name} {w}x{h} stopped; nothing written")
-            tables.append(build_table(view))
-        self.directory.mkdir(parents=True, exist_ok=True)
-        write_stack(path, tables, extra_attrs={"stack_name": name,
-                                              "recipes": [v.to_json() for v in stack.views]})
-        if self.log:
-            self.log(f"built stack {name} ({len(tables)} views) {w}x{h} in "
+            views = f" ({done['views']} views)" if self.is_stack(name) else ""
+            self.log(f"built {what} {name}{views} {w}x{h} in "
                      f"{time.perf_counter() - t0:.2f} s -> {path}")
-        return read_stack_table(path, name)
+        return self._read(name, path)
+
+    def _read(self, name: str, path: Path) -> LoadedTable | StackTable:
+        return read_stack_table(path, name) if self.is_stack(name) else read_table(path)
 
     def ensure_all(self) -> None:
         """Load or build every shipped table at its recipe size."""

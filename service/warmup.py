@@ -25,17 +25,20 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .precompute.stackfile import BuildStopped
+
 __all__ = ["WarmupState", "Stopped", "warm", "warm_kernels", "synthetic_table", "is_warm",
            "mark_warm", "start_kernel_warmup"]
 
-
-class Stopped(Exception):
-    """A warm-up (or a background build) was asked to stop; nothing half-done is left."""
+#: A warm-up (or a background build) was asked to stop; nothing half-done is left (the
+#: exception of :func:`brdfdiff.precompute.stackfile.build_to_file`, so one ``except`` serves).
+Stopped = BuildStopped
 
 
 def _check(stop) -> None:
     if stop is not None and stop.is_set():
         raise Stopped("stopped")
+
 
 #: Size of the throw-away table the kernels are compiled on (pixels).
 KERNEL_TABLE_SIZE = (240, 180)

@@ -97,7 +97,7 @@ def test_installed_wheel_works_from_an_empty_directory(wheel, tmp_path):
     assert re.fullmatch(r"brdfdiff \S+", version)
     built = _run([exe, "tables", "build", "--surface", "surface2", "--width", "160",
                   "--height", "120"], cwd=work, env=env)
-    table = home / ".cache" / "brdfdiff" / "tables" / "surface2.h5"
+    table = home / ".cache" / "brdfdiff" / "tables" / "surface2@160x120.h5"
     assert table.is_file(), built.stdout
     umask = os.umask(0o022)
     os.umask(umask)

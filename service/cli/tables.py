@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -30,6 +31,7 @@ def _cmd_build(args) -> int:
         tables_dir,
     )
     from brdfdiff.precompute.stackfile import build_to_file
+    from brdfdiff.precompute.tablefiles import table_file_name
     from brdfdiff.precompute.tables import TableError
 
     recipes = shipped_recipes()
@@ -67,14 +69,85 @@ def _cmd_build(args) -> int:
         raise UsageError(f"{out}: output directory is not writable")
     for r in chosen:
         t0 = time.perf_counter()
+        path = out / table_file_name(r.name, r.width, r.height)
+        if path.is_file():  # never replaced without a word
+            print(f"replacing {path}: {_why_replaced(path, r)}", file=sys.stderr, flush=True)
         try:
-            done = build_to_file(r, out / f"{r.name}.h5")
+            done = build_to_file(r, path)
         except TableError as exc:
             raise UsageError(str(exc)) from None
         kind = f" ({done['views']} views, union)" if done["views"] > 1 else ""
         print(f"{r.name:12s} {r.width}x{r.height} coverage_4d {100 * done['coverage_4d']:6.2f} "
               f"%{kind} dark {done['dark_fraction']:.3f}  {time.perf_counter() - t0:5.2f} s  "
               f"-> {done['path']}", flush=True)
+    return 0
+
+
+def _why_replaced(path: Path, recipe) -> str:
+    """In words: what the file at ``path`` holds compared with ``recipe`` (being rebuilt)."""
+    from brdfdiff.precompute.render import RENDERER_VERSION
+    from brdfdiff.precompute.stackfile import read_any_table
+    from brdfdiff.precompute.tablefiles import mismatch
+    from brdfdiff.precompute.tables import TableError
+
+    try:
+        table = read_any_table(path, load_geometry=False)
+    except (TableError, KeyError, OSError) as exc:
+        return f"it cannot be read ({exc})"
+    reasons = mismatch(table, recipe, RENDERER_VERSION)
+    return "; ".join(reasons) if reasons else "it matches this recipe; built anew"
+
+
+def _cmd_list(args) -> int:
+    from brdfdiff.engine import TableStore
+    from brdfdiff.precompute.stackfile import read_any_table
+    from brdfdiff.precompute.tablefiles import file_recipe_digest, parse_table_file_name
+    from brdfdiff.precompute.tables import TableError
+
+    store = TableStore(args.tables, build_missing=True)
+    directory = store.directory
+    if not directory.is_dir():
+        raise UsageError(f"{directory}: no such table directory")
+    rows = []
+    for path in sorted(directory.glob("*.h5")):
+        row = {"file": path.name, "name": None, "width": None, "height": None, "views": None,
+               "recipe_digest": None, "renderer_version": None, "used": False, "why": ""}
+        try:
+            table = read_any_table(path, load_geometry=False)
+        except (TableError, KeyError, OSError) as exc:
+            row["why"] = f"it cannot be read ({exc})"
+            rows.append(row)
+            continue
+        views = getattr(table, "views", [table])
+        row.update(name=table.attrs.get("stack_name") or table.attrs.get("name"),
+                   width=table.width, height=table.height, views=len(views),
+                   renderer_version=max(int(v.attrs.get("renderer_version", 1))
+                                        for v in views))
+        try:
+            row["recipe_digest"] = file_recipe_digest(table)
+        except (KeyError, TypeError):
+            pass
+        parsed = parse_table_file_name(path.name)
+        if parsed is None:
+            row["why"] = "its name carries no size (the store reads NAME@WxH.h5)"
+        elif parsed[0] not in store.names():
+            row["why"] = f"no recipe {parsed[0]!r} (tables build --recipe FILE builds it)"
+        else:
+            _, reasons = store.check_file(parsed[0], parsed[1:])
+            row["used"] = not reasons
+            row["why"] = "; ".join(reasons)
+        rows.append(row)
+    if args.json:
+        print(json.dumps({"directory": str(directory), "files": rows}, indent=2))
+        return 0
+    print(f"{directory}: {len(rows)} table file(s)")
+    for r in rows:
+        size = f"{r['width']}x{r['height']}" if r["width"] else "?"
+        views = f"{r['views']} views" if (r["views"] or 1) > 1 else "1 view"
+        digest = (r["recipe_digest"] or "-")[:12]
+        status = "used" if r["used"] else f"not used: {r['why']}"
+        print(f"  {r['file']:28s} {str(r['name']):16s} {size:>9s} {views:>8s} "
+              f"recipe {digest}  {status}")
     return 0
 
 
@@ -196,7 +269,7 @@ def _cmd_stack(args) -> int:
 
 
 def register(sub) -> None:
-    """Add ``tables build|info|export|plot|optimize`` to the top-level subparsers ``sub``."""
+    """Add ``tables build|list|info|export|plot|optimize`` to the top-level subparsers."""
     tables = sub.add_parser("tables", help="build and inspect direction tables")
     tsub = tables.add_subparsers(dest="tables_command", required=True,
                                  parser_class=sub._parser_class)
@@ -217,8 +290,21 @@ def register(sub) -> None:
     b.add_argument("--height", type=positive_int, help="override the recipe height (pixels)")
     b.add_argument("--out", metavar="DIR",
                    help="output directory (default: BRDFDIFF_TABLES or the user cache, "
-                   "e.g. ~/.cache/brdfdiff/tables)")
+                   "e.g. ~/.cache/brdfdiff/tables); each file is NAME@WxH.h5, the name "
+                   "compare, check and serve look for; a file already there is replaced, "
+                   "with a line on stderr saying what it held")
     b.set_defaults(func=_cmd_build)
+
+    ls = tsub.add_parser(
+        "list", help="the table files of a directory and whether the store uses them",
+        description="List every .h5 file of the table directory with its name, size, views, "
+        "recipe digest and whether compare/check/serve would use it: a file serves only "
+        "under its own name NAME@WxH.h5 (tables/FORMAT.md), at that size, written by this "
+        "renderer version and from the same recipe; otherwise the reason is shown.")
+    ls.add_argument("--tables", metavar="DIR",
+                    help="table directory (default: BRDFDIFF_TABLES or the user cache)")
+    ls.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    ls.set_defaults(func=_cmd_list)
 
     i = tsub.add_parser("info", help="JSON summary of a table or stack",
                         description="Print surface, size, coverage_4d, dark_fraction and the "

@@ -26,8 +26,9 @@ def built(tmp_path_factory):
 
 
 def test_build_all_shipped(built):
-    names = sorted(p.stem for p in built.glob("*.h5"))
-    assert names == ["blob", "sphere", "surface1", "surface2", "surface3"]
+    names = sorted(p.name for p in built.glob("*.h5"))
+    assert names == [f"{n}@160x120.h5" for n in ("blob", "sphere", "surface1", "surface2",
+                                                 "surface3")]
     assert not list(built.glob("*.tmp"))
 
 
@@ -35,14 +36,14 @@ def test_build_is_deterministic(built, tmp_path):
     r = run("tables", "build", "--surface", "surface2", "--width", "160", "--height", "120",
             "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
-    a = read_table(built / "surface2.h5")
-    b = read_table(tmp_path / "surface2.h5")
+    a = read_table(built / "surface2@160x120.h5")
+    b = read_table(tmp_path / "surface2@160x120.h5")
     assert a.digest == b.digest
     np.testing.assert_array_equal(a["position"], b["position"])
 
 
 def test_info(built):
-    r = run("tables", "info", str(built / "surface1.h5"))
+    r = run("tables", "info", str(built / "surface1@160x120.h5"))
     assert r.returncode == 0
     info = json.loads(r.stdout)
     assert info["surface"] == "surface1" and info["height"] == 120
@@ -51,10 +52,10 @@ def test_info(built):
 
 def test_export_csv(built, tmp_path):
     out = tmp_path / "s1.csv"
-    r = run("tables", "export", str(built / "surface1.h5"), "--csv", str(out))
+    r = run("tables", "export", str(built / "surface1@160x120.h5"), "--csv", str(out))
     assert r.returncode == 0, r.stderr
     rows = np.loadtxt(out, delimiter=",", skiprows=2)
-    t = read_table(built / "surface1.h5")
+    t = read_table(built / "surface1@160x120.h5")
     assert rows.shape == (np.count_nonzero(t["mask"]), 7)
     x, y = rows[0, 0].astype(int), rows[0, 1].astype(int)
     assert rows[0, 3] == pytest.approx(np.degrees(t["theta_i"][y, x]), abs=1e-5)
@@ -62,7 +63,7 @@ def test_export_csv(built, tmp_path):
 
 def test_plot(built, tmp_path):
     out = tmp_path / "s2.png"
-    r = run("tables", "plot", str(built / "surface2.h5"), "--out", str(out))
+    r = run("tables", "plot", str(built / "surface2@160x120.h5"), "--out", str(out))
     assert r.returncode == 0, r.stderr
     with Image.open(out) as im:
         assert im.size[0] > 800 and im.size[1] > 300
@@ -116,7 +117,7 @@ def test_stack_build_info_plot_export(tmp_path):
             "36", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     assert "2 views, union" in r.stdout
-    path = tmp_path / "surface2-stack2.h5"
+    path = tmp_path / "surface2-stack2@48x36.h5"
     stack = read_stack_table(path)
     umask = os.umask(0o022)
     os.umask(umask)
@@ -158,8 +159,8 @@ def test_waves_and_its_stacks_are_built_compared_and_checked(tmp_path):
             "--surface", "waves-stack8", "--width", "48", "--height", "36", "--out", str(out))
     assert r.returncode == 0, r.stderr
     for name in ("waves", "waves-stack4", "waves-stack8"):
-        assert (out / f"{name}.h5").is_file(), name
-    doc = json.loads(run("tables", "info", str(out / "waves-stack8.h5")).stdout)
+        assert (out / f"{name}@48x36.h5").is_file(), name
+    doc = json.loads(run("tables", "info", str(out / "waves-stack8@48x36.h5")).stdout)
     assert doc["kind"] == "stack" and doc["stack_size"] == 8
     env = dict(os.environ, BRDFDIFF_TABLES=str(tmp_path / "store"))
     ggx = '{"model": "ggx", "params": {"alpha_x": 0.1, "alpha_y": 0.3, "f0": 0.04}}'

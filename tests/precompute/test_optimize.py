@@ -254,7 +254,7 @@ def test_cli_writes_recipe_table_and_log(tmp_path, capsys):
     assert rc == 0
     recipe = load_recipe(tmp_path / "surface3-opt.json")
     assert (recipe.width, recipe.height) == (64, 48)
-    table = read_table(tmp_path / "surface3-opt.h5")
+    table = read_table(tmp_path / "surface3-opt@64x48.h5")
     assert table.width == 64
     log = json.loads((tmp_path / "surface3-opt.log.json").read_text())
     assert log["evaluations"] == 6 and len(log["trace"]) == 6
