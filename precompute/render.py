@@ -46,7 +46,9 @@ __all__ = ["DirectionImage", "render_directions", "cell_bounds", "pole_bounds", 
 
 #: Version of the ray caster's results, stored in every table (``renderer_version``); a table
 #: store rebuilds tables written by another version.  2: rigorous bounds at surface1's pole.
-RENDERER_VERSION = 2
+#: 3: a hit on the steep rim of HS (r -> k, slope -> infinity) keeps the surface's normal;
+#: the vertical-wall normal is only for a hit on surface3's jump circle.
+RENDERER_VERSION = 3
 
 #: Tangent fields: radial/azimuthal reference directions, world +x, or the swirl (the radial
 #: direction turned by a closed-form angle field), projected on the tangent plane.
@@ -62,6 +64,9 @@ _SUBSAMPLES = 3  # samples per cell edge used for the cell bounds
 _SAFETY = 1.5  # factor on sampled gradient bounds
 _NEWTON_EPS = 1e-4  # g below which a Newton bracket is tried (m)
 _MAX_STEPS = 200_000  # per ray, guards singular points (surface1's pole)
+#: Second-derivative bound that marks a cell meeting a vertical tangent (a hemisphere rim):
+#: no finite bound holds there, so steps are Lipschitz only and not trusted past the cell.
+_RIM_HMAX = 1e12
 
 
 @numba.njit(cache=True, parallel=True)
@@ -141,7 +146,7 @@ def _cell_bounds_row(i, kind, p, lo, size, n, sub, sing_lo, sing_hi, zmin, zmax,
         zmax[i, j] = fmax + margin
         gmax[i, j] = g_bound
         # No curvature bound holds at a vertical tangent: Lipschitz steps only there.
-        hmax[i, j] = 1e12 if rim else 2.0 * _SAFETY * hm + 1e-2
+        hmax[i, j] = _RIM_HMAX if rim else 2.0 * _SAFETY * hm + 1e-2
 
 
 def singular_annulus(kind: int, packed: np.ndarray) -> tuple[float, float]:
@@ -534,7 +539,11 @@ def _trace_one(
                         if tc_next < t + step and tc_next < tcell_end:
                             step = tc_next - t + 1e-11
                     if t + step >= tcell_end:
-                        if inside and g > 0.0:
+                        # g stays positive to the cell's end by the step bound, except in a
+                        # rim cell: |grad f| has no bound at the vertical tangent there, so
+                        # the bracket keeps the last point evaluated above (else it could
+                        # start at a cell end already below the surface, and "refine" to it)
+                        if inside and g > 0.0 and cells[ix, iy, 3] < _RIM_HMAX:
                             have_above = True
                             t_above = tcell_end
                             dg_above = 0.0
@@ -634,12 +643,32 @@ def _render_row(
         f, fx, fy, inside = height_and_gradient(kind, p, x, y)
         z_ray = cam[2] + t * dz
         r = math.sqrt(x * x + y * y)
-        if abs(z_ray - f) <= 1e-6 or r < 1e-12:
-            z = f  # on the surface (the ray's z differs by |g| < 1e-9 m)
-            inv = 1.0 / math.sqrt(fx * fx + fy * fy + 1.0)
-            nx = -fx * inv
-            ny = -fy * inv
-            nz = inv
+        gap = abs(z_ray - f)
+        # The refined t is within 1e-12 m of the first sign change of g = z_ray - f.  Where f
+        # is continuous that is the hit, even where |g| is large: on the steep rim of HS
+        # (r -> k, where the slope grows without bound) 1e-12 m along the ray is up to tens
+        # of micrometres in f.  Only on the circle where f jumps (surface3's m2 cut, r = cut)
+        # does the bracket close on the step itself: the ray then meets its vertical wall.
+        on_wall = cut > 0.0 and gap > 1e-6 and abs(r - cut) < 1e-8
+        if not on_wall:
+            z = f if gap <= 1e-6 else z_ray  # on the surface; the ray's point where steep
+            m = max(abs(fx), abs(fy))
+            if m < 1e150:
+                inv = 1.0 / math.sqrt(fx * fx + fy * fy + 1.0)
+                nx = -fx * inv
+                ny = -fy * inv
+                nz = inv
+            elif m < np.inf:  # a slope too steep to square: the normal is horizontal
+                ux = fx / m
+                uy = fy / m
+                ul = math.sqrt(ux * ux + uy * uy)
+                nx = -ux / ul
+                ny = -uy / ul
+                nz = 0.0
+            else:  # exactly on the rim of HS: the limit, radial and outward
+                nx = x / r
+                ny = y / r
+                nz = 0.0
         else:
             # The root bracket closed on a jump of f (surface3's m2 cut at r = s): the ray
             # meets the vertical wall of that step; its normal is radial, facing the ray.
