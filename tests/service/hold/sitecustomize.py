@@ -31,11 +31,9 @@ def _install() -> None:
 
         return wrapper
 
-    if "build" in holds:
-        import brdfdiff.engine as engine
+    if "build" in holds:  # every table build goes through build_to_file
         import brdfdiff.precompute.stackfile as stackfile
 
-        engine.build_table = held("build", engine.build_table)
         stackfile.build_table = held("build", stackfile.build_table)
     if "pair" in holds:
         import brdfdiff.gate.runner as runner

@@ -30,17 +30,17 @@ def _mark(phase: str) -> None:
 
 
 def _install(holds: dict[str, float]) -> None:
-    if "build" in holds:
-        import brdfdiff.engine as engine
+    if "build" in holds:  # every table build goes through build_to_file
+        import brdfdiff.precompute.stackfile as stackfile
 
-        real_build = engine.build_table
+        real_build = stackfile.build_table
 
         def slow_build(recipe):
             _mark("build")
             time.sleep(holds["build"])
             return real_build(recipe)
 
-        engine.build_table = slow_build
+        stackfile.build_table = slow_build
     if "compare" in holds:
         from brdfdiff.http.routers import compare
 
