@@ -9,6 +9,9 @@ For every name (a recipe of ``tables/recipes`` or a stack of ``tables/recipes/st
 size it builds the table(s) in memory and prints:
 
 * ``coverage_4d`` (HFM16 Section 4; for a stack the union of its views' lit onion bins);
+* ``coverage_iso``: the share of the 1,183 cells of the isotropic domain (theta_i, theta_o,
+  |delta phi|, folded by reciprocity; ``tables/FORMAT.md``) holding a lit pixel, for a stack
+  over the union of its views, and the lowest of the views' own;
 * the dark fraction (a stack: its largest over the views);
 * the light-view separation band: the angle between the directions to the light and to the
   camera at the lit pixels, 1st to 99th percentile (a single point light and camera fix it up
@@ -28,7 +31,7 @@ import time
 import numpy as np
 
 from brdfdiff.precompute.build import build_table
-from brdfdiff.precompute.coverage import N_NODES
+from brdfdiff.precompute.coverage import N_ISO_CELLS, N_NODES
 from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
 
 DEFAULT = ("surface2", "surface2-opt", "waves", "waves-stack4", "waves-stack8")
@@ -74,6 +77,9 @@ def measure(name: str, width: int, height: int) -> dict:
     return {
         "name": name, "views": len(tables), "width": width, "height": height,
         "coverage_4d": bins.size / N_NODES**4,
+        "coverage_iso": float(np.count_nonzero(sum(t.iso_histogram for t in tables)))
+        / N_ISO_CELLS,
+        "coverage_iso_view_min": min(t.coverage_iso for t in tables),
         "dark": max(t.dark_fraction for t in tables),
         "separation": np.percentile(sep, [1, 99]),
         "theta_d": (int(td.min()), int(td.max()) + 1),
@@ -113,17 +119,18 @@ def main() -> None:
     ap.add_argument("--figure", metavar="PNG", help="theta_h/theta_d panels at the first size")
     args = ap.parse_args()
     sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes]
-    print("| name | views | size | coverage_4d | dark (max) | separation 1-99 % [deg] | "
-          "theta_d min-max [deg] | build s |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| name | views | size | coverage_4d | coverage_iso (lowest view) | dark (max) | "
+          "separation 1-99 % [deg] | theta_d min-max [deg] | build s |")
+    print("|---|---|---|---|---|---|---|---|---|")
     first = []
     for name in args.names:
         for k, (w, h) in enumerate(sizes):
             row = measure(name, w, h)
             sep, td = row["separation"], row["theta_d"]
             print(f"| {name} | {row['views']} | {w}x{h} | {100 * row['coverage_4d']:.2f} % | "
-                  f"{row['dark']:.3f} | {sep[0]:.0f}-{sep[1]:.0f} | {td[0]:.0f}-{td[1]:.0f} | "
-                  f"{row['seconds']:.1f} |", flush=True)
+                  f"{100 * row['coverage_iso']:.2f} % ({100 * row['coverage_iso_view_min']:.1f}"
+                  f" %) | {row['dark']:.3f} | {sep[0]:.0f}-{sep[1]:.0f} | "
+                  f"{td[0]:.0f}-{td[1]:.0f} | {row['seconds']:.1f} |", flush=True)
             if k == 0 and args.figure:
                 first.append(row)
             else:

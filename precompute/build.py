@@ -7,7 +7,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .coverage import N_NODES, coverage_4d, dark_fraction, half_diff_histogram, onion_histogram
+from .coverage import (
+    N_ISO_CELLS,
+    N_NODES,
+    coverage_4d,
+    dark_fraction,
+    half_diff_histogram,
+    iso_histogram,
+    onion_histogram,
+)
 from .render import DirectionImage, TANGENT_FIELDS, render_directions
 from .scene import Scene
 from .surfaces import resolve_surface_params, surface_spec
@@ -102,6 +110,8 @@ class DirectionTable:
     onion_histogram: np.ndarray
     half_diff_histogram: np.ndarray
     extra_attrs: dict = field(default_factory=dict)
+    iso_histogram: np.ndarray | None = None  # (13, 13, 13): cells of the isotropic domain
+    coverage_iso: float | None = None  # occupied share of its 1,183 cells
 
     @property
     def width(self) -> int:
@@ -113,24 +123,37 @@ class DirectionTable:
 
 
 def table_statistics(image: DirectionImage):
-    """coverage_4d, dark_fraction and both histograms over the lit pixels of ``image``.
+    """coverage_4d, dark_fraction, the onion and theta_h/theta_d histograms, and the isotropic
+    domain's histogram and coverage_iso, over the lit pixels of ``image``.
 
-    Uses the per-pixel bins from the renderer when present (same rule as
-    :mod:`brdfdiff.precompute.coverage`, which is the reference and is used otherwise).
+    The onion and theta_h/theta_d counts use the per-pixel bins from the renderer when present
+    (same rule as :mod:`brdfdiff.precompute.coverage`, which is the reference and is used
+    otherwise); the isotropic cells are always binned from the stored float32 angles, so a
+    reader recomputing them gets the same histogram.
+
+    Returns
+    -------
+    tuple
+        ``(coverage_4d, dark_fraction, onion_histogram, half_diff_histogram, iso_histogram,
+        coverage_iso)``.
     """
     lit = image.mask == 1
+    args = (image.theta_i[lit], image.phi_i[lit], image.theta_v[lit], image.phi_v[lit])
+    args = tuple(a.astype(np.float64) for a in args)
+    iso = iso_histogram(*args)
+    cov_iso = float(np.count_nonzero(iso)) / N_ISO_CELLS
     if image.onion_bin is not None and image.hd_bin is not None:
         onion = np.bincount(image.onion_bin[lit], minlength=N_NODES**4).reshape((N_NODES,) * 4)
         hd = np.bincount(image.hd_bin[lit], minlength=90 * 90).reshape(90, 90)
         cov = float(np.count_nonzero(onion)) / N_NODES**4
-        return cov, dark_fraction(image.mask), onion, hd
-    args = (image.theta_i[lit], image.phi_i[lit], image.theta_v[lit], image.phi_v[lit])
-    args = tuple(a.astype(np.float64) for a in args)
+        return cov, dark_fraction(image.mask), onion, hd, iso, cov_iso
     return (
         coverage_4d(*args),
         dark_fraction(image.mask),
         onion_histogram(*args),
         half_diff_histogram(*args),
+        iso,
+        cov_iso,
     )
 
 
@@ -150,7 +173,7 @@ def build_table(recipe: Recipe, grid: int = 256) -> DirectionTable:
     image = render_directions(
         spec.kind, packed, camera, light, recipe.width, recipe.height, recipe.tangent_field, grid
     )
-    cov, dark, onion, hd = table_statistics(image)
+    cov, dark, onion, hd, iso, cov_iso = table_statistics(image)
     return DirectionTable(
         recipe=recipe,
         image=image,
@@ -161,4 +184,6 @@ def build_table(recipe: Recipe, grid: int = 256) -> DirectionTable:
         dark_fraction=dark,
         onion_histogram=onion,
         half_diff_histogram=hd,
+        iso_histogram=iso,
+        coverage_iso=cov_iso,
     )

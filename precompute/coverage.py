@@ -6,6 +6,18 @@ on the upper hemisphere.  Each angle falls in one of 13 bins centred on the node
 90 degrees: ``bin = round((angle + 90) / 15)``.  The 4D histogram over (beta_i, alpha_i, beta_v,
 alpha_v) has 13^4 = 28,561 bins; ``coverage_4d`` is the fraction of occupied bins over the lit
 pixels (HFM16 Section 4, "proportion of non-empty histogram bins").
+
+The isotropic domain
+--------------------
+An isotropic BRDF depends on (theta_i, theta_o, |phi_i - phi_o|) only, and by reciprocity it
+is symmetric in i and o.  Its cells: theta_i and theta_o each in 13 equal bins of [0, 90]
+degrees and |delta phi| (wrapped to [0, 180]) in 13 equal bins of [0, 180] degrees,
+``bin = min(floor(angle / width), 12)``; the pair is folded so that the first theta bin is the
+smaller (``lo = min(b_i, b_o)``, ``hi = max(b_i, b_o)``).  That leaves 13 * 14 / 2 * 13 = 1,183
+reachable cells of the (13, 13, 13) ``iso_histogram`` indexed ``[lo, hi, delta phi]`` (cells
+with lo > hi stay empty); ``coverage_iso`` is the fraction of the 1,183 cells holding a lit
+pixel.  A 4D cell the surface does not see hides nothing from an isotropic BRDF when a
+rotation of it about the normal is seen, which is why the two coverages differ.
 """
 
 from __future__ import annotations
@@ -24,10 +36,20 @@ __all__ = [
     "dark_fraction",
     "half_diff_angles",
     "half_diff_histogram",
+    "N_ISO_BINS",
+    "N_ISO_CELLS",
+    "iso_bins",
+    "iso_histogram",
+    "coverage_iso",
 ]
 
 STEP_DEG = 15.0
 N_NODES = int(round(180 / STEP_DEG)) + 1  # 13
+
+#: Bins per axis of the isotropic domain (theta_i, theta_o over [0, 90], |dphi| over [0, 180]).
+N_ISO_BINS = 13
+#: Reachable cells of the isotropic domain, folded by reciprocity: 13 * 14 / 2 * 13.
+N_ISO_CELLS = N_ISO_BINS * (N_ISO_BINS + 1) // 2 * N_ISO_BINS  # 1183
 
 
 def to_onion(theta: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -121,3 +143,48 @@ def half_diff_histogram(theta_i, phi_i, theta_v, phi_v, bins: int = 90) -> np.nd
         np.degrees(th), np.degrees(td), bins=bins, range=[[0, 90], [0, 90]]
     )
     return hist.astype(np.int64)
+
+
+def iso_bins(theta_i, phi_i, theta_v, phi_v) -> np.ndarray:
+    """Flat index of each sample's isotropic cell in the (13, 13, 13) ``iso_histogram``.
+
+    Parameters
+    ----------
+    theta_i, phi_i, theta_v, phi_v : ndarray of shape (N,)
+        Local angles (radians): polar angles in [0, pi/2], azimuths any.
+
+    Returns
+    -------
+    ndarray of shape (N,), int64
+        ``(lo * 13 + hi) * 13 + dphi`` with ``lo <= hi`` the sorted theta bins (the module
+        docstring gives the rule).
+    """
+    n = N_ISO_BINS
+    theta_width = (np.pi / 2) / n
+    bi = np.minimum((np.asarray(theta_i, np.float64) / theta_width).astype(np.int64), n - 1)
+    bo = np.minimum((np.asarray(theta_v, np.float64) / theta_width).astype(np.int64), n - 1)
+    d = np.abs(np.asarray(phi_i, np.float64) - np.asarray(phi_v, np.float64)) % (2 * np.pi)
+    d = np.minimum(d, 2 * np.pi - d)  # |delta phi| in [0, pi]
+    bd = np.minimum((d / (np.pi / n)).astype(np.int64), n - 1)
+    lo = np.minimum(bi, bo)
+    hi = np.maximum(bi, bo)
+    return (np.maximum(lo, 0) * n + hi) * n + np.maximum(bd, 0)
+
+
+def iso_histogram(theta_i, phi_i, theta_v, phi_v) -> np.ndarray:
+    """Counts of the samples in the cells of the isotropic domain.
+
+    Returns
+    -------
+    ndarray of shape (13, 13, 13), int64
+        Indexed ``[theta_lo bin, theta_hi bin, |delta phi| bin]``; zero where lo > hi.
+    """
+    flat = iso_bins(theta_i, phi_i, theta_v, phi_v)
+    return np.bincount(flat, minlength=N_ISO_BINS**3).reshape((N_ISO_BINS,) * 3)
+
+
+def coverage_iso(theta_i, phi_i, theta_v, phi_v) -> float:
+    """Fraction (0..1) of the 1,183 reachable isotropic cells holding at least one sample."""
+    if np.size(theta_i) == 0:
+        return 0.0
+    return float(np.unique(iso_bins(theta_i, phi_i, theta_v, phi_v)).size) / N_ISO_CELLS

@@ -42,7 +42,8 @@ def plot_table(table, out: str | os.PathLike) -> Path:
     hd = table.data.get("half_diff_histogram")
     mask = table.data["mask"]
     a = table.attrs
-    fig, axes = plt.subplots(1, 3, figsize=(16, 5.6), constrained_layout=True)
+    fig, axes = plt.subplots(2, 2, figsize=(14, 11), constrained_layout=True)
+    axes = axes.ravel()
     ax = axes[0]
     img = unfold_onion(onion.astype(float))
     ax.imshow(np.log1p(img), cmap="viridis", interpolation="nearest", origin="lower")
@@ -65,6 +66,20 @@ def plot_table(table, out: str | os.PathLike) -> Path:
     ax.imshow(mask, cmap=cmap, vmin=0, vmax=3, interpolation="nearest")
     ax.set_title(f"{a.get('name', a['surface'])} {table.width}x{table.height}: "
                  f"lit / shadowed / facing away\ndark fraction {float(a['dark_fraction']):.3f}")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax = axes[3]
+    iso = table.data.get("iso_histogram")
+    n = iso.shape[0]
+    # rows theta_lo, columns: one block of theta_hi per |delta phi| bin
+    unfolded = np.transpose(iso, (0, 2, 1)).reshape(n, n * n).astype(float)
+    ax.imshow(np.log1p(unfolded), cmap="viridis", interpolation="nearest", origin="lower",
+              aspect="auto")
+    for k in range(1, n):
+        ax.axvline(k * n - 0.5, color="w", lw=0.3)
+    ax.set_title(f"isotropic-domain coverage {100 * float(a['coverage_iso']):.1f} % of 1,183 "
+                 "cells\nblocks: |phi_i - phi_o| 0-180 deg (x); inside: theta_hi (x), "
+                 "theta_lo (y)")
     ax.set_xticks([])
     ax.set_yticks([])
     final = Path(out)

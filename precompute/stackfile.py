@@ -18,7 +18,7 @@ import numpy as np
 
 from .atomic import atomic_path, commit
 from .build import DirectionTable, build_table
-from .coverage import N_NODES
+from .coverage import N_ISO_CELLS, N_NODES
 from .tablefiles import recipe_digest
 from .tables import (
     GENERATOR,
@@ -26,6 +26,8 @@ from .tables import (
     SCHEMA_VERSION,
     _REQUIRED_2D,
     _REQUIRED_3D,
+    _iso_of,
+    _lit_iso_histogram,
     LoadedTable,
     TableError,
     _decode,
@@ -98,6 +100,10 @@ def write_stack(path: str | os.PathLike, tables: list[DirectionTable],
                 union += t.onion_histogram.astype(np.uint32).ravel()
             out.create_dataset("onion_histogram_union",
                                data=union.reshape(tables[0].onion_histogram.shape))
+            isos = [_iso_of(t) for t in tables]
+            out.create_dataset("iso_histogram_union",
+                               data=np.sum([h.astype(np.uint32) for h in isos], axis=0,
+                                           dtype=np.uint32))
             a = out.attrs
             a["stack_schema_version"] = STACK_SCHEMA_VERSION
             a["schema_version"] = SCHEMA_VERSION
@@ -105,6 +111,9 @@ def write_stack(path: str | os.PathLike, tables: list[DirectionTable],
             a["renderer_version"] = RENDERER_VERSION
             a["stack_size"] = len(tables)
             a["coverage_4d_union"] = stack_coverage(tables)
+            a["coverage_iso_union"] = iso_union_coverage(isos)
+            a["coverage_iso_views"] = json.dumps(
+                [float(np.count_nonzero(h)) / N_ISO_CELLS for h in isos])
             a["coverage_4d_views"] = json.dumps([float(t.coverage_4d) for t in tables])
             a["dark_fraction_views"] = json.dumps([float(t.dark_fraction) for t in tables])
             a["surface"] = tables[0].recipe.surface
@@ -161,8 +170,14 @@ def _read_stack(path, load_geometry: bool):
             attrs["stack_size"] = n
             shape = (int(attrs["height"]), int(attrs["width"]))
             keys = list(_REQUIRED_2D) + (list(_REQUIRED_3D) if load_geometry else [])
-            keys += [e for e in ("onion_histogram", "half_diff_histogram") if e in g]
+            keys += [e for e in ("onion_histogram", "half_diff_histogram", "iso_histogram")
+                     if e in g]
             data = {d: g[d][()] for d in keys}
+            if "iso_histogram" not in data:  # written before the isotropic domain was kept
+                data["iso_histogram"] = _lit_iso_histogram(data).astype(np.uint32)
+            if "coverage_iso" not in attrs:
+                attrs["coverage_iso"] = float(np.count_nonzero(data["iso_histogram"])) / \
+                    N_ISO_CELLS
             for d in _REQUIRED_2D:
                 if data[d].shape != shape:
                     raise TableError(f"{p}: {name}/{d} has shape {data[d].shape}, "
@@ -201,6 +216,8 @@ class StackTable:
             "stack_size": len(views),
             "coverage_4d": float(union),
             "coverage_4d_views": [float(v.attrs["coverage_4d"]) for v in views],
+            "coverage_iso": iso_union_coverage([v.data["iso_histogram"] for v in views]),
+            "coverage_iso_views": [float(v.attrs["coverage_iso"]) for v in views],
             "dark_fraction": float(np.mean([float(v.attrs["dark_fraction"]) for v in views])),
             "dark_fraction_views": [float(v.attrs["dark_fraction"]) for v in views],
             "scene": views[0].attrs.get("scene"),
@@ -228,7 +245,7 @@ class StackTable:
         if self._data is None:
             data = {k: np.concatenate([v.data[k] for v in self.views], axis=0)
                     for k in _TILED_KEYS}
-            for k in ("onion_histogram", "half_diff_histogram"):
+            for k in ("onion_histogram", "half_diff_histogram", "iso_histogram"):
                 if all(k in v.data for v in self.views):
                     data[k] = np.sum([v.data[k].astype(np.uint64) for v in self.views], axis=0)
             self._data = data
@@ -290,6 +307,7 @@ def stack_info(path: str | os.PathLike) -> dict:
         mask = v.data["mask"]
         views.append({
             "view": k, "coverage_4d": float(v.attrs["coverage_4d"]),
+            "coverage_iso": float(v.attrs["coverage_iso"]),
             "dark_fraction": float(v.attrs["dark_fraction"]),
             "pixels": {"background": int(np.count_nonzero(mask == 0)),
                        "lit": int(np.count_nonzero(mask == 1)),
@@ -303,9 +321,17 @@ def stack_info(path: str | os.PathLike) -> dict:
             "stack_size": len(stack.views), "surface": a["surface"],
             "surface_params": a["surface_params"], "width": stack.width,
             "height": stack.height, "coverage_4d": a["coverage_4d"],
-            "coverage_4d_views": a["coverage_4d_views"], "dark_fraction": a["dark_fraction"],
+            "coverage_4d_views": a["coverage_4d_views"], "coverage_iso": a["coverage_iso"],
+            "coverage_iso_views": a["coverage_iso_views"], "dark_fraction": a["dark_fraction"],
             "views": views, "content_digest": stack.digest,
             "recipe_digest": recipe_digest([v.attrs["recipe"] for v in stack.views])}
+
+
+def iso_union_coverage(histograms) -> float:
+    """coverage_iso of the union of views: occupied share of the 1,183 isotropic cells over
+    the sum of the views' ``iso_histogram`` arrays."""
+    total = np.sum([np.asarray(h, np.uint64) for h in histograms], axis=0)
+    return float(np.count_nonzero(total)) / N_ISO_CELLS
 
 
 class BuildStopped(Exception):

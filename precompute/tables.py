@@ -17,6 +17,7 @@ import numpy as np
 
 from .atomic import commit, temp_path
 from .build import DirectionTable
+from .coverage import N_ISO_CELLS, iso_histogram
 from .render import RENDERER_VERSION
 from .tablefiles import recipe_digest
 
@@ -72,6 +73,20 @@ class LoadedTable:
         return self.data[key]
 
 
+def _lit_iso_histogram(data: dict) -> np.ndarray:
+    """The (13, 13, 13) isotropic-domain histogram of the lit pixels of table arrays."""
+    lit = data["mask"] == 1
+    return iso_histogram(*(data[k][lit].astype(np.float64) for k in _ANGLE_DATASETS))
+
+
+def _iso_of(table) -> np.ndarray:
+    """A built table's isotropic histogram (computed from its image if it has none)."""
+    if getattr(table, "iso_histogram", None) is not None:
+        return table.iso_histogram
+    img = table.image
+    return _lit_iso_histogram({k: getattr(img, k) for k in _ANGLE_DATASETS + ("mask",)})
+
+
 def atomic_path(final: Path) -> Path:
     """A fresh temporary file beside ``final`` (:func:`brdfdiff.precompute.atomic.temp_path`);
     move it into place with :func:`brdfdiff.precompute.atomic.commit`."""
@@ -123,6 +138,7 @@ def write_table(path: str | os.PathLike, table: DirectionTable, compression: str
             f.create_dataset(
                 "half_diff_histogram", data=table.half_diff_histogram.astype(np.uint32), **kw
             )
+            f.create_dataset("iso_histogram", data=_iso_of(table).astype(np.uint32), **kw)
             recipe = table.recipe
             a = f.attrs
             a["schema_version"] = SCHEMA_VERSION
@@ -144,11 +160,18 @@ def write_table(path: str | os.PathLike, table: DirectionTable, compression: str
                 "phi = atan2(y, x) in [0, 2pi)"
             a["mask_values"] = "0 background, 1 lit, 2 shadowed by the surface, 3 facing away"
             a["coverage_4d"] = table.coverage_4d
+            a["coverage_iso"] = float(np.count_nonzero(_iso_of(table))) / N_ISO_CELLS
             a["dark_fraction"] = table.dark_fraction
             a["coverage_rule"] = (
                 "onion slice beta = asin(x), alpha = atan2(y, z); 13 bins per axis centred on "
                 "-90, -75, ..., 90 deg, bin = round((deg + 90) / 15); over lit pixels; "
                 "onion_histogram indexed [beta_i, alpha_i, beta_v, alpha_v]"
+            )
+            a["coverage_iso_rule"] = (
+                "isotropic domain: theta_i, theta_o in 13 equal bins of [0, 90] deg and "
+                "|phi_i - phi_o| wrapped to [0, 180] in 13 equal bins, bin = min(floor(angle / "
+                "width), 12); folded lo = min, hi = max of the theta bins; 1183 cells; over lit "
+                "pixels; iso_histogram indexed [theta_lo, theta_hi, dphi]"
             )
             a["generator"] = GENERATOR
             a["renderer_version"] = RENDERER_VERSION
@@ -230,10 +253,14 @@ def read_table(path: str | os.PathLike, load_geometry: bool = True) -> LoadedTab
             )
         shape = (int(attrs["height"]), int(attrs["width"]))
         keys = list(_REQUIRED_2D) + (list(_REQUIRED_3D) if load_geometry else [])
-        for extra in ("onion_histogram", "half_diff_histogram"):
+        for extra in ("onion_histogram", "half_diff_histogram", "iso_histogram"):
             if extra in f:
                 keys.append(extra)
         data = {k: f[k][()] for k in keys}
+    if "iso_histogram" not in data:  # written before the isotropic domain was recorded
+        data["iso_histogram"] = _lit_iso_histogram(data).astype(np.uint32)
+    if "coverage_iso" not in attrs:
+        attrs["coverage_iso"] = float(np.count_nonzero(data["iso_histogram"])) / N_ISO_CELLS
     for k in _REQUIRED_2D:
         if data[k].shape != shape:
             raise TableError(f"{p}: dataset {k} has shape {data[k].shape}, expected {shape}")
@@ -259,6 +286,7 @@ def table_info(path: str | os.PathLike) -> dict:
         "width": t.width,
         "height": t.height,
         "coverage_4d": float(a["coverage_4d"]),
+        "coverage_iso": float(a["coverage_iso"]),
         "dark_fraction": float(a["dark_fraction"]),
         "pixels": {
             "background": int(np.count_nonzero(mask == 0)),

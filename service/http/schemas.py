@@ -196,7 +196,11 @@ class SurfaceInfo(BaseModel):
     description: str
     surface: str
     resolution: list[int]
-    coverage_4d: float
+    coverage_4d: float = Field(description="occupied share of the 28,561 onion-slice cells "
+                               "(the 4D domain; a stack: the union of its views)")
+    coverage_iso: float = Field(description="occupied share of the 1,183 cells of the isotropic "
+                                "domain (theta_i, theta_o, |phi_i - phi_o|, folded by "
+                                "reciprocity; tables/FORMAT.md)")
     dark_fraction: float
     parameters: dict[str, Any]
     scene: dict[str, Any] | None = None

@@ -60,7 +60,7 @@ def test_half_diff_specular_configuration():
 def test_renderer_bins_agree_with_reference_coverage(small_tables, name):
     img = small_tables[name].image
     lit = img.mask == 1
-    cov_kernel, _, onion_kernel, hd_kernel = table_statistics(img)
+    cov_kernel, _, onion_kernel, hd_kernel, _, _ = table_statistics(img)
     args = [getattr(img, k)[lit].astype(np.float64) for k in ("theta_i", "phi_i", "theta_v",
                                                                "phi_v")]
     ref = onion_histogram(*args)
@@ -69,3 +69,65 @@ def test_renderer_bins_agree_with_reference_coverage(small_tables, name):
     assert cov_kernel == pytest.approx(coverage_4d(*args), abs=3 / 28561)
     hd_ref = half_diff_histogram(*args)
     assert np.abs(hd_ref - hd_kernel).sum() <= max(4, lit.sum() // 1000)
+
+
+# ----------------------------------------------------------------------- isotropic domain
+def test_iso_domain_has_1183_reachable_cells():
+    from brdfdiff.precompute.coverage import N_ISO_CELLS, iso_histogram
+
+    # every combination of bin centres: theta in 13 bins of 90/13 deg, dphi in 13 of 180/13
+    c_theta = (np.arange(13) + 0.5) * (np.pi / 2 / 13)
+    c_dphi = (np.arange(13) + 0.5) * (np.pi / 13)
+    ti, to, dp = np.meshgrid(c_theta, c_theta, c_dphi, indexing="ij")
+    h = iso_histogram(ti.ravel(), np.zeros(ti.size), to.ravel(), dp.ravel())
+    assert N_ISO_CELLS == 1183 == np.count_nonzero(h)
+    lo, hi, _ = np.nonzero(h)
+    assert np.all(lo <= hi)
+    assert h.sum() == 13**3
+    diagonal = h[np.arange(13), np.arange(13)]
+    assert np.all(diagonal == 1)  # (b, b, d): one sample each
+    off = h[np.triu_indices(13, 1)]
+    assert np.all(off == 2)  # (lo, hi, d) and (hi, lo, d) fold onto one cell
+
+
+def test_iso_bins_are_rotation_and_reciprocity_invariant():
+    from brdfdiff.precompute.coverage import coverage_iso, iso_bins
+
+    rng = np.random.default_rng(3)
+    n = 20_000
+    ti, to = rng.uniform(0, np.pi / 2, (2, n))
+    pi_, po = rng.uniform(0, 2 * np.pi, (2, n))
+    base = iso_bins(ti, pi_, to, po)
+    turn = rng.uniform(-10, 10, n)  # each sample rotated about the normal by its own angle
+    np.testing.assert_array_equal(base, iso_bins(ti, pi_ + turn, to, po + turn))
+    np.testing.assert_array_equal(base, iso_bins(to, po, ti, pi_))  # i <-> o
+    assert 0 < coverage_iso(ti, pi_, to, po) <= 1
+
+
+def test_iso_bin_rule_closed_form():
+    from brdfdiff.precompute.coverage import iso_bins
+
+    d = np.radians
+    # theta_i 10 deg (bin 1 of 6.92 deg bins), theta_o 89 deg (12), |dphi| = 350 - 10 = 20 deg
+    # wrapped (bin 1 of 13.85 deg bins)
+    assert iso_bins(d([10.0]), d([350.0]), d([89.0]), d([10.0]))[0] == (1 * 13 + 12) * 13 + 1
+    # the end points fall in the last bins: theta 90 -> 12, dphi 180 -> 12
+    assert iso_bins(d([90.0]), d([0.0]), d([0.0]), d([180.0]))[0] == (0 * 13 + 12) * 13 + 12
+
+
+@pytest.mark.parametrize("name", ["surface2", "waves"])
+def test_tables_record_coverage_iso(small_tables, name, tmp_path):
+    from brdfdiff.precompute.coverage import N_ISO_CELLS, iso_histogram
+    from brdfdiff.precompute.tables import read_table, table_info, write_table
+
+    t = small_tables[name]
+    path = write_table(tmp_path / "t.h5", t)
+    back = read_table(path, load_geometry=False)
+    lit = back["mask"] == 1
+    again = iso_histogram(*(back[k][lit].astype(np.float64)
+                            for k in ("theta_i", "phi_i", "theta_v", "phi_v")))
+    np.testing.assert_array_equal(back["iso_histogram"], again)
+    assert back.attrs["coverage_iso"] == np.count_nonzero(again) / N_ISO_CELLS
+    assert table_info(path)["coverage_iso"] == back.attrs["coverage_iso"] == t.coverage_iso
+    # an isotropic cell is a union of rotations: never a smaller share than the 4D cells
+    assert t.coverage_iso > t.coverage_4d

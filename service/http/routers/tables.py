@@ -36,6 +36,7 @@ async def surfaces(request: Request, service: Service):
             "surface": str(a.get("surface", name)),
             "resolution": [table.width, table.height],
             "coverage_4d": float(a["coverage_4d"]),
+            "coverage_iso": float(a["coverage_iso"]),
             "dark_fraction": float(a["dark_fraction"]),
             "parameters": a.get("surface_params") or {},
             "scene": a.get("scene"), "content_digest": table.digest,
