@@ -54,6 +54,15 @@ class UserBRDF(BRDF):
         Shown in results and error messages.
     field : str
         The argument this BRDF came from (``"reference"``, ``"test"``), named in errors.
+    isotropic : bool, optional
+        Whether it depends on (theta_i, theta_o, |phi_i - phi_o|) only.  ``False`` is taken as
+        declared.  ``True`` is checked by the rotation test
+        (:func:`brdfdiff.brdf.isotropy.rotation_test`: 2,048 random direction pairs, each
+        turned jointly about the normal by 4 random angles, relative tolerance 1e-4 with a
+        1e-6 1/sr floor); a BRDF that fails it raises :class:`BRDFError` naming ``field``
+        when :attr:`isotropic` is first read.  Not given (None), the rotation test decides.
+        A function or object passed to :func:`compare` may carry the declaration as its own
+        ``isotropic`` attribute.
 
     Notes
     -----
@@ -62,10 +71,43 @@ class UserBRDF(BRDF):
     engine never reuses its render (a function may change between calls).
     """
 
-    def __init__(self, fn: Callable, name: str = "user", field: str = "brdf"):
+    def __init__(self, fn: Callable, name: str = "user", field: str = "brdf",
+                 isotropic: bool | None = None):
+        if isotropic is not None and not isinstance(isotropic, bool | np.bool_):
+            raise TypeError(f"{field}: isotropic must be True, False or None, got "
+                            f"{type(isotropic).__name__}")
         self._fn = fn
         self.name = name
         self.field = field
+        self._declared = None if isotropic is None else bool(isotropic)
+        self._isotropy: tuple[bool, str] | None = None
+
+    @property
+    def isotropic(self) -> bool:
+        """See the class docstring (decided on first use, then kept)."""
+        return self._decide()[0]
+
+    @property
+    def isotropy_basis(self) -> str:
+        """``"declared"`` or ``"rotation test"``."""
+        return self._decide()[1]
+
+    def _decide(self) -> tuple[bool, str]:
+        if self._isotropy is None:
+            if self._declared is False:
+                self._isotropy = (False, "declared")
+            else:
+                from .brdf.isotropy import ROTATION_RTOL, rotation_test
+
+                test = rotation_test(self.evaluate)
+                if self._declared and not test.isotropic:
+                    raise BRDFError(
+                        f"{self.field}: {self.name} is declared isotropic=True, but turning "
+                        f"both directions about the normal changes its value by up to "
+                        f"{100 * test.worst:.3g} % (tolerance {100 * ROTATION_RTOL:g} %)")
+                self._isotropy = (test.isotropic,
+                                  "declared" if self._declared else "rotation test")
+        return self._isotropy
 
     def evaluate(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         n = len(theta_i)
@@ -101,10 +143,12 @@ def _as_brdf(source, field: str) -> BRDF:
     if isinstance(source, Mapping | str | os.PathLike):  # what the BRDF loader reads
         return _load_brdf(dict(source) if isinstance(source, Mapping) else source, field)
     evaluate = getattr(source, "evaluate", None)
+    declared = getattr(source, "isotropic", None)
     if callable(evaluate):
-        return UserBRDF(evaluate, getattr(source, "name", type(source).__name__), field)
+        return UserBRDF(evaluate, getattr(source, "name", type(source).__name__), field,
+                        isotropic=declared)
     if callable(source):
-        return UserBRDF(source, getattr(source, "__name__", "user"), field)
+        return UserBRDF(source, getattr(source, "__name__", "user"), field, isotropic=declared)
     raise TypeError(f"{field}: expected a spec dict, a file path, a BRDF, a function or an "
                     f"object with evaluate(theta_i, phi_i, theta_o, phi_o), got "
                     f"{type(source).__name__}")

@@ -342,7 +342,7 @@ def warm(store=None, surfaces=None, resolution=None, log=None,
             _check(stop)
             state.update(current=f"table {name}")
             t = time.perf_counter()
-            store.get(name, resolution)
+            store.get(name, resolution, stop=stop)
             if log:
                 log(f"warmup: table {name} ready in {time.perf_counter() - t:.2f} s")
             state.update(done=state.done + 1)

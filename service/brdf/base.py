@@ -41,6 +41,13 @@ class BRDF:
     """
 
     name: str = "brdf"
+    #: Whether the BRDF depends on (theta_i, theta_o, |phi_i - phi_o|) only (invariant under
+    #: a joint rotation of both directions about the normal): True, False, or None when
+    #: unknown.  :mod:`brdfdiff.brdf.isotropy` says how each kind of BRDF decides it.
+    isotropic: bool | None = None
+    #: How :attr:`isotropic` was decided: ``"parameters"``, ``"lobes"``, ``"format"``,
+    #: ``"metadata"``, ``"content"``, ``"declared"``, ``"rotation test"`` or ``"unknown"``.
+    isotropy_basis: str = "unknown"
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)

@@ -42,6 +42,11 @@ class LobeSum(BRDF):
             raise BRDFError("lobes: a material needs at least one lobe")
         self.lobes = list(lobes)
         self.name = name or "+".join(lobe.name for lobe in self.lobes)
+        # non-negative lobes: one anisotropic lobe makes the sum anisotropic
+        kinds = [lobe.isotropic for lobe in self.lobes]
+        self.isotropic = (False if any(k is False for k in kinds) else
+                          True if all(k is True for k in kinds) else None)
+        self.isotropy_basis = "lobes"
 
     def evaluate_planar(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         angles = prepare_angles(theta_i, phi_i, theta_o, phi_o)

@@ -19,6 +19,7 @@ import h5py
 import numpy as np
 
 from ..base import BRDF, BRDFError, prepare_angles
+from ..isotropy import rotation_test, table_is_isotropic
 from .common import MeasuredBRDF, atomic_writer, check_finite, tabulate
 from .interp import grid4_kernel
 
@@ -73,6 +74,14 @@ class GridBRDF(MeasuredBRDF):
         self.origins = {k: float(v[0]) for k, v in axes.items()}
         self.steps = {k: float(v[1] - v[0]) for k, v in axes.items()}
         self.table = np.ascontiguousarray(rgb, dtype=np.float32)
+        pi_axis, pv_axis = axes["phi_i"], axes["phi_v"]
+        if len(pi_axis) == len(pv_axis) and abs(float(pi_axis[0]) - float(pv_axis[0])) < 1e-9:
+            # one periodic azimuth grid for both: a joint shift by one node is a turn
+            self.isotropic = table_is_isotropic(self.table, (1, 3))
+            self.isotropy_basis = "content"
+        else:
+            self.isotropic = rotation_test(self.evaluate).isotropic
+            self.isotropy_basis = "rotation test"
 
     def evaluate_planar(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         ti, pi_, to, po = prepare_angles(theta_i, phi_i, theta_o, phi_o)

@@ -141,6 +141,8 @@ class MERLBRDF(MeasuredBRDF):
         scale = np.asarray(MERL_SCALE).reshape(3, 1, 1, 1)
         scaled = np.where(raw < 0, 0.0, raw * scale)
         self.table = np.ascontiguousarray(scaled.reshape(3, -1).T, dtype=np.float32)
+        self.isotropic = True  # the format stores (theta_h, theta_d, phi_d) only
+        self.isotropy_basis = "format"
 
     def evaluate_planar(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         ti, pi_, to, po = prepare_angles(theta_i, phi_i, theta_o, phi_o)

@@ -359,6 +359,7 @@ class RGLBRDF(MeasuredBRDF):
         self.theta_values = np.asarray(fields["theta_i"], dtype=np.float64)
         self.phi_values = np.asarray(fields["phi_i"], dtype=np.float64)
         self.isotropic = self.phi_values.shape[0] <= 2
+        self.isotropy_basis = "metadata"
         self.warp = build_warp(fields["vndf"])
         self.rgb = np.ascontiguousarray(fields["rgb"], dtype=np.float64)
         self.ndf = np.ascontiguousarray(fields["ndf"], dtype=np.float64)

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..base import BRDF, BRDFError, prepare_angles
+from ..isotropy import table_is_isotropic
 from .common import MeasuredBRDF, atomic_write_bytes, check_finite, tabulate
 from .interp import grid4_kernel
 
@@ -128,6 +129,9 @@ class UTIABRDF(MeasuredBRDF):
                          {"encoding": encoding, "negative_values_clamped": n_negative})
         # (ti, pi, tv, pv, channel) float32: the 3 channels of a corner share a cache line
         self.table = np.ascontiguousarray(np.moveaxis(clamped, 0, -1), dtype=np.float32)
+        # both azimuths on one periodic 7.5-degree grid: a joint shift by one node is a turn
+        self.isotropic = table_is_isotropic(self.table, (1, 3))
+        self.isotropy_basis = "content"
 
     def evaluate_planar(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         ti, pi_, to, po = prepare_angles(theta_i, phi_i, theta_o, phi_o)
