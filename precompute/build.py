@@ -13,7 +13,7 @@ from .coverage import (
     coverage_4d,
     dark_fraction,
     half_diff_histogram,
-    iso_histogram,
+    lit_iso_histogram,
     onion_histogram,
 )
 from .render import DirectionImage, TANGENT_FIELDS, render_directions
@@ -138,15 +138,15 @@ def table_statistics(image: DirectionImage):
         coverage_iso)``.
     """
     lit = image.mask == 1
-    args = (image.theta_i[lit], image.phi_i[lit], image.theta_v[lit], image.phi_v[lit])
-    args = tuple(a.astype(np.float64) for a in args)
-    iso = iso_histogram(*args)
+    iso = lit_iso_histogram(image.theta_i, image.phi_i, image.theta_v, image.phi_v, image.mask)
     cov_iso = float(np.count_nonzero(iso)) / N_ISO_CELLS
     if image.onion_bin is not None and image.hd_bin is not None:
         onion = np.bincount(image.onion_bin[lit], minlength=N_NODES**4).reshape((N_NODES,) * 4)
         hd = np.bincount(image.hd_bin[lit], minlength=90 * 90).reshape(90, 90)
         cov = float(np.count_nonzero(onion)) / N_NODES**4
         return cov, dark_fraction(image.mask), onion, hd, iso, cov_iso
+    args = (image.theta_i[lit], image.phi_i[lit], image.theta_v[lit], image.phi_v[lit])
+    args = tuple(a.astype(np.float64) for a in args)
     return (
         coverage_4d(*args),
         dark_fraction(image.mask),

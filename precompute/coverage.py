@@ -22,6 +22,7 @@ rotation of it about the normal is seen, which is why the two coverages differ.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .frames import angles_to_local
@@ -40,6 +41,7 @@ __all__ = [
     "N_ISO_CELLS",
     "iso_bins",
     "iso_histogram",
+    "lit_iso_histogram",
     "coverage_iso",
 ]
 
@@ -188,3 +190,41 @@ def coverage_iso(theta_i, phi_i, theta_v, phi_v) -> float:
     if np.size(theta_i) == 0:
         return 0.0
     return float(np.unique(iso_bins(theta_i, phi_i, theta_v, phi_v)).size) / N_ISO_CELLS
+
+
+@numba.njit(cache=True)
+def _lit_iso_counts(theta_i, phi_i, theta_v, phi_v, mask, counts):
+    # the arithmetic of iso_bins, in the same order (IEEE float64, truncation of non-negative
+    # quotients), so the counts equal iso_histogram's exactly; one pass, no temporaries
+    n = N_ISO_BINS
+    theta_width = (np.pi / 2) / n
+    dphi_width = np.pi / n
+    two_pi = 2 * np.pi
+    h, w = mask.shape
+    for r in range(h):
+        for c in range(w):
+            if mask[r, c] != 1:
+                continue
+            bi = min(int(np.float64(theta_i[r, c]) / theta_width), n - 1)
+            bo = min(int(np.float64(theta_v[r, c]) / theta_width), n - 1)
+            d = abs(np.float64(phi_i[r, c]) - np.float64(phi_v[r, c])) % two_pi
+            d = min(d, two_pi - d)
+            bd = min(int(d / dphi_width), n - 1)
+            lo = max(min(bi, bo), 0)
+            hi = max(bi, bo)
+            counts[(lo * n + hi) * n + max(bd, 0)] += 1
+
+
+def lit_iso_histogram(theta_i, phi_i, theta_v, phi_v, mask) -> np.ndarray:
+    """:func:`iso_histogram` of the lit pixels (``mask == 1``) of (H, W) angle arrays, in one
+    compiled pass (the table builder's path; equal to the numpy reference exactly).
+
+    Returns
+    -------
+    ndarray of shape (13, 13, 13), int64
+    """
+    counts = np.zeros(N_ISO_BINS**3, np.int64)
+    _lit_iso_counts(np.ascontiguousarray(theta_i), np.ascontiguousarray(phi_i),
+                    np.ascontiguousarray(theta_v), np.ascontiguousarray(phi_v),
+                    np.ascontiguousarray(mask), counts)
+    return counts.reshape((N_ISO_BINS,) * 3)

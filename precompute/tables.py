@@ -17,7 +17,7 @@ import numpy as np
 
 from .atomic import commit, temp_path
 from .build import DirectionTable
-from .coverage import N_ISO_CELLS, iso_histogram
+from .coverage import N_ISO_CELLS, lit_iso_histogram
 from .render import RENDERER_VERSION
 from .tablefiles import recipe_digest
 
@@ -75,8 +75,7 @@ class LoadedTable:
 
 def _lit_iso_histogram(data: dict) -> np.ndarray:
     """The (13, 13, 13) isotropic-domain histogram of the lit pixels of table arrays."""
-    lit = data["mask"] == 1
-    return iso_histogram(*(data[k][lit].astype(np.float64) for k in _ANGLE_DATASETS))
+    return lit_iso_histogram(*(data[k] for k in _ANGLE_DATASETS), data["mask"])
 
 
 def _iso_of(table) -> np.ndarray:

@@ -131,3 +131,16 @@ def test_tables_record_coverage_iso(small_tables, name, tmp_path):
     assert table_info(path)["coverage_iso"] == back.attrs["coverage_iso"] == t.coverage_iso
     # an isotropic cell is a union of rotations: never a smaller share than the 4D cells
     assert t.coverage_iso > t.coverage_4d
+
+
+@pytest.mark.parametrize("name", ["surface2", "waves", "sphere"])
+def test_compiled_iso_histogram_equals_the_numpy_rule(small_tables, name):
+    from brdfdiff.precompute.coverage import iso_histogram, lit_iso_histogram
+
+    img = small_tables[name].image
+    lit = img.mask == 1
+    ref = iso_histogram(*(getattr(img, k)[lit].astype(np.float64)
+                          for k in ("theta_i", "phi_i", "theta_v", "phi_v")))
+    fast = lit_iso_histogram(img.theta_i, img.phi_i, img.theta_v, img.phi_v, img.mask)
+    np.testing.assert_array_equal(fast, ref)  # exactly: the same arithmetic
+    np.testing.assert_array_equal(small_tables[name].iso_histogram, ref)

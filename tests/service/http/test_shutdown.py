@@ -171,7 +171,7 @@ def test_stop_between_background_builds_then_restart(tmp_path, http_tables, sig)
     tables = _five_tables(http_tables, tmp_path / "tables")
     served = Served(tmp_path, tables, "build=1,kernels=0")
     served.wait_for(lambda: served.marked("build"))
-    before = {p.name for p in tables.glob("*.h5")}
+    before = {p.name: p.read_bytes() for p in tables.glob("*.h5")}
     rc, took = served.stop(sig)
     _assert_stopped_cleanly(served, sig, tables, rc, took)
     assert "abandoned" not in served.output()
@@ -180,7 +180,7 @@ def test_stop_between_background_builds_then_restart(tmp_path, http_tables, sig)
 
     store = TableStore(tables)
     assert not all(store.path(n, SMALL).is_file() for n in store.names())  # stopped early
-    assert before <= {p.name for p in tables.glob("*.h5")}
+    assert {n: (tables / n).read_bytes() for n in before} == before  # untouched
     if sig == signal.SIGINT:  # the restart once is enough
         again = Served(tmp_path, tables, "kernels=0")
         again.wait_for(lambda: (again.health() or {}).get("warmup", {}).get("background")
@@ -188,6 +188,9 @@ def test_stop_between_background_builds_then_restart(tmp_path, http_tables, sig)
         for name in store.names():
             r = httpx.get(f"{again.base}/v1/tables/{name}", timeout=30)
             assert r.status_code == 200, (name, r.text)
+            # what it serves is the file on disk: the tables kept from before, the rest built
+            assert r.content == store.path(name, SMALL).read_bytes(), name
+        assert {n: (tables / n).read_bytes() for n in before} == before
         rc, took = again.stop(signal.SIGTERM)
         _assert_stopped_cleanly(again, signal.SIGTERM, tables, rc, took)
 
