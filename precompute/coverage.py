@@ -207,7 +207,9 @@ def _lit_iso_counts(theta_i, phi_i, theta_v, phi_v, mask, counts):
                 continue
             bi = min(int(np.float64(theta_i[r, c]) / theta_width), n - 1)
             bo = min(int(np.float64(theta_v[r, c]) / theta_width), n - 1)
-            d = abs(np.float64(phi_i[r, c]) - np.float64(phi_v[r, c])) % two_pi
+            d = abs(np.float64(phi_i[r, c]) - np.float64(phi_v[r, c]))
+            if d >= two_pi:  # stored azimuths lie in [0, 2 pi): d % 2 pi is d itself
+                d = d % two_pi
             d = min(d, two_pi - d)
             bd = min(int(d / dphi_width), n - 1)
             lo = max(min(bi, bo), 0)
