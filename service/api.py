@@ -473,8 +473,9 @@ def build_table(name: str, resolution=None, *, out=None) -> Path:
     resolution : (int, int) or "WxH", optional
         Size in pixels (default the recipe's).
     out : path, optional
-        Directory (default: ``$BRDFDIFF_TABLES`` or the user cache).  The file is ``NAME.h5``
-        at the recipe size, ``NAME@WxH.h5`` otherwise.
+        Directory (default: ``$BRDFDIFF_TABLES`` or the user cache).  The file is
+        ``NAME@WxH.h5`` at every size (the naming rule of ``tables/FORMAT.md``), the file
+        ``compare`` and the other commands read.
 
     Returns
     -------
