@@ -31,8 +31,9 @@ import time
 import numpy as np
 
 from brdfdiff.precompute.build import build_table
-from brdfdiff.precompute.coverage import N_ISO_CELLS, N_NODES
+from brdfdiff.precompute.coverage import N_NODES
 from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
+from brdfdiff.precompute.stackfile import iso_union_coverage
 
 DEFAULT = ("surface2", "surface2-opt", "waves", "waves-stack4", "waves-stack8")
 SIZES = ("320x240", "640x480", "1280x960", "1920x1440")
@@ -77,8 +78,7 @@ def measure(name: str, width: int, height: int) -> dict:
     return {
         "name": name, "views": len(tables), "width": width, "height": height,
         "coverage_4d": bins.size / N_NODES**4,
-        "coverage_iso": float(np.count_nonzero(sum(t.iso_histogram for t in tables)))
-        / N_ISO_CELLS,
+        "coverage_iso": iso_union_coverage([t.iso_histogram for t in tables]),
         "coverage_iso_view_min": min(t.coverage_iso for t in tables),
         "dark": max(t.dark_fraction for t in tables),
         "separation": np.percentile(sep, [1, 99]),

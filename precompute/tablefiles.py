@@ -79,7 +79,7 @@ def file_recipe_digest(table) -> str:
     return recipe_digest(table.attrs["recipe"])
 
 
-def mismatch(table, recipe, renderer_version: int) -> list[str]:
+def mismatch(table, recipe, renderer_version: int | None) -> list[str]:
     """Why the read ``table`` cannot serve ``recipe`` (at the recipe's size); empty if it can.
 
     Parameters
@@ -88,8 +88,9 @@ def mismatch(table, recipe, renderer_version: int) -> list[str]:
         As read from disk.
     recipe : Recipe or StackRecipe
         What is asked for (its ``width`` and ``height`` are the size asked for).
-    renderer_version : int
-        The version this brdfdiff's ray caster writes.
+    renderer_version : int or None
+        The version this brdfdiff's ray caster writes; None accepts any (a store that may not
+        build has nothing better than the file it has).
 
     Returns
     -------
@@ -102,7 +103,7 @@ def mismatch(table, recipe, renderer_version: int) -> list[str]:
                        f"{recipe.width}x{recipe.height}")
     views = getattr(table, "views", [table])
     found = {int(v.attrs.get("renderer_version", 1)) for v in views}
-    if found != {renderer_version}:
+    if renderer_version is not None and found != {renderer_version}:
         reasons.append(f"it was written by renderer version "
                        f"{', '.join(map(str, sorted(found)))}, this brdfdiff writes "
                        f"{renderer_version}")

@@ -137,7 +137,8 @@ def write_table(path: str | os.PathLike, table: DirectionTable, compression: str
             f.create_dataset(
                 "half_diff_histogram", data=table.half_diff_histogram.astype(np.uint32), **kw
             )
-            f.create_dataset("iso_histogram", data=_iso_of(table).astype(np.uint32), **kw)
+            iso = _iso_of(table)
+            f.create_dataset("iso_histogram", data=iso.astype(np.uint32), **kw)
             recipe = table.recipe
             a = f.attrs
             a["schema_version"] = SCHEMA_VERSION
@@ -159,7 +160,7 @@ def write_table(path: str | os.PathLike, table: DirectionTable, compression: str
                 "phi = atan2(y, x) in [0, 2pi)"
             a["mask_values"] = "0 background, 1 lit, 2 shadowed by the surface, 3 facing away"
             a["coverage_4d"] = table.coverage_4d
-            a["coverage_iso"] = float(np.count_nonzero(_iso_of(table))) / N_ISO_CELLS
+            a["coverage_iso"] = float(np.count_nonzero(iso)) / N_ISO_CELLS
             a["dark_fraction"] = table.dark_fraction
             a["coverage_rule"] = (
                 "onion slice beta = asin(x), alpha = atan2(y, z); 13 bins per axis centred on "

@@ -219,10 +219,8 @@ class TableStore:
             table = self._read(name, path)
         except (TableError, KeyError, OSError) as exc:
             return None, [f"it cannot be read ({exc})"]
-        reasons = mismatch(table, self.recipe(name).with_size(w, h), RENDERER_VERSION)
-        if not self.build_missing:
-            reasons = [r for r in reasons if "renderer version" not in r]
-        return table, reasons
+        current = RENDERER_VERSION if self.build_missing else None
+        return table, mismatch(table, self.recipe(name).with_size(w, h), current)
 
     def _load_or_build(self, name: str, w: int, h: int, stop=None) -> LoadedTable | StackTable:
         path = self.path(name, (w, h))

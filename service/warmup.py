@@ -27,17 +27,13 @@ from pathlib import Path
 
 from .precompute.stackfile import BuildStopped
 
-__all__ = ["WarmupState", "Stopped", "warm", "warm_kernels", "synthetic_table", "is_warm",
+__all__ = ["WarmupState", "warm", "warm_kernels", "synthetic_table", "is_warm",
            "mark_warm", "start_kernel_warmup"]
-
-#: A warm-up (or a background build) was asked to stop; nothing half-done is left (the
-#: exception of :func:`brdfdiff.precompute.stackfile.build_to_file`, so one ``except`` serves).
-Stopped = BuildStopped
 
 
 def _check(stop) -> None:
     if stop is not None and stop.is_set():
-        raise Stopped("stopped")
+        raise BuildStopped("warm-up stopped")
 
 
 #: Size of the throw-away table the kernels are compiled on (pixels).
@@ -177,7 +173,8 @@ def warm_kernels(log=None, on_step=None, stop=None) -> int:
     on_step : callable, optional
         ``on_step(label)`` before each step (progress).
     stop : threading.Event, optional
-        Checked before each step; once set, :class:`Stopped` is raised (the steps already run
+        Checked before each step; once set,
+        :class:`~brdfdiff.precompute.stackfile.BuildStopped` is raised (the steps already run
         stay in numba's cache, which numba writes atomically).
 
     Returns
@@ -320,7 +317,7 @@ def warm(store=None, surfaces=None, resolution=None, log=None,
         Also compile the kernels (step 2).
     stop : threading.Event, optional
         Checked between tables, while the second process compiles (every 0.1 s) and between
-        kernel steps: once set, the second process is terminated and :class:`Stopped` is
+        kernel steps: once set, the second process is terminated and ``BuildStopped`` is
         raised (a table being built is finished and written whole, or not written at all).
 
     Returns
@@ -362,9 +359,9 @@ def warm(store=None, surfaces=None, resolution=None, log=None,
 
             n = warm_kernels(log=log, on_step=step, stop=stop)
         t2 = time.perf_counter()
-    except BaseException as exc:  # also KeyboardInterrupt and Stopped: no orphaned helper
+    except BaseException as exc:  # also KeyboardInterrupt and BuildStopped: no orphaned helper
         stop_helper(helper)
-        if isinstance(exc, Stopped):
+        if isinstance(exc, BuildStopped):
             state.update(phase="stopped", error=None, finished=time.monotonic())
         else:
             state.update(phase="failed", error=f"{type(exc).__name__}: {exc}",

@@ -92,7 +92,7 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
         # a per-table lock).  A stop (service.stopping) ends it between tables and between
         # the views of a stack; a table being rendered is finished and written whole first.
         from brdfdiff.precompute.recipes import SHIPPED
-        from brdfdiff.warmup import Stopped
+        from brdfdiff.precompute.stackfile import BuildStopped
 
         stop = service.stopping
         names = store.names()
@@ -107,13 +107,13 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
             service.readiness.update(background="building", background_left=len(rest))
             for k, name in enumerate(rest):
                 if stop.is_set():
-                    raise Stopped("stopped")
+                    raise BuildStopped("background builds stopped")
                 store.get(name, settings.default_resolution, stop=stop)
                 service.readiness.update(background_left=len(rest) - k - 1)
             service.readiness.update(background="done")
             log.info("the other %d tables and stacks ready in %.1f s", len(rest),
                      time.perf_counter() - t0)
-        except Stopped:
+        except BuildStopped:
             log.info("warm-up stopped by the shutdown (phase %s, %d background tables left; "
                      "they are built on the next start)", service.readiness.phase,
                      service.readiness.background_left)
