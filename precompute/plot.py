@@ -10,7 +10,7 @@ import numpy as np
 
 from .coverage import N_NODES
 
-__all__ = ["unfold_onion", "plot_table"]
+__all__ = ["unfold_onion", "unfold_iso", "plot_table"]
 
 
 def unfold_onion(hist: np.ndarray) -> np.ndarray:
@@ -26,6 +26,20 @@ def unfold_onion(hist: np.ndarray) -> np.ndarray:
     n = N_NODES
     # axes: bi, ai, bv, av -> rows (ai, av), cols (bi, bv)
     return hist.transpose(1, 3, 0, 2).reshape(n * n, n * n)
+
+
+def unfold_iso(hist: np.ndarray) -> np.ndarray:
+    """Unfold the isotropic histogram [theta_lo, theta_hi, dphi] into a 2D image.
+
+    Rows are theta_lo (0..90 degrees); the columns are 13 blocks of |phi_i - phi_o|
+    (0..180 degrees), each holding the 13 theta_hi bins (0..90 degrees).
+
+    Returns
+    -------
+    ndarray of shape (13, 169)
+    """
+    n = hist.shape[0]
+    return np.transpose(hist, (0, 2, 1)).reshape(n, n * n)
 
 
 def plot_table(table, out: str | os.PathLike) -> Path:
@@ -71,8 +85,7 @@ def plot_table(table, out: str | os.PathLike) -> Path:
     ax = axes[3]
     iso = table.data.get("iso_histogram")
     n = iso.shape[0]
-    # rows theta_lo, columns: one block of theta_hi per |delta phi| bin
-    unfolded = np.transpose(iso, (0, 2, 1)).reshape(n, n * n).astype(float)
+    unfolded = unfold_iso(iso.astype(float))
     ax.imshow(np.log1p(unfolded), cmap="viridis", interpolation="nearest", origin="lower",
               aspect="auto")
     for k in range(1, n):

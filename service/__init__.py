@@ -12,7 +12,7 @@ The public Python API (numpydoc docstrings on each; all are imported on first us
     result.metrics("surface2")["delta_e2000"]
     result.to_json()          # the document `brdfdiff compare --json` writes
 
-See :mod:`brdfdiff.api` for ``compare``, ``render``, ``check``, ``load_brdf``,
+See :mod:`brdfdiff.api` for ``compare``, ``render``, ``check``, ``rank_surfaces``, ``load_brdf``,
 ``parse_brdf``, ``list_tables``, ``load_table`` and ``build_table``.
 
 Layout: the repository's ``service/`` folder is this package, ``precompute/`` is
@@ -29,7 +29,7 @@ from .precompute.userdirs import configure_numba_cache as _configure_numba_cache
 _configure_numba_cache()
 
 _API = ("compare", "render", "check", "load_brdf", "parse_brdf", "list_tables", "load_table",
-        "build_table", "CompareResult", "BRDFError", "warmup")
+        "build_table", "CompareResult", "BRDFError", "warmup", "rank_surfaces")
 
 __all__ = ["__version__", *_API]
 

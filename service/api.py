@@ -36,7 +36,7 @@ from .brdf import load_brdf as _load_brdf
 from .brdf import parse_material
 from .engine import CompareResult
 
-__all__ = ["compare", "render", "check", "load_brdf", "parse_brdf", "list_tables",
+__all__ = ["compare", "render", "check", "rank_surfaces", "load_brdf", "parse_brdf", "list_tables",
            "load_table", "build_table", "warmup", "UserBRDF", "CompareResult", "BRDFError"]
 
 
@@ -225,7 +225,7 @@ def _surface_error(exc: LookupError) -> LookupError:
 # ------------------------------------------------------------------------------ comparing
 def compare(reference, test, surfaces=None, metrics=None, maps=None, resolution=None, *,
             region: str = "image", tables=None, implementation: str = "fast",
-            blind_spot: bool = True) -> CompareResult:
+            blind_spot: bool = True, blind_spot_domain: str = "auto") -> CompareResult:
     """Compare two BRDFs on the optimized test surfaces (HFM16): metrics, maps, images.
 
     Parameters
@@ -254,6 +254,11 @@ def compare(reference, test, surfaces=None, metrics=None, maps=None, resolution=
     blind_spot : bool
         Also report what share of the BRDF difference over the whole domain each surface sees
         (``result.surfaces[name].blind_spot``; :mod:`brdfdiff.blindspot`).
+    blind_spot_domain : {"auto", "4d", "isotropic"}
+        The cells that report counts: ``"auto"`` (default) the 1,183 cells of the isotropic
+        domain when both BRDFs are isotropic (:attr:`BRDF.isotropic`), else the 13^4 onion
+        cells of the full 4D domain; ``blind_spot.domain`` says which, and
+        ``result.reproducibility["blind_spot"]["isotropy"]`` how each side was decided.
 
     Returns
     -------
@@ -279,7 +284,44 @@ def compare(reference, test, surfaces=None, metrics=None, maps=None, resolution=
                               metrics=_names(metrics, "metrics"), maps=_names(maps, "maps"),
                               resolution=_resolution(resolution), region=region,
                               store=_store(tables), implementation=implementation,
-                              blind_spot=blind_spot)
+                              blind_spot=blind_spot, blind_spot_domain=blind_spot_domain)
+    except LookupError as exc:
+        raise _surface_error(exc) from None
+
+
+def rank_surfaces(reference, test, surfaces=None, resolution=None, *, tables=None,
+                  blind_spot_domain: str = "auto") -> list[dict]:
+    """Rank tables and stacks by how much of this pair's BRDF difference each one sees.
+
+    No rendering: one integral over the domain and each table's histogram
+    (:func:`brdfdiff.engine.rank_surfaces`).
+
+    Parameters
+    ----------
+    reference, test
+        Any BRDF form :func:`compare` accepts.
+    surfaces : str or list of str, optional
+        Tables or stacks to rank (default: every one the store knows).
+    resolution : (int, int) or "WxH", optional
+    tables : path or TableStore, optional
+    blind_spot_domain : {"auto", "4d", "isotropic"}
+        As for :func:`compare`.
+
+    Returns
+    -------
+    list of dict
+        One row per surface, the best first: ``surface``, ``views``, ``domain``,
+        ``coverage`` (of that domain), ``coverage_4d``, ``coverage_iso``,
+        ``visible_fraction``, ``seen_error``, ``domain_error``, ``unseen_regions``, ``reason``.
+    """
+    from . import engine
+
+    ref = _as_brdf(reference, "reference")
+    tst = _as_brdf(test, "test")
+    try:
+        return engine.rank_surfaces(ref, tst, surfaces=_names(surfaces, "surfaces"),
+                                    resolution=_resolution(resolution), store=_store(tables),
+                                    domain=blind_spot_domain)
     except LookupError as exc:
         raise _surface_error(exc) from None
 
@@ -327,7 +369,8 @@ def _source_text(source, field: str) -> str:
 def check(reference=None, test=None, *, config=None, fail_above=None, fail_below=None,
           warn_above=None, warn_below=None, surfaces=None, metrics=None, resolution=None,
           region: str = "image", baseline=None, update_baseline: bool = False,
-          workers: int = 1, implementation: str | None = None):
+          workers: int = 1, implementation: str | None = None,
+          blind_spot_domain: str | None = None):
     """Run the regression gate of ``brdfdiff check`` and return its report.
 
     Parameters
@@ -347,6 +390,9 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
         Worker processes (1 = in this process).
     implementation : {"fast", "reference"}, optional
         Metric implementations (default: the config's, else fast).
+    blind_spot_domain : {"auto", "4d", "isotropic"}, optional
+        The cells of the blind-spot report (default: the config's, else auto; see
+        :func:`compare`).
 
     Returns
     -------
@@ -356,6 +402,7 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
     """
     from dataclasses import replace
 
+    from .blindspot import DOMAIN_CHOICES
     from .gate.config import GateConfig, Rules, load_config, parse_thresholds, single_pair
     from .gate.executor import make_executor
     from .gate.runner import run_gate
@@ -378,6 +425,9 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
     if implementation is not None and implementation not in ("fast", "reference"):
         raise ValueError(f"implementation: expected 'fast' or 'reference', got "
                          f"{implementation!r}")
+    if blind_spot_domain is not None and blind_spot_domain not in DOMAIN_CHOICES:
+        raise ValueError(f"blind_spot_domain: expected one of {', '.join(DOMAIN_CHOICES)}, "
+                         f"got {blind_spot_domain!r}")
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
     rules = Rules(fail_above=thresholds(fail_above, "fail_above"),
@@ -387,7 +437,7 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
     overrides = {"surfaces": tuple(_names(surfaces, "surfaces") or ()),
                  "resolution": _resolution(resolution), "region": region,
                  "metrics": tuple(_names(metrics, "metrics") or ()), "rules": rules,
-                 "implementation": implementation}
+                 "implementation": implementation, "blind_spot_domain": blind_spot_domain}
     if config is not None:
         if reference is not None or test is not None:
             raise ValueError("config: give either config or reference and test, not both")

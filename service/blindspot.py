@@ -58,6 +58,28 @@ differ: ``sum D_c <= NO_DIFFERENCE_TOLERANCE * sum_c W_c Y_ref^2`` (luminance) o
 ``<= NO_DIFFERENCE_TOLERANCE * sum_c W_c`` (log, whose differences are already relative), i.e.
 a relative RMS difference below 1e-5.
 
+The isotropic domain
+--------------------
+An isotropic BRDF depends on (theta_i, theta_o, |phi_i - phi_o|) only, so a 4D cell hides
+nothing from it when the surface sees a rotation of that cell about the normal.  For such a pair
+(``domain="isotropic"``) the cells are those of ``iso_histogram``
+(:mod:`brdfdiff.precompute.coverage`, ``tables/FORMAT.md``): theta_i and theta_o in 13 equal
+bins of [0, 90] degrees, |delta phi| in 13 equal bins of [0, 180] degrees, folded by
+reciprocity into ``[theta_lo, theta_hi, delta phi]`` (1,183 cells; lo > hi stays empty).  With
+``d omega = sin(theta) d theta d phi`` the cosine-weighted measure of the pairs whose
+(theta_i, theta_o, |delta phi|) lie in a box is ::
+
+    W = [sin^2(theta) / 2]_{theta_i box} [sin^2(theta) / 2]_{theta_o box} 4 pi |box of delta phi|
+
+(for each phi_i, phi_o lies in two arcs of the |delta phi| box: 2 x 2 pi), which again sums to
+pi^2 over the domain.  D is the same integral as above, evaluated at ``phi_i = 0,
+phi_o = delta phi`` (any rotation gives the same value for an isotropic BRDF).  A folded cell
+with lo < hi is the union of the two boxes (theta_i in lo, theta_o in hi) and the mirror one,
+both integrated, so a BRDF that is not reciprocal is still measured exactly; a cell is seen when
+``iso_histogram > 0`` (a stack: any view).  ``domain_error`` is the same integral on either
+domain; ``visible_fraction``, ``seen_error`` and ``unseen_regions`` count the seen cells of the
+pair's domain.
+
 Quadrature
 ----------
 Each cell is split into ``n`` equal sub-intervals per axis (``n = samples_per_axis``, n^4
@@ -65,8 +87,10 @@ sub-boxes per cell); the BRDF is evaluated at the centre of each sub-box (a prod
 rule) and weighted by the *exact* cosine-weighted measure of the sub-box, which factorises:
 ``integral cos(alpha) d alpha = sin a1 - sin a0`` and
 ``integral cos^2(beta) d beta = [beta / 2 + sin(2 beta) / 4]``.  Hence ``sum_c W_c = pi^2`` to
-rounding for every n, and a constant difference is integrated exactly.  The sample directions,
-weights and band labels are computed once per n (:func:`domain_samples`, cached).
+rounding for every n, and a constant difference is integrated exactly.  On the isotropic domain
+each (unfolded) box is split into n sub-intervals per axis (n^3 samples; ``sin^2 / 2`` and the
+delta phi length are the exact weights).  The sample directions, weights and band labels are
+computed once per n and domain (:func:`domain_samples`, cached).
 """
 
 from __future__ import annotations
@@ -79,11 +103,12 @@ import numba as nb
 import numpy as np
 
 from brdfdiff.display import REC709_LUMA
-from brdfdiff.precompute.coverage import N_NODES
-from brdfdiff.precompute.plot import unfold_onion
+from brdfdiff.precompute.coverage import N_ISO_BINS, N_NODES
+from brdfdiff.precompute.plot import unfold_iso, unfold_onion
 
 __all__ = [
     "DEFAULT_SAMPLES_PER_AXIS",
+    "DOMAINS",
     "LOG_EPSILON",
     "MEASURES",
     "DEFAULT_MEASURE",
@@ -94,7 +119,9 @@ __all__ = [
     "DomainReference",
     "DomainDifference",
     "BlindSpotReport",
+    "DOMAIN_CHOICES",
     "domain_samples",
+    "pair_domain",
     "clear_cache",
     "format_percent",
     "seen_cells",
@@ -110,6 +137,14 @@ __all__ = [
 #: domain_error by 0.3 % for GGX alpha 0.2 vs 0.3 (3 % for the specular alpha 0.05 vs 0.08,
 #: for which n = 2 is within 0.4 % of n = 4).  n = 2 costs about 10 ms per compare.
 DEFAULT_SAMPLES_PER_AXIS = 1
+
+#: The two domains (see the module docstring): the 13^4 onion cells of the whole 4D domain, and
+#: the 1,183 cells of the isotropic domain.
+DOMAINS = ("4d", "isotropic")
+
+#: What a caller may ask for: ``"auto"`` (the default) takes the isotropic domain when both
+#: BRDFs are isotropic (:attr:`brdfdiff.brdf.BRDF.isotropic` is True) and the 4D one otherwise.
+DOMAIN_CHOICES = ("auto",) + DOMAINS
 
 #: The two measures (see the module docstring).
 MEASURES = ("luminance", "log_luminance")
@@ -131,11 +166,17 @@ THETA_BANDS_DEG = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0)
 THETA_H_BANDS_DEG = (0.0, 5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 90.0)
 
 _N_CELLS = N_NODES**4
+#: Cell shapes (folded for the isotropic domain) and the shape of the unfolded boxes the
+#: quadrature integrates (the isotropic boxes (theta_i, theta_o, delta phi) before folding).
+_CELL_SHAPE = {"4d": (N_NODES,) * 4, "isotropic": (N_ISO_BINS,) * 3}
+_N_BOXES = {"4d": _N_CELLS, "isotropic": N_ISO_BINS**3}
 _N_HB = len(THETA_H_BANDS_DEG) - 1
 _N_BANDS = (len(THETA_BANDS_DEG) - 1) * _N_HB
 #: Largest n whose samples are kept in memory (n = 4: 7.3 M samples, about 160 MB); larger n
 #: is evaluated in chunks of one beta_i bin and not cached.
 _MAX_CACHED = 4
+#: The same for the isotropic domain (n^3 per box: n = 8 is 1.1 M samples, about 25 MB).
+_MAX_CACHED_ISO = 8
 
 
 # ----------------------------------------------------------------------------- samples
@@ -169,19 +210,22 @@ def _axis_nodes(n: int):
 class DomainSamples:
     """Stratified sample pairs of the whole (incident, outgoing) hemisphere product.
 
-    Samples are ordered cell-major: the flat cell index
+    Samples are ordered cell-major: for the 4D domain the flat cell index
     ``((beta_i * 13 + alpha_i) * 13 + beta_o) * 13 + alpha_o`` (the C order of
-    ``onion_histogram``), then the n^4 sub-boxes of the cell.
+    ``onion_histogram``), then the n^4 sub-boxes of the cell; for the isotropic domain the
+    unfolded box ``(theta_i * 13 + theta_o) * 13 + dphi``, then its n^3 sub-boxes (``phi_i``
+    is 0 and ``phi_o`` is delta phi).
 
     Attributes
     ----------
     samples_per_axis : int
         n.
     beta_i_bins : tuple of int
-        The beta_i bins covered (all 13 for :func:`domain_samples`; one for a chunk).
+        The bins of the first axis covered (beta_i, or theta_i on the isotropic domain): all 13
+        for :func:`domain_samples`, one for a chunk.
     theta_i, phi_i, theta_o, phi_o : ndarray of shape (N,), float32
         Local angles (radians, ``tables/FORMAT.md`` frame, phi in [0, 2 pi)) of the sub-box
-        centres; ``N = len(beta_i_bins) * 13^3 * n^4``.
+        centres; ``N = len(beta_i_bins) * 13^3 * n^4`` (isotropic: ``13^2 * n^3``).
     weight : ndarray of shape (N,), float32
         Exact cosine-weighted measure ``integral cos(theta_i) cos(theta_o) d omega_i d omega_o``
         of each sub-box, sr^2.
@@ -189,8 +233,10 @@ class DomainSamples:
         ``unseen_regions`` band of the sample: ``t * 7 + h`` with ``t`` the
         :data:`THETA_BANDS_DEG` band of max(theta_i, theta_o) and ``h`` the
         :data:`THETA_H_BANDS_DEG` band of theta_h.
-    cell_weight : ndarray of shape (13, 13, 13, 13), float64
-        ``W_c`` (sr^2); sums to pi^2 over the full domain.
+    cell_weight : ndarray of shape (13, 13, 13, 13) or (13, 13, 13), float64
+        ``W_c`` (sr^2) of each 4D cell, or of each unfolded isotropic box
+        ``[theta_i, theta_o, dphi]``; sums to pi^2 over the full domain.
+    domain : {"4d", "isotropic"}
     """
 
     samples_per_axis: int
@@ -202,11 +248,12 @@ class DomainSamples:
     weight: np.ndarray
     band: np.ndarray
     cell_weight: np.ndarray
+    domain: str = "4d"
 
     @property
     def samples_per_cell(self) -> int:
-        """n^4."""
-        return self.samples_per_axis**4
+        """n^4 (isotropic: n^3 per unfolded box)."""
+        return self.samples_per_axis ** (4 if self.domain == "4d" else 3)
 
     @property
     def size(self) -> int:
@@ -242,15 +289,7 @@ def _build_samples(n: int, beta_i_bins) -> DomainSamples:
     ti = inc(theta)
     to = out(theta)
     weight = inc(wdir) * out(wdir)
-    # half vector and the band labels
-    h = inc(vec) + out(vec)
-    hz = h[..., 2] / np.linalg.norm(h, axis=-1)
-    theta_h = np.arccos(np.clip(hz, -1.0, 1.0))
-    tmax = np.maximum(ti, to)
-    tb = np.clip(np.searchsorted(np.radians(THETA_BANDS_DEG), tmax, side="right") - 1,
-                 0, len(THETA_BANDS_DEG) - 2)
-    hb = np.clip(np.searchsorted(np.radians(THETA_H_BANDS_DEG), theta_h, side="right") - 1,
-                 0, _N_HB - 1)
+    band = _band(ti, to, inc(vec) + out(vec))
     cell_weight = np.zeros((N_NODES,) * 4)
     cw = (wdir.sum(axis=(2, 3)))  # (13, 13) per direction cell
     cell_weight[sel] = (cw[sel][:, :, None, None] * cw[None, None, :, :])
@@ -258,9 +297,81 @@ def _build_samples(n: int, beta_i_bins) -> DomainSamples:
         samples_per_axis=n, beta_i_bins=bins,
         theta_i=flat(ti, np.float32), phi_i=flat(inc(phi), np.float32),
         theta_o=flat(to, np.float32), phi_o=flat(out(phi), np.float32),
-        weight=flat(weight, np.float32), band=flat(tb * _N_HB + hb, np.int16),
+        weight=flat(weight, np.float32), band=flat(band, np.int16),
         cell_weight=cell_weight,
     )
+
+
+def _band(theta_i, theta_o, half) -> np.ndarray:
+    """``unseen_regions`` band ``t * 7 + h`` of max(theta_i, theta_o) and of theta_h, the
+    angle of the (unnormalised) half vector ``half`` (last axis xyz) to the normal."""
+    hz = half[..., 2] / np.linalg.norm(half, axis=-1)
+    theta_h = np.arccos(np.clip(hz, -1.0, 1.0))
+    tmax = np.maximum(theta_i, theta_o)
+    tb = np.clip(np.searchsorted(np.radians(THETA_BANDS_DEG), tmax, side="right") - 1,
+                 0, len(THETA_BANDS_DEG) - 2)
+    hb = np.clip(np.searchsorted(np.radians(THETA_H_BANDS_DEG), theta_h, side="right") - 1,
+                 0, _N_HB - 1)
+    return tb * _N_HB + hb
+
+
+def _iso_axes(n: int):
+    """Sub-box centres and exact weights of the isotropic axes.
+
+    Returns
+    -------
+    theta, w_theta : ndarray of shape (13, n)
+        Centres (radians) and ``integral sin(t) cos(t) dt = [sin^2 / 2]`` of the sub-intervals
+        of the 13 equal theta bins of [0, pi/2].
+    dphi, w_dphi : ndarray of shape (13, n)
+        Centres (radians) and ``4 pi x length`` (the measure of the (phi_i, phi_o) pairs whose
+        |delta phi| lies in the sub-interval) of the 13 equal bins of [0, pi].
+    """
+    t = np.linspace(0.0, 1.0, n + 1)
+    k = np.arange(N_ISO_BINS)[:, None]
+    th = (np.pi / 2) / N_ISO_BINS * (k + t[None, :])  # (13, n + 1)
+    dp = np.pi / N_ISO_BINS * (k + t[None, :])
+    return (0.5 * (th[:, :-1] + th[:, 1:]), np.diff(0.5 * np.sin(th) ** 2, axis=1),
+            0.5 * (dp[:, :-1] + dp[:, 1:]), 4.0 * np.pi * np.diff(dp, axis=1))
+
+
+def _build_iso_samples(n: int, theta_i_bins) -> DomainSamples:
+    theta, wt, dphi, wd = _iso_axes(n)
+    bins = tuple(int(k) for k in theta_i_bins)
+    sel = np.asarray(bins)
+    m = N_ISO_BINS
+    shape = (len(bins), m, m, n, n, n)  # [bi, bo, bd, si, so, sd]
+    ti = theta[sel][:, None, None, :, None, None]
+    to = theta[None, :, None, None, :, None]
+    dp = dphi[None, None, :, None, None, :]
+    weight = (wt[sel][:, None, None, :, None, None] * wt[None, :, None, None, :, None]
+              * wd[None, None, :, None, None, :])
+    # incident at phi_i = 0, outgoing at phi_o = delta phi; the half vector for the bands
+    half = np.stack(np.broadcast_arrays(
+        np.sin(ti) + np.sin(to) * np.cos(dp), np.sin(to) * np.sin(dp), np.cos(ti) + np.cos(to)),
+        axis=-1)
+    band = _band(ti, to, half)
+
+    def flat(arr, dtype):
+        return np.ascontiguousarray(np.broadcast_to(arr, shape), dtype=dtype).reshape(-1)
+
+    cell_weight = np.zeros((m, m, m))
+    tw, dw = wt.sum(axis=1), wd.sum(axis=1)
+    cell_weight[sel] = tw[sel][:, None, None] * tw[None, :, None] * dw[None, None, :]
+    return DomainSamples(
+        samples_per_axis=n, beta_i_bins=bins,
+        theta_i=flat(ti, np.float32), phi_i=np.zeros(int(np.prod(shape)), np.float32),
+        theta_o=flat(to, np.float32), phi_o=flat(dp, np.float32),
+        weight=flat(weight, np.float32), band=flat(band, np.int16),
+        cell_weight=cell_weight, domain="isotropic",
+    )
+
+
+def _check_domain(domain) -> str:
+    if domain not in DOMAINS:
+        raise ValueError(f"blind_spot_domain: expected one of {', '.join(DOMAINS)}, got "
+                         f"{domain!r}")
+    return domain
 
 
 def _check_n(samples_per_axis) -> int:
@@ -271,30 +382,40 @@ def _check_n(samples_per_axis) -> int:
     return int(samples_per_axis)
 
 
-@functools.lru_cache(maxsize=4)
-def _cached_samples(n: int) -> DomainSamples:
+@functools.lru_cache(maxsize=6)
+def _cached_samples(n: int, domain: str = "4d") -> DomainSamples:
+    if domain == "isotropic":
+        return _build_iso_samples(n, range(N_ISO_BINS))
     return _build_samples(n, range(N_NODES))
 
 
-def domain_samples(samples_per_axis: int = DEFAULT_SAMPLES_PER_AXIS) -> DomainSamples:
+def _max_cached(domain: str) -> int:
+    return _MAX_CACHED if domain == "4d" else _MAX_CACHED_ISO
+
+
+def domain_samples(samples_per_axis: int = DEFAULT_SAMPLES_PER_AXIS,
+                   domain: str = "4d") -> DomainSamples:
     """The stratified sample pairs of the whole domain for ``samples_per_axis`` (cached).
 
     Parameters
     ----------
     samples_per_axis : int
-        n in 1..4 (n^4 samples per cell, 28,561 n^4 in all).  Larger n is not held in memory:
-        :func:`domain_difference` evaluates it in chunks.
+        n: 1..4 on the 4D domain (n^4 samples per cell, 28,561 n^4 in all), 1..8 on the
+        isotropic one (n^3 per unfolded box, 2,197 n^3 in all).  Larger n is not held in
+        memory: :func:`domain_difference` evaluates it in chunks.
+    domain : {"4d", "isotropic"}
 
     Returns
     -------
     DomainSamples
-        The same (read-only) object on every call with the same n.
+        The same (read-only) object on every call with the same n and domain.
     """
     n = _check_n(samples_per_axis)
-    if n > _MAX_CACHED:
-        raise ValueError(f"samples_per_axis: {n} > {_MAX_CACHED} is evaluated in chunks; "
-                         "call domain_difference / domain_error instead")
-    s = _cached_samples(n)
+    domain = _check_domain(domain)
+    if n > _max_cached(domain):
+        raise ValueError(f"samples_per_axis: {n} > {_max_cached(domain)} is evaluated in "
+                         "chunks; call domain_difference / domain_error instead")
+    s = _cached_samples(n, domain)
     for a in (s.theta_i, s.phi_i, s.theta_o, s.phi_o, s.weight, s.band, s.cell_weight):
         a.flags.writeable = False
     return s
@@ -305,54 +426,100 @@ def clear_cache() -> None:
     _cached_samples.cache_clear()
 
 
-def _sample_chunks(n: int):
-    """The samples of n: one cached object for n <= 4, else one chunk per beta_i bin."""
-    if n <= _MAX_CACHED:
-        yield domain_samples(n)
-    else:
+def _sample_chunks(n: int, domain: str = "4d"):
+    """The samples of n: one cached object for small n, else one chunk per first-axis bin."""
+    if n <= _max_cached(domain):
+        yield domain_samples(n, domain)
+    elif domain == "4d":
         for bi in range(N_NODES):
             yield _build_samples(n, [bi])
+    else:
+        for bi in range(N_ISO_BINS):
+            yield _build_iso_samples(n, [bi])
+
+
+def _isotropy_of(brdf) -> dict:
+    iso = getattr(brdf, "isotropic", None)
+    return {"name": getattr(brdf, "name", type(brdf).__name__),
+            "isotropic": None if iso is None else bool(iso),
+            "basis": str(getattr(brdf, "isotropy_basis", "unknown"))}
+
+
+def pair_domain(reference, test, requested: str = "auto") -> tuple[str, dict]:
+    """The domain of a pair's blind-spot report, and the record of how it was decided.
+
+    Parameters
+    ----------
+    reference, test : BRDF or object
+        Their ``isotropic`` (True, False or None) and ``isotropy_basis`` attributes are read;
+        an object without them counts as unknown (None).
+    requested : {"auto", "4d", "isotropic"}
+        ``"auto"``: the isotropic domain when both are isotropic, else 4D.  ``"4d"`` and
+        ``"isotropic"`` are taken as asked (the isotropic domain evaluates each BRDF at
+        phi_i = 0 only, which for an anisotropic BRDF is one slice of it).
+
+    Returns
+    -------
+    domain : {"4d", "isotropic"}
+    record : dict
+        ``{"requested", "domain", "pair_isotropic", "reference": {"name", "isotropic",
+        "basis"}, "test": {...}}``; ``pair_isotropic`` is True when both sides are isotropic,
+        False when one is not, None when neither is known to be anisotropic and one is unknown.
+    """
+    if requested not in DOMAIN_CHOICES:
+        raise ValueError(f"blind_spot_domain: expected one of {', '.join(DOMAIN_CHOICES)}, "
+                         f"got {requested!r}")
+    sides = {"reference": _isotropy_of(reference), "test": _isotropy_of(test)}
+    flags = [v["isotropic"] for v in sides.values()]
+    pair = False if False in flags else (None if None in flags else True)
+    domain = requested if requested != "auto" else ("isotropic" if pair else "4d")
+    return domain, {"requested": requested, "domain": domain, "pair_isotropic": pair, **sides}
 
 
 # ------------------------------------------------------------------------- seen cells
-def seen_cells(onion_histogram) -> np.ndarray:
+def seen_cells(histogram, domain: str = "4d") -> np.ndarray:
     """Cells a table sees: at least one lit pixel in the cell.
 
     Parameters
     ----------
-    onion_histogram : array_like of shape (13, 13, 13, 13), or (K, 13, 13, 13, 13), or a
-        sequence of K such arrays
-        A table's ``onion_histogram`` (counts, ``[beta_i, alpha_i, beta_v, alpha_v]``), or the
-        per-view histograms of a view stack, whose union (sum of the counts) is used.
+    histogram : array_like of shape C, or (K, *C), or a sequence of K such arrays
+        A table's ``onion_histogram`` (``domain="4d"``, C = (13, 13, 13, 13), counts
+        ``[beta_i, alpha_i, beta_v, alpha_v]``) or ``iso_histogram`` (``"isotropic"``,
+        C = (13, 13, 13), ``[theta_lo, theta_hi, dphi]``), or the per-view histograms of a view
+        stack, whose union (sum of the counts) is used.
+    domain : {"4d", "isotropic"}
 
     Returns
     -------
-    ndarray of shape (13, 13, 13, 13), bool
+    ndarray of shape C, bool
         True where the (summed) count is > 0.
     """
-    if isinstance(onion_histogram, list | tuple):
-        if not onion_histogram:
-            raise ValueError("onion_histogram: an empty list of views")
-        hist = np.stack([np.asarray(h) for h in onion_histogram])
+    domain = _check_domain(domain)
+    what = "onion_histogram" if domain == "4d" else "iso_histogram"
+    if isinstance(histogram, list | tuple):
+        if not histogram:
+            raise ValueError(f"{what}: an empty list of views")
+        hist = np.stack([np.asarray(h) for h in histogram])
     else:
-        hist = np.asarray(onion_histogram)
-    cell = (N_NODES,) * 4
+        hist = np.asarray(histogram)
+    cell = _CELL_SHAPE[domain]
     if hist.shape == cell:
         return hist > 0
-    if hist.ndim == 5 and hist.shape[1:] == cell:
+    if hist.ndim == len(cell) + 1 and hist.shape[1:] == cell:
         return (hist > 0).any(axis=0)
-    raise ValueError(f"onion_histogram: expected shape {cell} or (K, *{cell}), "
-                     f"got {hist.shape}")
+    raise ValueError(f"{what}: expected shape {cell} or (K, *{cell}), got {hist.shape}")
 
 
-def _as_seen(seen) -> np.ndarray:
-    """A bool mask (13,)*4 from a mask, a histogram or a list of per-view histograms."""
+def _as_seen(seen, domain: str = "4d") -> np.ndarray:
+    """A bool mask of the domain's cell shape from a mask, a histogram or a list of per-view
+    histograms."""
     arr = None if isinstance(seen, list | tuple) else np.asarray(seen)
     if arr is not None and arr.dtype == bool:
-        if arr.shape != (N_NODES,) * 4:
-            raise ValueError(f"seen: expected a mask of shape {(N_NODES,) * 4}, got {arr.shape}")
+        if arr.shape != _CELL_SHAPE[domain]:
+            raise ValueError(f"seen: expected a mask of shape {_CELL_SHAPE[domain]} "
+                             f"({domain} domain), got {arr.shape}")
         return arr
-    return seen_cells(seen)
+    return seen_cells(seen, domain)
 
 
 # ----------------------------------------------------------------------------- BRDFs
@@ -462,6 +629,8 @@ class DomainReference:
         no-difference tolerance.
     name : str
         The reference's name.
+    domain : {"4d", "isotropic"}
+        The domain whose samples ``values`` holds.
     """
 
     samples_per_axis: int
@@ -469,6 +638,7 @@ class DomainReference:
     values: tuple
     scale: float
     name: str = "reference"
+    domain: str = "4d"
 
     def nbytes(self) -> int:
         """Memory held (bytes), for :class:`brdfdiff.reference_cache.ReferenceCache`."""
@@ -476,7 +646,7 @@ class DomainReference:
 
     @classmethod
     def from_brdf(cls, brdf, samples_per_axis: int = DEFAULT_SAMPLES_PER_AXIS,
-                  measure: str = DEFAULT_MEASURE) -> DomainReference:
+                  measure: str = DEFAULT_MEASURE, domain: str = "4d") -> DomainReference:
         """Evaluate ``brdf`` at the samples of ``samples_per_axis`` once.
 
         Parameters
@@ -485,29 +655,33 @@ class DomainReference:
             ``(theta_i, phi_i, theta_o, phi_o) -> (N, 3)`` linear RGB in 1/sr.
         samples_per_axis : int
         measure : {"luminance", "log_luminance"}
+        domain : {"4d", "isotropic"}
         """
         n = _check_n(samples_per_axis)
         measure = _check_measure(measure)
+        domain = _check_domain(domain)
         values, scale = [], 0.0
-        for s in _sample_chunks(n):
+        for s in _sample_chunks(n, domain):
             y, part = _luminance(brdf, s, measure, "reference")
             values.append(y)
             scale += part
-        return cls(n, measure, tuple(values), scale, getattr(brdf, "name", "reference"))
+        return cls(n, measure, tuple(values), scale, getattr(brdf, "name", "reference"),
+                   domain)
 
     @staticmethod
     def key_for(brdf, samples_per_axis: int = DEFAULT_SAMPLES_PER_AXIS,
-                measure: str = DEFAULT_MEASURE) -> tuple | None:
+                measure: str = DEFAULT_MEASURE, domain: str = "4d") -> tuple | None:
         """A cache key for the :class:`DomainReference` of ``brdf``, or None (never cache).
 
-        ``("blindspot", class, brdf.cache_key(), n, measure)``; None when the BRDF has no
-        ``cache_key`` or it returns None (user BRDFs).
+        ``("blindspot", class, brdf.cache_key(), n, measure, domain)``; None when the BRDF has
+        no ``cache_key`` or it returns None (user BRDFs).
         """
         key_fn = getattr(brdf, "cache_key", None)
         key = key_fn() if callable(key_fn) else None
         if key is None:
             return None
-        return ("blindspot", type(brdf).__qualname__, key, int(samples_per_axis), str(measure))
+        return ("blindspot", type(brdf).__qualname__, key, int(samples_per_axis), str(measure),
+                str(domain))
 
 
 # --------------------------------------------------------------------- difference
@@ -521,15 +695,18 @@ class DomainDifference:
     ----------
     samples_per_axis : int
     measure : str
-    cell_difference : ndarray of shape (13, 13, 13, 13), float64
-        ``D_c`` (sr^-2 sr^2 for luminance, sr^2 for log).
-    cell_weight : ndarray of shape (13, 13, 13, 13), float64
+    cell_difference : ndarray of shape C, float64
+        ``D_c`` (sr^-2 sr^2 for luminance, sr^2 for log); C = (13, 13, 13, 13) on the 4D
+        domain, (13, 13, 13) ``[theta_lo, theta_hi, dphi]`` (folded, zero where lo > hi) on
+        the isotropic one.
+    cell_weight : ndarray of shape C, float64
         ``W_c`` (sr^2).
-    band_difference : ndarray of shape (13^4, 42), float32
+    band_difference : ndarray of shape (prod(C), 42), float32
         ``D_c`` split by ``unseen_regions`` band (row = flat cell, column = band; see
         :attr:`DomainSamples.band`).
     scale : float
         The no-difference scale (:attr:`DomainReference.scale`).
+    domain : {"4d", "isotropic"}
     """
 
     samples_per_axis: int
@@ -538,6 +715,7 @@ class DomainDifference:
     cell_weight: np.ndarray
     band_difference: np.ndarray
     scale: float
+    domain: str = "4d"
 
     @property
     def total(self) -> float:
@@ -561,8 +739,9 @@ class DomainDifference:
         Parameters
         ----------
         seen : array_like
-            A bool mask (13, 13, 13, 13) (:func:`seen_cells`), a table's ``onion_histogram``,
-            or a stack's per-view histograms (sequence or (K, 13, 13, 13, 13)).
+            A bool mask of the domain's cell shape (:func:`seen_cells`), a table's
+            ``onion_histogram`` (4D) or ``iso_histogram`` (isotropic), or a stack's per-view
+            histograms (a sequence, or one array with the views first).
         top : int
             Number of ``unseen_regions`` (>= 0).
 
@@ -570,7 +749,7 @@ class DomainDifference:
         -------
         BlindSpotReport
         """
-        mask = _as_seen(seen)
+        mask = _as_seen(seen, self.domain)
         if isinstance(top, bool) or not isinstance(top, int | np.integer) or top < 0:
             raise ValueError(f"top: expected an integer >= 0, got {top!r}")
         d, w = self.cell_difference, self.cell_weight
@@ -593,7 +772,8 @@ class DomainDifference:
         return BlindSpotReport(
             visible_fraction=visible, reason=reason, domain_error=self.domain_error,
             seen_error=seen_error, unseen_regions=regions, measure=self.measure,
-            samples_per_cell=self.samples_per_axis**4, cell_difference=d, seen=mask,
+            samples_per_cell=self.samples_per_axis ** (4 if self.domain == "4d" else 3),
+            cell_difference=d, seen=mask, domain=self.domain,
         )
 
 
@@ -628,8 +808,9 @@ def _regions(bands: np.ndarray, top: int) -> list[dict]:
 
 def domain_difference(reference, test, samples_per_axis: int = DEFAULT_SAMPLES_PER_AXIS,
                       measure: str = DEFAULT_MEASURE,
-                      reference_side: DomainReference | None = None) -> DomainDifference:
-    """Cell-by-cell difference of two BRDFs over the whole onion-slice domain.
+                      reference_side: DomainReference | None = None,
+                      domain: str = "4d") -> DomainDifference:
+    """Cell-by-cell difference of two BRDFs over the whole domain.
 
     Parameters
     ----------
@@ -640,8 +821,11 @@ def domain_difference(reference, test, samples_per_axis: int = DEFAULT_SAMPLES_P
         n (n^4 samples per cell); default :data:`DEFAULT_SAMPLES_PER_AXIS`.
     measure : {"luminance", "log_luminance"}
     reference_side : DomainReference, optional
-        A prebuilt reference side (same n and measure), reused instead of evaluating
+        A prebuilt reference side (same n, measure and domain), reused instead of evaluating
         ``reference``.
+    domain : {"4d", "isotropic"}
+        The 13^4 onion cells, or the 1,183 cells of the isotropic domain (for a pair of
+        isotropic BRDFs; see the module docstring).
 
     Returns
     -------
@@ -649,30 +833,52 @@ def domain_difference(reference, test, samples_per_axis: int = DEFAULT_SAMPLES_P
     """
     n = _check_n(samples_per_axis)
     measure = _check_measure(measure)
+    domain = _check_domain(domain)
     if reference_side is None:
         if reference is None:
             raise ValueError("reference: None without a reference_side")
-        reference_side = DomainReference.from_brdf(reference, n, measure)
-    elif (reference_side.samples_per_axis, reference_side.measure) != (n, measure):
+        reference_side = DomainReference.from_brdf(reference, n, measure, domain)
+    elif (reference_side.samples_per_axis, reference_side.measure,
+          reference_side.domain) != (n, measure, domain):
         raise ValueError(f"reference_side: built for samples_per_axis="
                          f"{reference_side.samples_per_axis}, measure="
-                         f"{reference_side.measure!r}; asked for {n}, {measure!r}")
-    spc = n**4
-    cell_d = np.empty(_N_CELLS)
-    cell_w = np.zeros((N_NODES,) * 4)
-    band_d = np.empty((_N_CELLS, _N_BANDS), np.float32)
-    for s, y_ref in zip(_sample_chunks(n), reference_side.values, strict=True):
+                         f"{reference_side.measure!r}, domain={reference_side.domain!r}; "
+                         f"asked for {n}, {measure!r}, {domain!r}")
+    boxes = _N_BOXES[domain]
+    shape = _CELL_SHAPE[domain]
+    per_bin = boxes // shape[0]  # boxes per first-axis bin
+    spc = n ** len(shape)
+    cell_d = np.empty(boxes)
+    cell_w = np.zeros(shape)
+    band_d = np.empty((boxes, _N_BANDS), np.float32)
+    for s, y_ref in zip(_sample_chunks(n, domain), reference_side.values, strict=True):
         f = np.ascontiguousarray(_planar(test, s, "test"))
-        first = s.beta_i_bins[0] * N_NODES**3
-        m = len(s.beta_i_bins) * N_NODES**3
+        first = s.beta_i_bins[0] * per_bin
+        m = len(s.beta_i_bins) * per_bin
         _difference_kernel(f, REC709_LUMA, measure == "log_luminance",
                            np.float32(LOG_EPSILON), y_ref, s.weight, s.band, spc,
                            cell_d[first:first + m], band_d[first:first + m])
         cell_w += s.cell_weight
     if not np.isfinite(cell_d).all():
         raise ValueError("test: the BRDF returned non-finite values")
-    return DomainDifference(n, measure, cell_d.reshape((N_NODES,) * 4), cell_w, band_d,
-                            reference_side.scale)
+    cell_d = cell_d.reshape(shape)
+    if domain == "isotropic":
+        cell_d, cell_w = _fold(cell_d), _fold(cell_w)
+        band_d = _fold(band_d.reshape(shape + (_N_BANDS,))).reshape(boxes, _N_BANDS)
+    return DomainDifference(n, measure, cell_d, cell_w, band_d, reference_side.scale, domain)
+
+
+def _fold(boxes: np.ndarray) -> np.ndarray:
+    """Fold unfolded isotropic boxes ``[theta_i, theta_o, dphi, ...]`` by reciprocity into
+    ``[theta_lo, theta_hi, dphi, ...]``: the box and its mirror summed where lo < hi, the box
+    itself on the diagonal, zero where lo > hi."""
+    m = boxes.shape[0]
+    lo, hi = np.triu_indices(m, 1)
+    out = np.zeros_like(boxes)
+    out[lo, hi] = boxes[lo, hi] + boxes[hi, lo]
+    k = np.arange(m)
+    out[k, k] = boxes[k, k]
+    return out
 
 
 # ------------------------------------------------------------------------- reports
@@ -695,13 +901,17 @@ class BlindSpotReport:
         The largest unseen contributions: ``{"description", "theta_max_deg": [lo, hi],
         "theta_h_deg": [lo, hi], "fraction"}`` with ``fraction`` of the total difference
         sum_c D_c, largest first (bands :data:`THETA_BANDS_DEG` of max(theta_i, theta_o) and
-        :data:`THETA_H_BANDS_DEG` of theta_h).
+        :data:`THETA_H_BANDS_DEG` of theta_h: angles that a rotation about the normal keeps,
+        so the words are the same on both domains).
     measure : str
     samples_per_cell : int
-        n^4.
-    cell_difference : ndarray of shape (13, 13, 13, 13), float64
-        D_c, ``[beta_i, alpha_i, beta_o, alpha_o]``.
-    seen : ndarray of shape (13, 13, 13, 13), bool
+        n^4 (4D) or n^3 per unfolded box (isotropic).
+    cell_difference : ndarray of shape (13, 13, 13, 13) or (13, 13, 13), float64
+        D_c, ``[beta_i, alpha_i, beta_o, alpha_o]`` (4D) or ``[theta_lo, theta_hi, dphi]``
+        (isotropic).
+    seen : ndarray of the same shape, bool
+    domain : {"4d", "isotropic"}
+        Which cells the report counts (see the module docstring).
     """
 
     visible_fraction: float | None
@@ -713,11 +923,12 @@ class BlindSpotReport:
     samples_per_cell: int = DEFAULT_SAMPLES_PER_AXIS**4
     cell_difference: np.ndarray | None = None
     seen: np.ndarray | None = None
+    domain: str = "4d"
 
     def to_json(self) -> dict:
         """JSON-serialisable summary: ``visible_fraction, domain_error, seen_error,
-        unseen_regions, measure, samples_per_cell`` (+ ``reason`` when visible_fraction is
-        None)."""
+        unseen_regions, measure, samples_per_cell, domain`` (+ ``reason`` when
+        visible_fraction is None)."""
         out = {
             "visible_fraction": self.visible_fraction,
             "domain_error": float(self.domain_error),
@@ -725,6 +936,7 @@ class BlindSpotReport:
             "unseen_regions": [dict(r) for r in self.unseen_regions],
             "measure": self.measure,
             "samples_per_cell": int(self.samples_per_cell),
+            "domain": self.domain,
         }
         if self.visible_fraction is None:
             out["reason"] = self.reason
@@ -733,7 +945,8 @@ class BlindSpotReport:
 
 def blind_spot(reference, test, seen, samples_per_axis: int = DEFAULT_SAMPLES_PER_AXIS,
                measure: str = DEFAULT_MEASURE, top: int = 3,
-               reference_side: DomainReference | None = None) -> BlindSpotReport:
+               reference_side: DomainReference | None = None,
+               domain: str = "4d") -> BlindSpotReport:
     """Blind-spot report of one table: :func:`domain_difference` then
     :meth:`DomainDifference.report`.
 
@@ -742,9 +955,9 @@ def blind_spot(reference, test, seen, samples_per_axis: int = DEFAULT_SAMPLES_PE
     reference, test : BRDF, object with ``evaluate``, or function
         See :func:`domain_difference`.
     seen : array_like
-        A bool mask (13, 13, 13, 13), a table's ``onion_histogram`` or a stack's per-view
-        histograms (their union is used).
-    samples_per_axis, measure, reference_side
+        A bool mask of the domain's cells, a table's ``onion_histogram`` (4D) or
+        ``iso_histogram`` (isotropic), or a stack's per-view histograms (their union is used).
+    samples_per_axis, measure, reference_side, domain
         See :func:`domain_difference`.
     top : int
         Number of ``unseen_regions``.
@@ -758,19 +971,20 @@ def blind_spot(reference, test, seen, samples_per_axis: int = DEFAULT_SAMPLES_PE
     For several surfaces, compute :func:`domain_difference` once and call its
     :meth:`~DomainDifference.report` per surface: the difference does not depend on the table.
     """
-    mask = _as_seen(seen)  # check it before the expensive part
-    diff = domain_difference(reference, test, samples_per_axis, measure, reference_side)
+    mask = _as_seen(seen, _check_domain(domain))  # check it before the expensive part
+    diff = domain_difference(reference, test, samples_per_axis, measure, reference_side,
+                             domain)
     return diff.report(mask, top)
 
 
 def domain_error(reference, test, samples_per_axis: int = DEFAULT_SAMPLES_PER_AXIS,
                  measure: str = DEFAULT_MEASURE,
-                 reference_side: DomainReference | None = None) -> float:
+                 reference_side: DomainReference | None = None, domain: str = "4d") -> float:
     """The renderer-free BRDF distance sqrt(sum_c D_c / sum_c W_c) on its own.
 
     Parameters
     ----------
-    reference, test, samples_per_axis, measure, reference_side
+    reference, test, samples_per_axis, measure, reference_side, domain
         See :func:`domain_difference`.
 
     Returns
@@ -780,18 +994,19 @@ def domain_error(reference, test, samples_per_axis: int = DEFAULT_SAMPLES_PER_AX
         rho, rho' it is ``|Y(rho) - Y(rho')| / pi`` exactly.
     """
     return domain_difference(reference, test, samples_per_axis, measure,
-                             reference_side).domain_error
+                             reference_side, domain).domain_error
 
 
 # --------------------------------------------------------------------------- image
 def blindspot_image(report: BlindSpotReport, decades: float = 4.0) -> np.ndarray:
-    """The seen and unseen difference on the unfolded onion-slice layout, as an RGB image.
+    """The seen and unseen difference on the unfolded cell layout, as an RGB image.
 
-    Layout of :func:`brdfdiff.precompute.plot.unfold_onion` (HFM16 Fig. 10): 13 x 13 blocks
-    (alpha_i rows, beta_i columns), each 13 x 13 (alpha_o rows, beta_o columns); row 0 is
-    alpha = -90 degrees (draw with ``origin="lower"`` to match ``plot_table``).  Brightness is
-    ``log10 D_c`` over ``decades`` decades below the largest D_c; seen cells are blue, unseen
-    cells orange, cells without difference black.
+    4D: the layout of :func:`brdfdiff.precompute.plot.unfold_onion` (HFM16 Fig. 10): 13 x 13
+    blocks (alpha_i rows, beta_i columns), each 13 x 13 (alpha_o rows, beta_o columns); row 0
+    is alpha = -90 degrees (draw with ``origin="lower"`` to match ``plot_table``).  Isotropic:
+    :func:`brdfdiff.precompute.plot.unfold_iso`, 13 rows (theta_lo) by 13 blocks of |delta phi|
+    of 13 columns (theta_hi).  Brightness is ``log10 D_c`` over ``decades`` decades below the
+    largest D_c; seen cells are blue, unseen cells orange, cells without difference black.
 
     Parameters
     ----------
@@ -801,12 +1016,13 @@ def blindspot_image(report: BlindSpotReport, decades: float = 4.0) -> np.ndarray
 
     Returns
     -------
-    ndarray of shape (169, 169, 3), uint8
+    ndarray of shape (169, 169, 3) (4D) or (13, 169, 3) (isotropic), uint8
     """
     if not decades > 0:
         raise ValueError(f"decades: expected > 0, got {decades!r}")
-    d = unfold_onion(np.asarray(report.cell_difference, float))
-    seen = unfold_onion(np.asarray(report.seen, bool))
+    unfold = unfold_onion if report.domain == "4d" else unfold_iso
+    d = unfold(np.asarray(report.cell_difference, float))
+    seen = unfold(np.asarray(report.seen, bool))
     v = np.zeros_like(d)
     top = d.max() if d.size else 0.0
     if top > 0:

@@ -1,8 +1,10 @@
 """PNG figure of a blind-spot report (I/O layer of :mod:`brdfdiff.blindspot`).
 
-Two panels on the unfolded onion-slice layout of
-:func:`brdfdiff.precompute.plot.unfold_onion` (HFM16 Fig. 10): the difference ``D_c`` in the
-cells the table sees and in the cells it does not, on one shared log colour scale.  The file is
+Two panels, the difference ``D_c`` in the cells the table sees and in the cells it does not, on
+one shared log colour scale.  A 4D report is drawn on the unfolded onion-slice layout of
+:func:`brdfdiff.precompute.plot.unfold_onion` (HFM16 Fig. 10), an isotropic one on that of
+:func:`brdfdiff.precompute.plot.unfold_iso`: one block of theta_lo (rows) by theta_hi
+(columns) per |phi_i - phi_o| bin.  The file is
 written atomically (:func:`brdfdiff.precompute.atomic.atomic_path`: a temporary name, then a
 rename).
 """
@@ -17,8 +19,8 @@ import numpy as np
 
 from brdfdiff.blindspot import BlindSpotReport, format_percent
 from brdfdiff.precompute.atomic import atomic_path
-from brdfdiff.precompute.coverage import N_NODES
-from brdfdiff.precompute.plot import unfold_onion
+from brdfdiff.precompute.coverage import N_ISO_BINS, N_NODES
+from brdfdiff.precompute.plot import unfold_iso, unfold_onion
 
 __all__ = ["blindspot_figure_png", "write_blindspot_figure"]
 
@@ -39,7 +41,8 @@ def blindspot_figure_png(report: BlindSpotReport, title: str = "", decades: floa
     Returns
     -------
     bytes
-        A PNG (about 1375 x 700 pixels at the default dpi).
+        A PNG (about 1375 x 700 pixels at the default dpi; 1375 x 600 for an isotropic
+        report).
 
     Notes
     -----
@@ -65,28 +68,45 @@ def blindspot_figure_png(report: BlindSpotReport, title: str = "", decades: floa
                                  f"{format_percent(report.visible_fraction)}"),
         (np.where(seen, 0.0, d), f"unseen difference: {format_percent(unseen_share)} of the total"),
     ]
-    fig = Figure(figsize=(12.5, 6.4), layout="constrained")
-    axes = fig.subplots(1, 2)
-    cmap = matplotlib.colormaps["magma"].with_extremes(bad="#202020")
+    iso = report.domain == "isotropic"
+    fig = Figure(figsize=(12.5, 5.5 if iso else 6.4), layout="constrained")
+    axes = fig.subplots(2, 1) if iso else fig.subplots(1, 2)
+    # an isotropic report draws its own background (the cells with theta_lo > theta_hi do not
+    # exist), so its masked cells are transparent
+    cmap = matplotlib.colormaps["magma"].with_extremes(bad="none" if iso else "#202020")
     im = None
     for ax, (cells, label) in zip(axes, panels, strict=True):
-        img = unfold_onion(cells)
+        if iso:
+            img = unfold_iso(cells)
+            # cells with theta_lo > theta_hi do not exist: light grey, not "no difference"
+            lo = np.arange(N_ISO_BINS)[:, None]
+            hi = np.tile(np.arange(N_ISO_BINS), N_ISO_BINS)[None, :]
+            ax.imshow(np.where(lo > hi, 0.82, 0.125), cmap="gray", vmin=0, vmax=1,
+                      interpolation="nearest", origin="lower", aspect="auto")
+        else:
+            img = unfold_onion(cells)
         im = ax.imshow(np.ma.masked_less_equal(img, 0.0), cmap=cmap, norm=norm,
-                       interpolation="nearest", origin="lower")
-        for k in range(1, N_NODES):
-            ax.axhline(k * N_NODES - 0.5, color="w", lw=0.25, alpha=0.5)
-            ax.axvline(k * N_NODES - 0.5, color="w", lw=0.25, alpha=0.5)
+                       interpolation="nearest", origin="lower", aspect="auto" if iso else None)
+        if iso:
+            _iso_axes(ax)
+        else:
+            for k in range(1, N_NODES):
+                ax.axhline(k * N_NODES - 0.5, color="w", lw=0.25, alpha=0.5)
+                ax.axvline(k * N_NODES - 0.5, color="w", lw=0.25, alpha=0.5)
+            ax.set_xlabel("blocks: beta_i (-90..90); inside: beta_o")
+            ax.set_ylabel("blocks: alpha_i (-90..90); inside: alpha_o")
+            ax.set_xticks([])
+            ax.set_yticks([])
         ax.set_title(label, fontsize=11)
-        ax.set_xlabel("blocks: beta_i (-90..90); inside: beta_o")
-        ax.set_ylabel("blocks: alpha_i (-90..90); inside: alpha_o")
-        ax.set_xticks([])
-        ax.set_yticks([])
     cb = fig.colorbar(im, ax=list(axes), shrink=0.8, pad=0.01)
-    cb.set_label(f"D_c per onion cell ({report.measure})")
+    cb.set_label(f"D_c per {'isotropic' if iso else 'onion'} cell ({report.measure})")
     lines = [title] if title else []
     lines.append(f"domain_error {report.domain_error:.4g}, seen_error "
                  + ("n/a" if report.seen_error is None else f"{report.seen_error:.4g}")
-                 + f", {report.samples_per_cell} samples per cell; dark grey: no difference")
+                 + f", {report.samples_per_cell} "
+                 + ("sample" if report.samples_per_cell == 1 else "samples")
+                 + " per cell; dark grey: no difference"
+                 + ("; light grey: no such cell (θ_lo > θ_hi)" if iso else ""))
     if report.unseen_regions:
         lines.append(textwrap.fill("largest unseen: " + "; ".join(
             r["description"] for r in report.unseen_regions), width=150))
@@ -94,6 +114,19 @@ def blindspot_figure_png(report: BlindSpotReport, title: str = "", decades: floa
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     return buf.getvalue()
+
+
+def _iso_axes(ax) -> None:
+    """Block lines and labels of the :func:`unfold_iso` layout."""
+    n = N_ISO_BINS
+    width = 180.0 / n
+    for k in range(1, n):
+        ax.axvline(k * n - 0.5, color="w", lw=0.6, alpha=0.7)
+    ax.set_xticks([k * n + (n - 1) / 2 for k in range(n)],
+                  [f"{k * width:.0f}–{(k + 1) * width:.0f}°" for k in range(n)], fontsize=7)
+    ax.set_yticks([-0.5, (n - 1) / 2, n - 0.5], ["0°", "45°", "90°"], fontsize=7)
+    ax.set_xlabel("blocks: |φi − φo|; inside each block: θ_hi 0–90° (the larger of θi, θo)")
+    ax.set_ylabel("θ_lo")
 
 
 def write_blindspot_figure(report: BlindSpotReport, out: str | os.PathLike, title: str = "",

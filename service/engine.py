@@ -394,6 +394,7 @@ def compare(
     blind_spot_measure: str = "log_luminance",
     blind_spot_samples: int = 1,
     implementation: str = "fast",
+    blind_spot_domain: str = "auto",
 ) -> CompareResult:
     """Compare two BRDFs on one or more surfaces.
 
@@ -426,7 +427,13 @@ def compare(
     blind_spot_measure : {"log_luminance", "luminance"}
         Its measure (:data:`brdfdiff.blindspot.MEASURES`).
     blind_spot_samples : int
-        Its density: samples per onion axis and cell (n^4 samples per cell).
+        Its density: samples per axis and cell (n^4 samples per onion cell, n^3 per box of
+        the isotropic domain).
+    blind_spot_domain : {"auto", "4d", "isotropic"}
+        Its cells (:func:`brdfdiff.blindspot.pair_domain`): ``"auto"`` counts the 1,183 cells
+        of the isotropic domain when both BRDFs are isotropic and the 13^4 onion cells
+        otherwise.  The ``domain_error`` metric is integrated on the same domain.  The choice
+        and the isotropy of each side are in ``reproducibility["blind_spot"]``.
     implementation : {"fast", "reference"}
         Which implementation computes the metrics and maps: ours (default) or the well-kept
         library's (scikit-image, colour-science, flip-evaluator, numpy; see
@@ -456,11 +463,14 @@ def compare(
         raise ValueError(f"region must be 'image' or 'lit', got {region!r}")
     check_implementation(implementation)
     size = tuple(int(v) for v in resolution) if resolution else None
+    from .blindspot import pair_domain
+
+    domain, isotropy = pair_domain(reference, test, blind_spot_domain)
     difference = None
     if blind_spot or "domain_error" in metrics:
         t0 = time.perf_counter()
         difference = _domain_difference(reference, test, blind_spot_measure,
-                                        blind_spot_samples, cache)
+                                        blind_spot_samples, cache, domain)
         blind_spot_ms = 1e3 * (time.perf_counter() - t0)
     results: dict[str, SurfaceResult] = {}
     tables_record = {}
@@ -482,6 +492,7 @@ def compare(
             "height": table.height,
             "content_digest": table.digest,
             "coverage_4d": float(table.attrs["coverage_4d"]),
+            "coverage_iso": float(table.attrs["coverage_iso"]),
             "dark_fraction": float(table.attrs["dark_fraction"]),
             "lit_pixels": int(sum(st.index.size for st in views)),
         }
@@ -509,7 +520,7 @@ def compare(
         )
         if blind_spot:
             t0 = time.perf_counter()
-            results[name].blind_spot = difference.report(_histograms(table))
+            results[name].blind_spot = difference.report(_histograms(table, domain))
             timings["blind_spot"] = blind_spot_ms + 1e3 * (time.perf_counter() - t0)
             blind_spot_ms = 0.0  # the domain integral is computed once for all surfaces
     repro = {
@@ -525,9 +536,10 @@ def compare(
     }
     if blind_spot:
         repro["blind_spot"] = {
-            "measure": difference.measure, "samples_per_cell": blind_spot_samples ** 4,
-            "cells": "13^4 onion-slice cells of coverage_4d (tables/FORMAT.md)",
-            "seen": "onion_histogram > 0 (a stack: any view)", "module": "brdfdiff.blindspot"}
+            "measure": difference.measure, "domain": domain,
+            "samples_per_cell": blind_spot_samples ** (4 if domain == "4d" else 3),
+            "cells": _DOMAIN_CELLS[domain], "seen": _DOMAIN_SEEN[domain],
+            "isotropy": isotropy, "module": "brdfdiff.blindspot"}
     return CompareResult(
         reference=_describe(reference), test=_describe(test), surfaces=results,
         reproducibility=repro,
@@ -551,7 +563,8 @@ def compare_many(reference, tests, reference_cache: ReferenceCache | None = None
         As for :func:`compare`.
     **options
         The other keyword arguments of :func:`compare` (surfaces, metrics, maps, resolution,
-        region, display, store, blind_spot, blind_spot_measure, blind_spot_samples).
+        region, display, store, blind_spot, blind_spot_measure, blind_spot_samples,
+        blind_spot_domain, implementation).
 
     Returns
     -------
@@ -564,9 +577,18 @@ def compare_many(reference, tests, reference_cache: ReferenceCache | None = None
     return [compare(reference, t, reference_cache=cache, **options) for t in tests]
 
 
+#: How each blind-spot domain's cells are defined and seen (the reproducibility record).
+_DOMAIN_CELLS = {
+    "4d": "13^4 onion-slice cells of coverage_4d (tables/FORMAT.md)",
+    "isotropic": "1,183 cells [theta_lo, theta_hi, dphi] of coverage_iso (tables/FORMAT.md)"}
+_DOMAIN_SEEN = {"4d": "onion_histogram > 0 (a stack: any view)",
+                "isotropic": "iso_histogram > 0 (a stack: any view)"}
+
+
 def rank_surfaces(reference, test, surfaces=None, resolution=None,
                   store: TableStore | None = None, measure: str = "log_luminance",
-                  samples: int = 1, reference_cache: ReferenceCache | None = None) -> list[dict]:
+                  samples: int = 1, reference_cache: ReferenceCache | None = None,
+                  domain: str = "auto") -> list[dict]:
     """Every table and stack ranked by how much of this pair's difference it sees.
 
     No rendering: one domain integral (:func:`brdfdiff.blindspot.domain_difference`) and each
@@ -582,12 +604,16 @@ def rank_surfaces(reference, test, surfaces=None, resolution=None,
         As for :func:`compare`.
     measure, samples
         The blind-spot measure and density.
+    domain : {"auto", "4d", "isotropic"}
+        The blind-spot domain (as ``blind_spot_domain`` of :func:`compare`).
 
     Returns
     -------
     list of dict
-        ``{"surface", "views", "coverage_4d", "visible_fraction", "seen_error",
-        "unseen_regions"}``, highest visible_fraction first (ties by coverage).
+        ``{"surface", "views", "domain", "coverage", "coverage_4d", "coverage_iso",
+        "visible_fraction", "seen_error", "unseen_regions", "domain_error", "reason"}``,
+        highest visible_fraction first (ties by ``coverage``, the coverage of the report's
+        domain).
     """
     store = store or default_store()
     cache = reference_cache if reference_cache is not None else _DEFAULT_REFERENCE_CACHE
@@ -595,35 +621,44 @@ def rank_surfaces(reference, test, surfaces=None, resolution=None,
     for s in names:
         store.recipe(s)
     size = tuple(int(v) for v in resolution) if resolution else None
-    difference = _domain_difference(reference, test, measure, samples, cache)
+    from .blindspot import pair_domain
+
+    domain, _ = pair_domain(reference, test, domain)
+    difference = _domain_difference(reference, test, measure, samples, cache, domain)
+    coverage_key = "coverage_4d" if domain == "4d" else "coverage_iso"
     rows = []
     for name in names:
         table = store.get(name, size)
-        rep = difference.report(_histograms(table))
+        rep = difference.report(_histograms(table, domain))
         rows.append({"surface": name, "views": len(getattr(table, "views", [])) or 1,
+                     "domain": domain, "coverage": float(table.attrs[coverage_key]),
                      "coverage_4d": float(table.attrs["coverage_4d"]),
+                     "coverage_iso": float(table.attrs["coverage_iso"]),
                      "visible_fraction": rep.visible_fraction, "seen_error": rep.seen_error,
                      "unseen_regions": rep.unseen_regions, "domain_error": rep.domain_error,
                      "reason": rep.reason})
-    rows.sort(key=lambda r: (-(r["visible_fraction"] or 0.0), -r["coverage_4d"]))
+    rows.sort(key=lambda r: (-(r["visible_fraction"] or 0.0), -r["coverage"]))
     return rows
 
 
-def _histograms(table):
-    """The onion histogram(s) that say which cells a table (or each view of a stack) sees."""
+def _histograms(table, domain: str = "4d"):
+    """The histogram(s) that say which cells of ``domain`` a table (or each view of a stack)
+    sees: ``onion_histogram`` (4D) or ``iso_histogram`` (isotropic)."""
+    key = "onion_histogram" if domain == "4d" else "iso_histogram"
     views = getattr(table, "views", None)
     if views:
-        return [v.data["onion_histogram"] for v in views]
-    return table.data["onion_histogram"]
+        return [v.data[key] for v in views]
+    return table.data[key]
 
 
-def _domain_difference(reference, test, measure: str, samples: int, cache: ReferenceCache):
+def _domain_difference(reference, test, measure: str, samples: int, cache: ReferenceCache,
+                       domain: str = "4d"):
     """The blind-spot domain difference, with the reference side from the reference cache."""
     from .blindspot import DomainReference, domain_difference
 
-    side = cache.get(DomainReference.key_for(reference, samples, measure),
-                     lambda: DomainReference.from_brdf(reference, samples, measure))
-    return domain_difference(None, test, samples, measure, reference_side=side)
+    side = cache.get(DomainReference.key_for(reference, samples, measure, domain),
+                     lambda: DomainReference.from_brdf(reference, samples, measure, domain))
+    return domain_difference(None, test, samples, measure, reference_side=side, domain=domain)
 
 
 def _stack_rows(images: list) -> np.ndarray:

@@ -51,6 +51,10 @@ def register(sub) -> None:
     g.add_argument("--implementation", choices=("fast", "reference"), default=None,
                    help="metric implementations: ours (fast, default) or the libraries' "
                    "(reference: scikit-image, colour-science, flip-evaluator, numpy)")
+    g.add_argument("--blind-spot-domain", choices=("auto", "4d", "isotropic"), default=None,
+                   help="cells of the blind-spot report that visible_fraction and seen_error "
+                   "count: auto (default: the isotropic domain when both BRDFs are isotropic), "
+                   "4d or isotropic (docs/blindspot.md)")
     t = c.add_argument_group("thresholds (METRIC=VALUE, repeatable or comma-separated)")
     for opt in ("fail-above", "fail-below", "warn-above", "warn-below"):
         t.add_argument(f"--{opt}", action="append", metavar="METRIC=VALUE",
@@ -108,7 +112,8 @@ def _build_config(args):
         raise ValueError("--pixel-fail-percent needs --pixel-fail")
     overrides = {"surfaces": tuple(args.surface or ()), "resolution": args.resolution,
                  "region": args.region, "metrics": comma_list(args.metrics), "rules": rules,
-                 "implementation": args.implementation}
+                 "implementation": args.implementation,
+                 "blind_spot_domain": args.blind_spot_domain}
     if args.config:
         if args.reference or args.test or args.name:
             raise ValueError("give either --config FILE or REF TEST [--name], not both")

@@ -91,7 +91,8 @@ def format_blind_spots(result) -> str:
             lines.append(f"{name}: blind spot: {b.reason}")
             continue
         lines.append(f"{name}: sees {100 * b.visible_fraction:.1f} % of the BRDF difference "
-                     f"(domain_error {b.domain_error:.4g}, {b.measure})")
+                     f"on the {_DOMAIN_WORDS[b.domain]} (domain_error {b.domain_error:.4g}, "
+                     f"{b.measure})")
         if b.visible_fraction < WARN_VISIBLE_FRACTION:
             lines.append("  warning: most of this difference lies where the surface does not "
                          "look")
@@ -103,15 +104,22 @@ def format_blind_spots(result) -> str:
 #: Below this visible_fraction the CLI, the viewer and the gate warn.
 WARN_VISIBLE_FRACTION = 0.5
 
+#: How the text output names each blind-spot domain.
+_DOMAIN_WORDS = {"4d": "4D domain (13^4 onion cells)",
+                 "isotropic": "isotropic domain (1,183 cells; both BRDFs are isotropic)"}
+
 
 def _print_ranking(rows) -> None:
-    print(f"{'surface':18s} {'views':>5s} {'coverage_4d':>11s} {'visible':>8s}  "
+    domain = rows[0]["domain"] if rows else "4d"
+    cov = "coverage_4d" if domain == "4d" else "coverage_iso"
+    print(f"blind spots on the {_DOMAIN_WORDS[domain]}")
+    print(f"{'surface':18s} {'views':>5s} {cov:>12s} {'visible':>8s}  "
           "largest unseen region")
     for r in rows:
         vis = ("-" if r["visible_fraction"] is None
                else f"{100 * r['visible_fraction']:.1f} %")
         region = r["unseen_regions"][0]["description"] if r["unseen_regions"] else ""
-        print(f"{r['surface']:18s} {r['views']:5d} {100 * r['coverage_4d']:9.2f} % "
+        print(f"{r['surface']:18s} {r['views']:5d} {100 * r['coverage']:10.2f} % "
               f"{vis:>8s}  {region}")
     if rows and rows[0]["visible_fraction"] is None:
         print(rows[0]["reason"])
@@ -147,12 +155,14 @@ def _cmd_compare(args) -> int:
                 print(f"== TEST {k + 1}: {tests[k]}")
             rows = rank_surfaces(ref, test, surfaces=args.surface, resolution=args.resolution,
                                  store=store, measure=args.blind_spot_measure,
-                                 samples=args.blind_spot_samples)
+                                 samples=args.blind_spot_samples,
+                                 domain=args.blind_spot_domain)
             _print_ranking(rows)
             rankings.append(rows)
         if args.json:
-            doc = {"measure": args.blind_spot_measure,
-                   "samples_per_cell": args.blind_spot_samples ** 4}
+            domain = rankings[0][0]["domain"] if rankings and rankings[0] else "4d"
+            doc = {"measure": args.blind_spot_measure, "domain": domain,
+                   "samples_per_cell": args.blind_spot_samples ** (4 if domain == "4d" else 3)}
             if several:
                 doc["rankings"] = rankings
             else:
@@ -176,6 +186,7 @@ def _cmd_compare(args) -> int:
                                blind_spot=not args.no_blind_spot,
                                blind_spot_measure=args.blind_spot_measure,
                                blind_spot_samples=args.blind_spot_samples,
+                               blind_spot_domain=args.blind_spot_domain,
                                implementation=args.implementation)
     finally:
         if helper is not None and helper.poll() is None:
@@ -270,8 +281,12 @@ def register(sub) -> None:
                     help="cosine-weighted squared difference of log luminance (default) or of "
                     "luminance")
     bs.add_argument("--blind-spot-samples", type=positive_int, default=1, metavar="N",
-                    help="samples per onion axis and cell, N^4 per cell (default 1: each "
-                    "cell's centre; 2 for very specular pairs)")
+                    help="samples per axis and cell, N^4 per onion cell and N^3 per "
+                    "isotropic box (default 1: each cell's centre; 2 for very specular pairs)")
+    bs.add_argument("--blind-spot-domain", choices=("auto", "4d", "isotropic"), default="auto",
+                    help="which cells count: auto (default) takes the 1,183 cells of the "
+                    "isotropic domain when both BRDFs are isotropic and the 13^4 onion cells "
+                    "of the 4D domain otherwise; in --json as blind_spot.domain")
     bs.add_argument("--no-blind-spot", action="store_true", help="skip the blind-spot report")
     c.set_defaults(func=_cmd_compare)
 

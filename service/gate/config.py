@@ -58,8 +58,8 @@ DEFAULT_TOLERANCE = 0.02
 DEFAULT_EPSILON = 1e-6
 _GLOB_CHARS = re.compile(r"[*?\[]")
 _PIXEL_KEYS = ("pixel_fail", "pixel_fail_percent", "pixel_hardfail")
-_SETTING_KEYS = (("surfaces", "resolution", "region", "metrics", "implementation") + RULE_KINDS
-                 + _PIXEL_KEYS)
+_SETTING_KEYS = (("surfaces", "resolution", "region", "metrics", "implementation",
+                  "blind_spot_domain") + RULE_KINDS + _PIXEL_KEYS)
 _PAIR_KEYS = ("name", "reference", "test") + _SETTING_KEYS
 _BASELINE_KEYS = ("file", "tolerance", "epsilon", "metrics")
 
@@ -295,6 +295,8 @@ class PairSpec:
     rules : Rules
     implementation : {"fast", "reference"}
         Which implementation computes the metrics (:mod:`brdfdiff.metrics`).
+    blind_spot_domain : {"auto", "4d", "isotropic"}
+        The cells of the blind-spot report (:func:`brdfdiff.blindspot.pair_domain`).
     """
 
     name: str
@@ -308,6 +310,7 @@ class PairSpec:
     metrics: tuple = ()
     rules: Rules = field(default_factory=Rules)
     implementation: str = "fast"
+    blind_spot_domain: str = "auto"
 
 
 @dataclass(frozen=True)
@@ -400,6 +403,13 @@ def _settings(table: dict, where: str) -> dict:
             raise ValueError(f"{where}: implementation must be one of "
                              f"{', '.join(IMPLEMENTATIONS)}, got {table['implementation']!r}")
         out["implementation"] = table["implementation"]
+    if "blind_spot_domain" in table:
+        from brdfdiff.blindspot import DOMAIN_CHOICES
+
+        if table["blind_spot_domain"] not in DOMAIN_CHOICES:
+            raise ValueError(f"{where}: blind_spot_domain must be one of "
+                             f"{', '.join(DOMAIN_CHOICES)}, got {table['blind_spot_domain']!r}")
+        out["blind_spot_domain"] = table["blind_spot_domain"]
     out["rules"] = _rules_from_table(table, where)
     return out
 

@@ -244,7 +244,8 @@ def run_pair(task: PairTask, shared: GateShared | None = None) -> PairOutcome:
             store = _store(task.tables_dir)
         result = compare(ref, test, surfaces=list(pair.surfaces), metrics=list(task.metrics),
                          maps=list(task.maps), resolution=pair.resolution, region=pair.region,
-                         store=store, implementation=pair.implementation)
+                         store=store, implementation=pair.implementation,
+                         blind_spot_domain=pair.blind_spot_domain)
     except (ValueError, OSError, LookupError) as exc:
         return PairOutcome(task.index, pair, error=f"pair {pair.name!r}: {_first_line(exc)}",
                            seconds=time.perf_counter() - t0)

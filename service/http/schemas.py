@@ -64,8 +64,13 @@ class CompareOptions(BaseModel):
         "log_luminance", description="Blind-spot measure: cosine-weighted squared difference "
         "of log(1e-3 + Y) (default) or of the luminance Y.")
     blind_spot_samples: int = Field(
-        1, ge=1, le=3, description="Blind-spot density: samples per onion axis and cell "
-        "(n^4 per cell).")
+        1, ge=1, le=3, description="Blind-spot density: samples per axis and cell (n^4 per "
+        "onion cell, n^3 per isotropic box).")
+    blind_spot_domain: Literal["auto", "4d", "isotropic"] = Field(
+        "auto", description="Which cells the blind-spot report counts: auto (default) takes "
+        "the 1,183 cells of the isotropic domain when both BRDFs are isotropic and the 13^4 "
+        "onion cells of the 4D domain otherwise (surfaces.NAME.blind_spot.domain; "
+        "reproducibility.blind_spot.isotropy says how each side was decided).")
 
 
 class CompareRequest(CompareOptions):
@@ -135,14 +140,17 @@ class BlindSpot(BaseModel):
     """How much of the BRDF difference the surface sees (docs/blindspot.md)."""
 
     visible_fraction: float | None = Field(
-        description="sum of the difference D_c over the onion cells the surface sees / over "
-        "all cells; null (with reason) when the two BRDFs do not differ")
+        description="sum of the difference D_c over the cells (of the report's domain) the "
+        "surface sees / over all cells; null (with reason) when the two BRDFs do not differ")
     domain_error: float = Field(description="sqrt(sum D_c / sum W_c): renderer-free BRDF "
                                 "distance over the whole domain")
     seen_error: float | None = Field(description="the same over the seen cells only")
     unseen_regions: list[UnseenRegion]
     measure: str
     samples_per_cell: int
+    domain: Literal["4d", "isotropic"] = Field(
+        description="the cells counted: the 13^4 onion cells of the 4D domain, or the 1,183 "
+        "cells [theta_lo, theta_hi, dphi] of the isotropic domain (both BRDFs isotropic)")
     reason: str | None = Field(None, description="why visible_fraction is null")
 
 
@@ -156,8 +164,8 @@ class SurfaceResultOut(BaseModel):
     timings_ms: dict[str, float]
     blind_spot: BlindSpot | None = Field(None, description="absent when blind_spot is false")
     blind_spot_image: str | None = Field(
-        None, description="PNG URL of the seen and unseen difference on the unfolded "
-        "onion-slice layout")
+        None, description="PNG URL of the seen and unseen difference on the unfolded cells "
+        "of the report's domain (onion-slice layout, or theta_lo x theta_hi blocks per dphi)")
 
 
 class CompareResponse(BaseModel):

@@ -157,6 +157,11 @@ function fmt(v) {
 
 // What share of the BRDF difference over the whole domain this surface sees (blind spots).
 const WARN_VISIBLE = 0.5;
+// The cells a report counts (blind_spot.domain).
+const DOMAIN_WORDS = {
+  "4d": "the whole 4D domain (13⁴ onion cells)",
+  "isotropic": "the isotropic domain (1,183 cells; both BRDFs are isotropic)",
+};
 
 function blindSpot(name, s) {
   const b = s.blind_spot;
@@ -167,7 +172,8 @@ function blindSpot(name, s) {
   }
   const pct = (100 * b.visible_fraction).toFixed(1);
   box.append(el("p", { class: "blind-spot-summary",
-    text: `This surface sees ${pct} % of the BRDF difference over the whole domain ` +
+    text: `This surface sees ${pct} % of the BRDF difference over ` +
+          `${DOMAIN_WORDS[b.domain] || b.domain} ` +
           `(domain_error ${fmt(b.domain_error)}, ${b.measure}).` }));
   if (b.visible_fraction < WARN_VISIBLE)
     box.append(el("p", { class: "blind-spot-warning", role: "alert",

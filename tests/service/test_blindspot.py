@@ -98,7 +98,7 @@ def test_identical_brdfs(surface2_hist):
     assert rep.visible_fraction is None and "do not differ" in rep.reason
     doc = rep.to_json()
     assert set(doc) == {"visible_fraction", "domain_error", "seen_error", "unseen_regions",
-                        "measure", "samples_per_cell", "reason"}
+                        "measure", "samples_per_cell", "domain", "reason"}
     json.dumps(doc)
     assert bs.domain_error(LAMBERT_BRDF, lambert(0.3), measure="log_luminance") == 0.0
 
@@ -106,7 +106,7 @@ def test_identical_brdfs(surface2_hist):
 def test_json_fields_when_different(surface2_hist):
     doc = bs.blind_spot(ggx(0.2), ggx(0.3), surface2_hist).to_json()
     assert set(doc) == {"visible_fraction", "domain_error", "seen_error", "unseen_regions",
-                        "measure", "samples_per_cell"}
+                        "measure", "samples_per_cell", "domain"}
     assert doc["samples_per_cell"] == bs.DEFAULT_SAMPLES_PER_AXIS**4
     region = doc["unseen_regions"][0]
     assert set(region) == {"description", "theta_max_deg", "theta_h_deg", "fraction"}
@@ -285,3 +285,215 @@ def test_domain_error_is_a_registry_metric(surface2_store):
     img = np.ones((8, 8, 3), np.float32)
     with pytest.raises(ValueError, match="domain_error needs the two BRDFs"):
         compute_metrics(MetricContext(img, img, None), ["domain_error"])
+
+
+# ------------------------------------------------------------------ the isotropic domain
+def aniso_ggx(ax, ay):
+    return parse_material({"model": "ggx", "params": {"alpha_x": ax, "alpha_y": ay}})
+
+
+def ggx_f0(alpha):
+    return parse_material({"model": "ggx", "params": {"alpha_x": alpha, "alpha_y": alpha,
+                                                      "f0": 1.0}})
+
+
+@pytest.fixture(scope="module")
+def surface2_iso(surface2_store):
+    return surface2_store.get("surface2", (640, 480)).data["iso_histogram"]
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_isotropic_weights_integrate_to_pi_squared(n):
+    s = bs.domain_samples(n, "isotropic")
+    assert s.size == 13**3 * n**3 and s.domain == "isotropic" and s.samples_per_cell == n**3
+    assert math.isclose(s.cell_weight.sum(), math.pi**2, rel_tol=1e-12)
+    assert math.isclose(float(s.weight.sum(dtype=np.float64)), math.pi**2, rel_tol=1e-6)
+    assert (s.phi_i == 0).all() and (0 <= s.phi_o).all() and (s.phi_o <= np.pi).all()
+    assert bs.domain_samples(n, "isotropic") is s
+
+
+@pytest.mark.parametrize("a, b", [(0.3, 0.5), ([0.5, 0.4, 0.3], 0.2)])
+def test_isotropic_lambert_closed_form(a, b):
+    expected = abs(luma(a) - luma(b)) / np.pi
+    got = bs.domain_error(lambert(a), lambert(b), 1, measure="luminance", domain="isotropic")
+    assert got == pytest.approx(expected, rel=1e-6)
+
+
+def test_isotropic_cells_fold_by_reciprocity(surface2_iso):
+    diff = bs.domain_difference(ggx(0.2), ggx(0.3), domain="isotropic")
+    lo, hi = np.tril_indices(13, -1)  # theta_lo > theta_hi: no such cell
+    assert diff.cell_difference.shape == (13, 13, 13)
+    assert (diff.cell_difference[lo, hi] == 0).all() and (diff.cell_weight[lo, hi] == 0).all()
+    assert np.count_nonzero(diff.cell_weight) == 1183
+    assert math.isclose(diff.cell_weight.sum(), math.pi**2, rel_tol=1e-12)
+    rep = diff.report(surface2_iso)
+    assert rep.domain == "isotropic" and rep.to_json()["domain"] == "isotropic"
+    assert rep.seen.shape == (13, 13, 13)
+    assert (rep.seen == (surface2_iso > 0)).all()
+    with pytest.raises(ValueError, match="iso_histogram"):
+        diff.report(np.ones((13, 13)))
+
+
+def test_isotropic_domain_error_agrees_with_4d():
+    """For an isotropic pair both domains integrate the same function: the figures converge
+    to the same value (n = 4 on each)."""
+    a, b = ggx_f0(0.2), ggx_f0(0.3)
+    four = bs.domain_error(a, b, 4)
+    iso = bs.domain_error(a, b, 4, domain="isotropic")
+    assert iso == pytest.approx(four, rel=1e-3)
+    assert bs.domain_error(a, b, 1, domain="isotropic") == pytest.approx(four, rel=0.01)
+
+
+def test_isotropic_report_against_monte_carlo(surface2_iso):
+    """An independent estimate: random direction pairs over the whole 4D domain (cosine-
+    weighted, arbitrary azimuths), each counted in its isotropic cell by the coverage module's
+    own binning; the seen share and the distance match the quadrature's."""
+    from brdfdiff.precompute.coverage import iso_bins
+
+    rng = np.random.default_rng(7)
+    k = 400_000
+
+    def cosine_directions():
+        u = rng.random(k)
+        return np.arcsin(np.sqrt(u)), rng.uniform(0, 2 * np.pi, k)  # pdf cos(theta) / pi
+
+    ti, pi_ = cosine_directions()
+    to, po = cosine_directions()
+    a, b = ggx_f0(0.2), ggx_f0(0.3)
+    ya = np.log(bs.LOG_EPSILON + np.asarray(a.evaluate(ti, pi_, to, po), float) @ REC709_LUMA)
+    yb = np.log(bs.LOG_EPSILON + np.asarray(b.evaluate(ti, pi_, to, po), float) @ REC709_LUMA)
+    d2 = (ya - yb) ** 2
+    seen = (surface2_iso > 0).reshape(-1)[iso_bins(ti, pi_, to, po)]
+    mc_visible = d2[seen].sum() / d2.sum()
+    rep = bs.blind_spot(a, b, surface2_iso, 3, domain="isotropic")
+    assert rep.visible_fraction == pytest.approx(mc_visible, abs=0.01)
+    assert rep.domain_error == pytest.approx(math.sqrt(d2.mean()), rel=0.01)
+
+
+def test_ggx_pair_on_surface2_counts_its_own_domain(surface2_store):
+    """The issue's pair: GGX alpha 0.2 against 0.3 (f0 1) on surface2 at 640x480."""
+    import brdfdiff
+
+    a = {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2, "f0": 1.0}}
+    b = {"model": "ggx", "params": {"alpha_x": 0.3, "alpha_y": 0.3, "f0": 1.0}}
+    kw = dict(surfaces=["surface2"], resolution=(640, 480), metrics=["rmse"],
+              tables=surface2_store)
+    auto = brdfdiff.compare(a, b, **kw)
+    doc = auto.to_json()["surfaces"]["surface2"]["blind_spot"]
+    assert doc["domain"] == "isotropic"
+    assert 0.55 <= doc["visible_fraction"] <= 0.65
+    record = auto.reproducibility["blind_spot"]
+    assert record["domain"] == "isotropic" and record["isotropy"]["pair_isotropic"] is True
+    assert record["isotropy"]["reference"] == {"name": "ggx", "isotropic": True,
+                                               "basis": "parameters"}
+    four = brdfdiff.compare(a, b, blind_spot_domain="4d", **kw)
+    b4 = four.to_json()["surfaces"]["surface2"]["blind_spot"]
+    assert b4["domain"] == "4d" and b4["visible_fraction"] == pytest.approx(0.455, abs=0.005)
+    assert four.surfaces["surface2"].metrics == auto.surfaces["surface2"].metrics
+    with pytest.raises(ValueError, match="blind_spot_domain"):
+        brdfdiff.compare(a, b, blind_spot_domain="3d", **kw)
+
+
+def test_anisotropic_or_unknown_side_keeps_4d():
+    iso, aniso = ggx(0.2), aniso_ggx(0.1, 0.3)
+    assert bs.pair_domain(iso, aniso)[0] == "4d"
+    domain, record = bs.pair_domain(iso, aniso)
+    assert record["pair_isotropic"] is False and record["test"]["isotropic"] is False
+
+    def plain(ti, pi, to, po):
+        return np.full((len(ti), 3), 0.1)
+
+    domain, record = bs.pair_domain(iso, plain)  # a bare function: unknown
+    assert domain == "4d" and record["pair_isotropic"] is None
+    assert bs.pair_domain(iso, aniso, "isotropic")[0] == "isotropic"  # as asked
+    assert bs.pair_domain(iso, iso)[0] == "isotropic"
+
+
+class IsoCellBump:
+    """A user BRDF: Lambert albedo 0.3, times 1.5 inside the given isotropic cells (folded
+    [theta_lo, theta_hi, dphi]); isotropic and reciprocal by construction."""
+
+    isotropic = True
+
+    def __init__(self, cells):
+        self.cells = np.asarray(cells, bool).reshape(-1)
+
+    def evaluate(self, theta_i, phi_i, theta_o, phi_o):
+        from brdfdiff.precompute.coverage import iso_bins
+
+        f = np.full((len(theta_i), 3), 0.3 / np.pi)
+        f[self.cells[iso_bins(theta_i, phi_i, theta_o, phi_o)]] *= 1.5
+        return f
+
+
+def test_difference_in_unseen_isotropic_cells_is_reported_hidden(surface2_store, surface2_iso):
+    """A pair that differs only in isotropic cells surface2 never sees: the images are
+    identical (every metric reads 0) and the report says the difference is hidden."""
+    import brdfdiff
+
+    unseen = np.zeros((13, 13, 13), bool)
+    lo, hi, dp = np.nonzero(surface2_iso == 0)
+    keep = lo <= hi
+    unseen[lo[keep], hi[keep], dp[keep]] = True
+    test = brdfdiff.api.UserBRDF(IsoCellBump(unseen).evaluate, name="bump", isotropic=True)
+    r = brdfdiff.compare(LAMBERT, test, surfaces=["surface2"], resolution=(640, 480),
+                         metrics=["rmse", "delta_e2000", "ssim"], tables=surface2_store)
+    s = r.surfaces["surface2"]
+    assert s.blind_spot.domain == "isotropic"
+    assert s.blind_spot.visible_fraction <= 0.02
+    assert s.metrics["rmse"] == 0 and s.metrics["delta_e2000"] == 0
+    assert s.metrics["ssim"] == pytest.approx(1.0)
+    # on the 4D domain the same pair looks partly visible: cells rotated into view count
+    four = brdfdiff.compare(LAMBERT, test, surfaces=["surface2"], resolution=(640, 480),
+                            metrics=["rmse"], tables=surface2_store, blind_spot_domain="4d")
+    assert four.surfaces["surface2"].blind_spot.visible_fraction > 0.02
+
+
+@pytest.fixture(scope="module")
+def waves_fields():
+    """The waves recipe with its swirl tangent field and the same geometry with the radial
+    field, at 160x120."""
+    from dataclasses import replace
+
+    from brdfdiff.precompute.build import build_table
+    from brdfdiff.precompute.recipes import shipped_recipes
+
+    swirl = shipped_recipes()["waves"].with_size(160, 120)
+    assert swirl.tangent_field == "swirl"
+    radial = replace(swirl, tangent_field="radial")
+    return build_table(swirl), build_table(radial)
+
+
+def test_tangent_field_cannot_change_an_isotropic_report(waves_fields):
+    swirl, radial = waves_fields
+    iso = bs.domain_difference(ggx(0.2), ggx(0.3), domain="isotropic")
+    v_swirl = iso.report(swirl.iso_histogram).visible_fraction
+    v_radial = iso.report(radial.iso_histogram).visible_fraction
+    assert v_swirl == pytest.approx(v_radial, abs=1e-9)
+    # an anisotropic pair on the 4D domain: the field decides which cells are seen
+    four = bs.domain_difference(aniso_ggx(0.1, 0.4), aniso_ggx(0.2, 0.4))
+    a_swirl = four.report(swirl.onion_histogram).visible_fraction
+    a_radial = four.report(radial.onion_histogram).visible_fraction
+    assert abs(a_swirl - a_radial) > 1e-3
+
+
+def test_isotropic_image_and_figure(surface2_iso, tmp_path):
+    rep = bs.blind_spot(ggx(0.2), ggx(0.3), surface2_iso, domain="isotropic")
+    img = bs.blindspot_image(rep)
+    assert img.shape == (13, 169, 3) and img.dtype == np.uint8
+    out = write_blindspot_figure(rep, tmp_path / "iso.png", title="iso")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_isotropic_stack_is_the_union_of_views(surface2_iso):
+    rng = np.random.default_rng(3)
+    from brdfdiff.precompute.coverage import iso_histogram
+
+    k = 3000
+    other = iso_histogram(rng.uniform(0, 1.5, k), rng.uniform(0, 6.28, k),
+                          rng.uniform(0, 1.5, k), rng.uniform(0, 6.28, k))
+    union = bs.seen_cells([surface2_iso, other], "isotropic")
+    assert (union == ((surface2_iso + other) > 0)).all()
+    diff = bs.domain_difference(ggx(0.2), ggx(0.3), domain="isotropic")
+    assert diff.report([surface2_iso, other]).visible_fraction >= \
+        diff.report(surface2_iso).visible_fraction

@@ -94,6 +94,32 @@ def test_compare_one_reference_many_tests(env, tmp_path):
     assert r.returncode == 0 and r.stdout.count("== TEST ") == 2, r.stderr
 
 
+def test_blind_spot_domain_flag(env, tmp_path):
+    """Isotropic GGX pair: auto reports the isotropic domain, --blind-spot-domain 4d the 4D one;
+    --rank-surfaces says which domain it ranks on."""
+    js = tmp_path / "r.json"
+    iso_a = '{"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2}}'
+    iso_b = '{"model": "ggx", "params": {"alpha_x": 0.3, "alpha_y": 0.3}}'
+    r = run(env, "compare", iso_a, iso_b, "--resolution", "160x120", "--json", str(js))
+    assert r.returncode == 0, r.stderr
+    assert "isotropic domain" in r.stdout
+    assert json.loads(js.read_text())["surfaces"]["surface2"]["blind_spot"]["domain"] == \
+        "isotropic"
+    r = run(env, "compare", iso_a, iso_b, "--resolution", "160x120", "--json", str(js),
+            "--blind-spot-domain", "4d")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(js.read_text())["surfaces"]["surface2"]["blind_spot"]["domain"] == "4d"
+    r = run(env, "compare", iso_a, iso_b, "--rank-surfaces", "--surface", "surface2",
+            "--surface", "sphere", "--resolution", "160x120", "--json", str(js))
+    assert r.returncode == 0, r.stderr
+    assert "coverage_iso" in r.stdout and "isotropic domain" in r.stdout
+    doc = json.loads(js.read_text())
+    assert doc["domain"] == "isotropic" and doc["samples_per_cell"] == 1
+    assert {row["domain"] for row in doc["ranking"]} == {"isotropic"}
+    bad = run(env, "compare", iso_a, iso_b, "--blind-spot-domain", "3d")
+    assert bad.returncode == 2 and "--blind-spot-domain" in bad.stderr
+
+
 def test_spec_file_argument(env, tmp_path):
     spec = tmp_path / "spec.json"
     spec.write_text(GGX)

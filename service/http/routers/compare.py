@@ -50,6 +50,7 @@ def _options(service, opts) -> dict:
             "resolution": list(size) if size else None, "region": opts.region,
             "blind_spot": opts.blind_spot, "blind_spot_measure": opts.blind_spot_measure,
             "blind_spot_samples": opts.blind_spot_samples,
+            "blind_spot_domain": opts.blind_spot_domain,
             "implementation": opts.implementation}
 
 
@@ -64,6 +65,8 @@ def _compute(service, ref, tests: list, o: dict) -> list[tuple[dict, dict]]:
                            blind_spot=o["blind_spot"],
                            blind_spot_measure=o["blind_spot_measure"],
                            blind_spot_samples=o["blind_spot_samples"],
+                           # a record kept before the option existed was computed on 4D
+                           blind_spot_domain=o.get("blind_spot_domain", "4d"),
                            implementation=o.get("implementation", "fast"))
     out = []
     for result in results:

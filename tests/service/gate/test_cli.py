@@ -231,3 +231,36 @@ def test_visible_fraction_rules(run, materials):
     bad = run("check", materials["ref"], materials["mild"], *base,
               "--fail-below", "visible_fractoin=0.5")
     _one_line_error(bad, "visible_fractoin")
+
+
+def test_blind_spot_domain_of_the_pair(run, tmp_path):
+    """An isotropic pair is gated on the isotropic domain by default (the default warning and
+    the visible_fraction rules read that report); --blind-spot-domain and the config key
+    choose; a bad value in the config is one line naming the key."""
+    a = '{"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2, "f0": 1.0}}'
+    b = '{"model": "ggx", "params": {"alpha_x": 0.3, "alpha_y": 0.3, "f0": 1.0}}'
+    base = ["--resolution", RES, "--surface", "surface2", "--quiet"]
+    reports = {}
+    for domain in ("auto", "4d"):
+        out = tmp_path / f"{domain}.json"
+        r = run("check", a, b, *base, "--blind-spot-domain", domain, "--json", out)
+        assert r.returncode == 0, r.stdout + r.stderr
+        pair = json.loads(out.read_text())["pairs"][0]
+        reports[domain] = pair["result"]["surfaces"]["surface2"]["blind_spot"]
+    assert reports["auto"]["domain"] == "isotropic" and reports["4d"]["domain"] == "4d"
+    assert reports["auto"]["visible_fraction"] > 0.5 > reports["4d"]["visible_fraction"]
+    # the rules read the pair's own report
+    r = run("check", a, b, *base, "--fail-below", "visible_fraction=0.5")
+    assert r.returncode == 0, r.stdout
+    r = run("check", a, b, *base, "--blind-spot-domain", "4d",
+            "--fail-below", "visible_fraction=0.5")
+    assert r.returncode == 1 and "visible_fraction" in r.stdout, r.stdout
+    cfg = tmp_path / "brdfdiff.toml"
+    cfg.write_text(f"[[pair]]\nname = \"p\"\nreference = '{a}'\ntest = '{b}'\n"
+                   f"resolution = \"{RES}\"\nblind_spot_domain = \"4d\"\n")
+    r = run("check", "--config", cfg, "--json", tmp_path / "cfg.json", "--quiet")
+    assert r.returncode == 0, r.stdout + r.stderr
+    doc = json.loads((tmp_path / "cfg.json").read_text())["pairs"][0]
+    assert doc["result"]["surfaces"]["surface2"]["blind_spot"]["domain"] == "4d"
+    cfg.write_text(cfg.read_text().replace('"4d"', '"5d"'))
+    _one_line_error(run("check", "--config", cfg), "blind_spot_domain")

@@ -310,6 +310,25 @@ def test_blind_spot_in_the_result_and_its_picture(client):
     assert "blind_spot_samples" in _detail(bad, 422)
 
 
+def test_blind_spot_domain_option(client):
+    """GGX_A and GGX_B are isotropic: auto counts the isotropic cells; 4d is kept on request;
+    the picture follows the report's domain, and a bad value is a 422 naming the field."""
+    auto = _compare(client).json()
+    b = auto["surfaces"]["surface2"]["blind_spot"]
+    assert b["domain"] == "isotropic"
+    assert auto["reproducibility"]["blind_spot"]["isotropy"]["pair_isotropic"] is True
+    four = _compare(client, blind_spot_domain="4d").json()["surfaces"]["surface2"]
+    assert four["blind_spot"]["domain"] == "4d"
+    assert four["blind_spot"]["visible_fraction"] != b["visible_fraction"]
+    iso_png = client.get(auto["surfaces"]["surface2"]["blind_spot_image"])
+    four_png = client.get(four["blind_spot_image"])
+    assert iso_png.status_code == four_png.status_code == 200
+    w_iso, h_iso = Image.open(io.BytesIO(iso_png.content)).size
+    w_4d, h_4d = Image.open(io.BytesIO(four_png.content)).size
+    assert h_iso < h_4d  # two strips of 13 blocks against two square onion panels
+    assert "blind_spot_domain" in _detail(_compare(client, blind_spot_domain="3d"), 422)
+
+
 def test_released_images_are_recomputed_identically(http_settings):
     # a window of one result with images: the first result's images are released when the
     # second is made, and are then recomputed from its recipe, byte for byte the same
