@@ -48,7 +48,7 @@ import numpy as np
 from . import atomic
 from .anneal import AnnealConfig, Annealer
 from .build import Recipe, build_table
-from .coverage import N_NODES
+from .coverage import N_ISO_CELLS, N_NODES
 from .scene import SCENE_RANGES, Scene
 from .surfaces import resolve_surface_params, surface_spec
 
@@ -57,6 +57,7 @@ __all__ = [
     "ParamSpace",
     "param_space",
     "OBJECTIVES",
+    "ISO_OBJECTIVES",
     "Executor",
     "SerialExecutor",
     "ProcessExecutor",
@@ -223,13 +224,27 @@ def _score_hellinger(hist: np.ndarray) -> float:
     return -math.sqrt(max(0.0, 1.0 - bc))
 
 
-#: Objective name -> score to MAXIMISE from the (13,13,13,13) onion histogram.
+def _score_iso_coverage(hist: np.ndarray) -> float:
+    # the occupied share of the 1,183 reachable cells (the (13, 13, 13) array also holds the
+    # 1,014 cells with theta_lo > theta_hi, which stay empty)
+    return float(np.count_nonzero(hist)) / N_ISO_CELLS
+
+
+#: Objective name -> score to MAXIMISE.  ``coverage`` (alias ``4d``), ``variance``,
+#: ``total-variation`` and ``hellinger`` score the (13,13,13,13) onion histogram of the full
+#: 4D domain; ``iso`` scores the (13,13,13) ``iso_histogram``: coverage_iso, the occupied share
+#: of the 1,183 cells of the isotropic domain (:mod:`brdfdiff.precompute.coverage`), the
+#: coverage that counts for isotropic materials.
 OBJECTIVES: dict[str, Callable[[np.ndarray], float]] = {
     "coverage": _score_coverage,
+    "4d": _score_coverage,
+    "iso": _score_iso_coverage,
     "variance": _score_variance,
     "total-variation": _score_total_variation,
     "hellinger": _score_hellinger,
 }
+#: The objectives scored on the isotropic domain's histogram.
+ISO_OBJECTIVES = frozenset({"iso"})
 
 
 # ----------------------------------------------------------------------------- execution seam
@@ -277,15 +292,20 @@ def evaluate(task: Task) -> dict:
                     task.width, task.height, tangent_field=task.tangent_field,
                     fov_deg=task.fov_deg)
     table = build_table(recipe, grid=task.grid)
+    hist = table.iso_histogram if task.objective in ISO_OBJECTIVES else table.onion_histogram
     out = {
-        "score": OBJECTIVES[task.objective](table.onion_histogram),
+        "score": OBJECTIVES[task.objective](hist),
         "coverage": table.coverage_4d,
+        "coverage_iso": table.coverage_iso,
         "dark": table.dark_fraction,
     }
     if task.want_bins:
         img = table.image
         lit = img.mask == 1
-        out["bins"] = np.unique(img.onion_bin[lit]).astype(np.int32)
+        if task.objective in ISO_OBJECTIVES:  # flat cells of the isotropic domain
+            out["bins"] = np.flatnonzero(table.iso_histogram).astype(np.int32)
+        else:
+            out["bins"] = np.unique(img.onion_bin[lit]).astype(np.int32)
         d = img.hd_bin[lit] % 90  # 1-degree theta_d bins (hd_bin = 90 theta_h + theta_d)
         out["theta_d"] = [int(d.min()), int(d.max())] if d.size else None
     return out
@@ -315,6 +335,8 @@ class OptimizeConfig(AnnealConfig):
             )
         if not (0.0 <= self.max_dark <= 1.0):
             raise ValueError(f"max_dark={self.max_dark} outside [0, 1]")
+        if not (math.isfinite(self.fov_deg) and 1.0 <= self.fov_deg <= 120.0):
+            raise ValueError(f"fov_deg={self.fov_deg} outside [1, 120]")
         if self.chains < 1:
             raise ValueError(f"chains must be >= 1, got {self.chains}")
         if self.width < 1 or self.height < 1:
@@ -441,10 +463,11 @@ class _SingleView:
         dark = float(res["dark"])
         return {"u": [float(x) for x in u], "surface_params": surface, "scene": scene,
                 "score": float(res["score"]), "coverage": float(res["coverage"]),
+                "coverage_iso": float(res["coverage_iso"]),
                 "dark": dark, "feasible": bool(dark <= self.cfg.max_dark), "violation": dark}
 
     def _keep(self, cand: dict, evaluation: int) -> None:
-        entry = {kk: cand[kk] for kk in ("surface_params", "scene", "score", "coverage", "dark")}
+        entry = {kk: cand[kk] for kk in _KEPT if kk in cand}
         entry["evaluation"] = evaluation
         for t in self.top:
             if t["surface_params"] == entry["surface_params"] and t["scene"] == entry["scene"]:
@@ -455,8 +478,7 @@ class _SingleView:
 
     def on_evaluated(self, an: Annealer, c, k, cand, accepted) -> None:
         if cand["feasible"] and (an.best is None or cand["score"] > an.best["score"]):
-            an.best = {kk: cand[kk] for kk in
-                       ("surface_params", "scene", "score", "coverage", "dark")}
+            an.best = {kk: cand[kk] for kk in _KEPT if kk in cand}
             an.best["evaluation"] = an.evaluations
         if cand["feasible"] and self.cfg.keep_top > 0:
             self._keep(cand, an.evaluations)
@@ -465,6 +487,10 @@ class _SingleView:
             an.evaluations, c, k, cand["score"], cand["coverage"], cand["dark"],
             bool(accepted), b["score"] if b else None, b["coverage"] if b else None,
         ])
+
+
+#: What the best and the kept candidates record.
+_KEPT = ("surface_params", "scene", "score", "coverage", "coverage_iso", "dark")
 
 
 class _Run:
@@ -620,6 +646,7 @@ def rerank(result: OptimizeResult, width: int, height: int, executor=None,
     for t, r in zip(result.top, out, strict=True):
         row = {"evaluation": t["evaluation"], "search_score": t["score"],
                "score": float(r["score"]), "coverage": float(r["coverage"]),
+               "coverage_iso": float(r["coverage_iso"]),
                "dark": float(r["dark"]), "width": width, "height": height}
         rows.append(row)
         if r["dark"] <= c.max_dark and (best is None or r["score"] > best[0]["score"]):
@@ -629,8 +656,9 @@ def rerank(result: OptimizeResult, width: int, height: int, executor=None,
         row, t = best
         result.best = {**{k: t[k] for k in ("surface_params", "scene", "evaluation")},
                        "score": t["score"], "coverage": t["coverage"], "dark": t["dark"],
-                       "rerank": {k: row[k] for k in ("score", "coverage", "dark", "width",
-                                                     "height")}}
+                       **({"coverage_iso": t["coverage_iso"]} if "coverage_iso" in t else {}),
+                       "rerank": {k: row[k] for k in ("score", "coverage", "coverage_iso",
+                                                     "dark", "width", "height")}}
     return result
 
 
@@ -647,8 +675,13 @@ def best_recipe(result: OptimizeResult, name: str, width: int = 640, height: int
     desc = description or (
         f"tables optimize --family {c.family} --evaluations {c.evaluations} --seed {c.seed} "
         f"--width {c.width} --height {c.height} --objective {c.objective} "
-        f"--max-dark {c.max_dark:g}; coverage_4d {100 * b['coverage']:.2f} % at "
-        f"{c.width}x{c.height}"
+        f"--max-dark {c.max_dark:g}"
+        + ("" if c.fov_deg == 50.0 else f" --fov {c.fov_deg:g}")
+        + ("" if c.tangent_field == "radial" else f" --tangent-field {c.tangent_field}")
+        + f"; coverage_4d {100 * b['coverage']:.2f} %"
+        + ("" if b.get("coverage_iso") is None else
+           f", coverage_iso {100 * b['coverage_iso']:.2f} %")
+        + f" at {c.width}x{c.height}"
     )
     recipe = Recipe(name, c.family, dict(b["surface_params"]), Scene(**b["scene"]), width,
                     height, tangent_field=c.tangent_field, fov_deg=c.fov_deg, description=desc)
@@ -733,6 +766,7 @@ def search_and_save(cfg: OptimizeConfig, name: str, out=None, *, workers=None,
     log = result.log_json()
     log["recipe"] = recipe.to_json()
     log["recipe_size_coverage_4d"] = table.coverage_4d
+    log["recipe_size_coverage_iso"] = table.coverage_iso
     log["recipe_size_dark_fraction"] = table.dark_fraction
     log["workers"] = n_workers
     log["scheduler"] = scheduler

@@ -1,11 +1,12 @@
 """View stacks (HFM16 Section 9, image sequences): K (camera, light) configurations of one surface.
 
 :func:`optimize_stack` anneals the K scenes jointly so that the union of the K images' onion
-bins (``DirectionImage.onion_bin`` of the lit pixels) covers the most of the 13^4 bins, every
-view keeping ``dark_fraction <= max_dark``.  It uses the same execution seam, chains and
-acceptance rules as :mod:`brdfdiff.precompute.optimize`; one proposal moves one view, so each
-evaluation renders one image.  A search is resumable from its checkpoint, as the single-view
-search is.
+bins (``DirectionImage.onion_bin`` of the lit pixels) covers the most of the 13^4 bins (or,
+with ``objective="iso"``, the union of their ``iso_histogram`` cells the most of the 1,183
+cells of the isotropic domain), every view keeping ``dark_fraction <= max_dark``.  It uses the
+same execution seam, chains and acceptance rules as :mod:`brdfdiff.precompute.optimize`; one
+proposal moves one view, so each evaluation renders one image.  A search is resumable from its
+checkpoint, as the single-view search is.
 
 :mod:`brdfdiff.precompute.stackfile` stores and loads the stacked table form documented in
 ``tables/FORMAT.md`` ("Stacked tables").
@@ -26,8 +27,10 @@ import numpy as np
 
 from .anneal import AnnealConfig, Annealer
 from .build import Recipe
+from .coverage import N_ISO_CELLS
 from .optimize import (
     CHECKPOINT_VERSION,
+    ISO_OBJECTIVES,
     N_BINS,
     PERIODIC_PARAMS,
     Dim,
@@ -75,6 +78,9 @@ class StackConfig(AnnealConfig):
         (a stack recipe's views), e.g. to refine a stack found at a small size at the recipe
         size with a low temperature; otherwise chain 0 starts from ``base`` and the others at
         random points.
+    objective : {"coverage", "4d", "iso"}
+        The union coverage maximised: of the 13^4 onion cells (``coverage``, alias ``4d``) or
+        of the 1,183 cells of the isotropic domain (``iso``).
     """
 
     base: Recipe
@@ -82,11 +88,23 @@ class StackConfig(AnnealConfig):
     per_view_surface: bool = False
     theta_d_span: tuple[float, float] | None = None
     start: list[dict] | None = None
+    objective: str = "coverage"
+
+    @property
+    def iso(self) -> bool:
+        """True when the search maximises the isotropic domain's union coverage."""
+        return self.objective in ISO_OBJECTIVES
+
+    def validate_objective(self) -> None:
+        if self.objective not in ("coverage", "4d", "iso"):
+            raise ValueError(f"objective {self.objective!r}: a stack search maximises union "
+                             "coverage, one of coverage (4d) or iso")
 
     def to_json(self) -> dict:
         d = dataclasses.asdict(self)
         d["base"] = self.base.to_json()
-        for key, off in (("per_view_surface", False), ("theta_d_span", None), ("start", None)):
+        for key, off in (("per_view_surface", False), ("theta_d_span", None), ("start", None),
+                         ("objective", "coverage")):
             if d[key] == off:  # as written before the option existed (checkpoints)
                 del d[key]
         if "theta_d_span" in d:
@@ -98,7 +116,7 @@ class StackConfig(AnnealConfig):
 class StackResult:
     config: StackConfig
     scenes: list[dict]  # best K scenes
-    coverage_union: float  # at the search size
+    coverage_union: float  # at the search size, of the objective's domain
     per_view: list[dict]  # coverage, dark (and theta_d range) of each best view, search size
     evaluations: int
     log: list
@@ -208,7 +226,8 @@ class _Stack:
         tasks = []
         for u in proposal[1]:
             surface, scene = self.values(u)
-            tasks.append(Task(b.surface, surface, scene, cfg.width, cfg.height, "coverage",
+            tasks.append(Task(b.surface, surface, scene, cfg.width, cfg.height,
+                              "iso" if cfg.iso else "coverage",
                               cfg.grid, b.fov_deg, want_bins=True,
                               tangent_field=b.tangent_field))
         return tasks
@@ -219,7 +238,7 @@ class _Stack:
         for u, r in zip(units, results, strict=True):
             surface, scene = self.values(u)
             view = {"u": u, "scene": scene, "bins": r["bins"], "dark": r["dark"],
-                    "coverage": r["coverage"]}
+                    "coverage": r["coverage"], "coverage_iso": r["coverage_iso"]}
             if self.cfg.per_view_surface:
                 view["surface"] = surface
             if self.cfg.theta_d_span is not None:
@@ -232,8 +251,9 @@ class _Stack:
             views[j] = new[0]
         max_dark = self.cfg.max_dark
         short = _span_shortfall(views, self.cfg.theta_d_span)
+        cells = N_ISO_CELLS if self.cfg.iso else N_BINS
         return {"views": views,
-                "score": union_count([v["bins"] for v in views]) / N_BINS,
+                "score": union_count([v["bins"] for v in views]) / cells,
                 "feasible": all(v["dark"] <= max_dark for v in views) and short == 0.0,
                 "violation": sum(max(0.0, v["dark"] - max_dark) for v in views)
                 + short / 90.0}
@@ -262,7 +282,9 @@ class _StackRun:
     @staticmethod
     def _views_from_json(views) -> list:
         return [{**v, "u": np.array(v["u"], np.float64), "bins": np.array(v["bins"], np.int32),
-                 "dark": float(v["dark"]), "coverage": float(v["coverage"])} for v in views]
+                 "dark": float(v["dark"]), "coverage": float(v["coverage"]),
+                 **({"coverage_iso": float(v["coverage_iso"])} if "coverage_iso" in v else {})}
+                for v in views]
 
     def state(self) -> dict:
         an = self.annealer
@@ -321,6 +343,7 @@ def optimize_stack(cfg: StackConfig, executor=None, progress: bool = True,
                          f"{cfg.evaluations}")
     if cfg.start is not None and len(cfg.start) != cfg.views:
         raise ValueError(f"start: {len(cfg.start)} views given for a stack of {cfg.views}")
+    cfg.validate_objective()
     cfg.base.validate()
     executor = executor or SerialExecutor()
     run = _StackRun(cfg)
@@ -363,7 +386,8 @@ def optimize_stack(cfg: StackConfig, executor=None, progress: bool = True,
             f" and theta_d spanning {cfg.theta_d_span[0]:g}-{cfg.theta_d_span[1]:g} deg")
         raise ValueError(f"no stack satisfied dark <= {cfg.max_dark:g} in every view{span}")
     score, views = an.best
-    per_view = [{k: v[k] for k in ("coverage", "dark", "theta_d") if k in v} for v in views]
+    per_view = [{k: v[k] for k in ("coverage", "coverage_iso", "dark", "theta_d") if k in v}
+                for v in views]
     return StackResult(cfg, [v["scene"] for v in views], score, per_view,
                        an.evaluations, an.log, run.elapsed, run.timeline,
                        [v["surface"] for v in views] if cfg.per_view_surface else [])
@@ -389,7 +413,7 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
     from .build import build_table
     from .optimize import make_executor, output_dirs
     from .recipes import StackRecipe
-    from .stackfile import stack_coverage, write_stack
+    from .stackfile import iso_union_coverage, stack_coverage, write_stack
     from .tablefiles import table_file_name
 
     recipe_dir, table_dir, log_dir = output_dirs(out)
@@ -405,30 +429,37 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
               + ("" if cfg.theta_d_span is None else
                  " --theta-d-span {:g} {:g}".format(*cfg.theta_d_span))
               + (" --start-stack STACK" if cfg.start else "")
+              + ("" if cfg.objective == "coverage" else f" --objective {cfg.objective}")
+              + ("" if cfg.base.fov_deg == 50.0 else f" --fov {cfg.base.fov_deg:g}")
               + ("" if cfg.t0 == 0.05 else f" --t0 {cfg.t0:g}")
               + ("" if cfg.sigma0 == 0.2 else f" --sigma0 {cfg.sigma0:g}"))
     stack = StackRecipe(name, f"{cfg.views} (camera, light) views of the {cfg.base.name} "
-                        f"surface, optimised jointly for union coverage ({search})",
+                        f"surface, optimised jointly for union "
+                        f"{'coverage_iso' if cfg.iso else 'coverage'} ({search})",
                         tuple(recipes))
     stack.validate()
     stack_dir = recipe_dir if out else recipe_dir / "stacks"
     stack_dir.mkdir(parents=True, exist_ok=True)
     rpath = write_json_atomic(stack_dir / f"{name}.json", stack.to_json(), indent=2)
+    key = "coverage_iso_union_search" if cfg.iso else "coverage_4d_union_search"
     extra = {"stack_name": name, "recipes": [r.to_json() for r in recipes],
              "search": {"evaluations": result.evaluations, "seed": cfg.seed,
-                        "width": cfg.width, "height": cfg.height,
-                        "coverage_4d_union_search": result.coverage_union}}
+                        "width": cfg.width, "height": cfg.height, "objective": cfg.objective,
+                        key: result.coverage_union}}
     spath = write_stack(table_dir / table_file_name(name, stack.width, stack.height), tables,
                         extra)
     union = stack_coverage(tables)
+    union_iso = iso_union_coverage([t.iso_histogram for t in tables])
     log = {"config": cfg.to_json(), "scenes": result.scenes, "surfaces": result.surfaces,
-           "per_view": result.per_view,
-           "coverage_4d_union_search": result.coverage_union,
-           "coverage_4d_union_recipe_size": union, "evaluations": result.evaluations,
+           "per_view": result.per_view, key: result.coverage_union,
+           "coverage_4d_union_recipe_size": union,
+           "coverage_iso_union_recipe_size": union_iso,
+           "coverage_iso_views_recipe_size": [float(t.coverage_iso) for t in tables],
+           "evaluations": result.evaluations,
            "wall_s": result.wall_s, "evals_per_s": result.evals_per_s,
            "trace_fields": ["evaluation", "chain", "round", "union_score", "feasible",
                             "accepted", "best_score"], "trace": result.log,
            "timeline_fields": ["evaluations", "elapsed_s"], "timeline": result.timeline}
     lpath = write_json_atomic(log_dir / f"{name}.log.json", log)
-    return {"result": result, "tables": tables, "union": union, "recipe_path": rpath,
-            "stack_path": spath, "log_path": lpath}
+    return {"result": result, "tables": tables, "union": union, "union_iso": union_iso,
+            "recipe_path": rpath, "stack_path": spath, "log_path": lpath}

@@ -193,7 +193,8 @@ def _cmd_optimize(args) -> int:
                          width=args.width, height=args.height, objective=args.objective,
                          max_dark=args.max_dark, chains=args.chains,
                          keep_top=max(0, args.rerank), start=args.start,
-                         tangent_field=args.tangent_field)
+                         tangent_field=args.tangent_field,
+                         fov_deg=50.0 if args.fov is None else args.fov)
     done = search_and_save(
         cfg, name, args.out, workers=args.workers, scheduler=args.scheduler,
         checkpoint=args.checkpoint, checkpoint_every=args.checkpoint_every,
@@ -206,9 +207,10 @@ def _cmd_optimize(args) -> int:
     print(
         f"{name}: {result.evaluations} evaluations in {result.wall_s:.1f} s "
         f"({result.evals_per_s:.2f} eval/s); best at {args.width}x{args.height}: coverage_4d "
-        f"{100 * b['coverage']:.2f} % dark {b['dark']:.3f}; at {recipe.width}x{recipe.height}: "
-        f"{100 * table.coverage_4d:.2f} % dark {table.dark_fraction:.3f} "
-        f"({done['build_s']:.1f} s)",
+        f"{100 * b['coverage']:.2f} %, coverage_iso {100 * b['coverage_iso']:.2f} %, dark "
+        f"{b['dark']:.3f}; at {recipe.width}x{recipe.height}: coverage_4d "
+        f"{100 * table.coverage_4d:.2f} %, coverage_iso {100 * table.coverage_iso:.2f} %, "
+        f"dark {table.dark_fraction:.3f} ({done['build_s']:.1f} s)",
         flush=True,
     )
     print(f"  recipe -> {done['recipe_path']}\n  table  -> {done['table_path']}\n"
@@ -240,25 +242,32 @@ def _cmd_stack(args) -> int:
                  for v in stack.views]
         if not args.surface_recipe:
             base = stack.views[0]
+    if args.fov is not None:
+        from dataclasses import replace
+
+        base = replace(base, fov_deg=args.fov)
     extra = {k: getattr(args, k) for k in ("t0", "sigma0") if getattr(args, k) is not None}
     cfg = StackConfig(base=base, views=args.stack, evaluations=args.evaluations,
                       seed=args.seed, width=args.width, height=args.height,
                       max_dark=args.max_dark, chains=args.chains,
                       per_view_surface=args.per_view_surface,
                       theta_d_span=tuple(args.theta_d_span) if args.theta_d_span else None,
-                      start=start, **extra)
+                      start=start, objective=args.objective, **extra)
     done = stack_search_and_save(cfg, name, args.out, workers=args.workers,
                                  scheduler=args.scheduler, progress=not args.no_progress,
                                  recipe_size=(args.recipe_width, args.recipe_height),
                                  checkpoint=args.checkpoint,
                                  checkpoint_every=args.checkpoint_every)
     result, tables = done["result"], done["tables"]
+    searched = "coverage_iso" if cfg.iso else "coverage_4d"
     print(
         f"{name}: {result.evaluations} evaluations in {result.wall_s:.1f} s "
-        f"({result.evals_per_s:.2f} eval/s); union coverage_4d at {args.width}x{args.height} "
-        f"{100 * result.coverage_union:.2f} %, at {args.recipe_width}x{args.recipe_height} "
-        f"{100 * done['union']:.2f} % (views: "
-        + ", ".join(f"{100 * t.coverage_4d:.2f} %/dark {t.dark_fraction:.3f}" for t in tables)
+        f"({result.evals_per_s:.2f} eval/s); union {searched} at {args.width}x{args.height} "
+        f"{100 * result.coverage_union:.2f} %; at {args.recipe_width}x{args.recipe_height} "
+        f"union coverage_4d {100 * done['union']:.2f} %, coverage_iso "
+        f"{100 * done['union_iso']:.2f} % (views: "
+        + ", ".join(f"{100 * t.coverage_4d:.2f} %/{100 * t.coverage_iso:.2f} %/dark "
+                    f"{t.dark_fraction:.3f}" for t in tables)
         + ")",
         flush=True,
     )
@@ -347,7 +356,17 @@ def _register_optimize(tsub) -> None:
     o.add_argument("--seed", type=int, default=0, metavar="S")
     o.add_argument("--width", type=positive_int, default=160, help="search image width (160)")
     o.add_argument("--height", type=positive_int, default=120, help="search image height (120)")
-    o.add_argument("--objective", choices=list(OBJECTIVES), default="coverage")
+    o.add_argument("--objective", choices=list(OBJECTIVES), default="coverage",
+                   help="what the search maximises: coverage (alias 4d, default) the share of "
+                   "the 13^4 onion cells of the 4D domain; iso the share of the 1,183 cells "
+                   "of the isotropic domain (coverage_iso, what counts for isotropic "
+                   "materials); variance, total-variation, hellinger the uniformity of the "
+                   "4D histogram.  --stack takes coverage/4d or iso (union coverage)")
+    o.add_argument("--fov", type=float, default=None, metavar="DEG",
+                   help="vertical field of view of the searched tables, 1-120 degrees "
+                   "(default 50 as HFM16; a stack: its --surface-recipe's).  A wider view "
+                   "widens the band of light-to-camera angles one image holds, which bounds "
+                   "coverage_iso")
     o.add_argument("--max-dark", type=fraction, default=0.10, metavar="F")
     o.add_argument("--checkpoint", metavar="FILE",
                    help="resume from FILE when it exists; rewritten atomically every "
