@@ -6,7 +6,10 @@ Prints the median time to shade the table with (a) anisotropic GGX, (b) a UTIA t
 (c) a MERL table, beside Lambert shading (the cost floor: gather, one multiply, scatter), and
 the median time of a full compare (shade both BRDFs, then rmse, psnr, delta_e2000, ssim,
 c_ssim), with its parts: once with the reference cache off (both BRDFs shaded and converted on
-every call) and once with it on (the repeated reference is reused; the test is not).
+every call) and once with it on (the repeated reference is reused; the test is not).  Last, an
+isotropic pair (Lambert + GGX lobes) compared with its blind-spot report on the 4D domain and on
+the isotropic domain (``blind_spot_domain``; skipped by code that predates the option): the
+median full compare and the median of its blind-spot part.
 Measured BRDF files are written with our own writers into a temporary directory.
 """
 
@@ -28,6 +31,8 @@ GGX = {"model": "ggx", "params": {"alpha_x": 0.08, "alpha_y": 0.3, "f0": 0.9}}
 GGX_B = {"model": "ggx", "params": {"alpha_x": 0.1, "alpha_y": 0.3, "f0": 0.9}}
 ISO = {"lobes": [{"model": "lambert", "params": {"albedo": [0.3, 0.2, 0.1]}},
                  {"model": "ggx", "params": {"alpha_x": 0.15, "alpha_y": 0.15, "f0": 0.04}}]}
+ISO_B = {"lobes": [{"model": "lambert", "params": {"albedo": [0.3, 0.2, 0.1]}},
+                   {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2, "f0": 0.04}}]}
 
 
 def median_ms(fn, repeat):
@@ -79,6 +84,23 @@ def main() -> None:
             print(f"full compare, {label} ({what}): {total:.1f} ms")
             print("  last run parts (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in
                                                      parts.timings_ms.items()))
+    iso_ref, iso_test = parse_material(ISO), parse_material(ISO_B)
+    for domain in ("4d", "isotropic"):
+        cache = ReferenceCache()
+        parts = []
+
+        def run_iso(domain=domain, cache=cache, parts=parts):
+            r = compare(iso_ref, iso_test, surfaces=["surface2"], store=store,
+                        reference_cache=cache, blind_spot_domain=domain)
+            parts.append(r.surfaces["surface2"].timings_ms["blind_spot"])
+
+        try:
+            total = median_ms(run_iso, args.repeat)
+        except TypeError:  # the code before blind_spot_domain existed
+            print(f"isotropic pair, blind spot on the {domain} domain: not available")
+            continue
+        print(f"isotropic pair, cached reference, blind spot on the {domain} domain: full "
+              f"compare {total:.1f} ms, blind_spot part {statistics.median(parts[1:]):.2f} ms")
 
 
 if __name__ == "__main__":

@@ -335,11 +335,17 @@ def _safe_step(g, dg, k, mq):
 
     Two bounds hold along the ray inside a cell: ``|g'| <= k`` (Lipschitz) and ``|g''| <= mq``,
     so ``g(t + h) >= g + dg h - mq h^2 / 2``; the step is the larger of ``g / k`` and the first
-    positive root of that quadratic.
+    positive root of that quadratic, ``(dg + sqrt(dg^2 + 2 mq g)) / mq``, written without
+    cancellation for either sign of dg (``2 g / (sqrt(...) - dg)`` for dg <= 0): the
+    rationalised form divides by zero in floating point when dg > 0 and 2 mq g is below the
+    rounding of dg^2 (a grazing ray far above the surface).
     """
     lip = g / k
-    disc = dg * dg + 2.0 * mq * g
-    quad = 2.0 * g / (math.sqrt(disc) - dg) if mq > 0.0 else (g / -dg if dg < 0.0 else np.inf)
+    if mq > 0.0:
+        root = math.sqrt(dg * dg + 2.0 * mq * g)
+        quad = (dg + root) / mq if dg > 0.0 else 2.0 * g / (root - dg)
+    else:
+        quad = g / -dg if dg < 0.0 else np.inf
     return max(lip, quad)
 
 

@@ -421,3 +421,73 @@ def test_stack_search_can_start_from_a_given_stack():
     assert more.coverage_union >= first.coverage_union
     with pytest.raises(ValueError, match="3 views given for a stack of 2"):
         optimize_stack(_stack_cfg(start=start + start[:1]), progress=False)
+
+
+# ------------------------------------------------------------------ the isotropic objective
+def test_iso_objective_scores_coverage_iso():
+    from brdfdiff.precompute.build import Recipe
+    from brdfdiff.precompute.coverage import N_ISO_CELLS
+
+    base = shipped_recipes()["waves"].with_size(48, 36)
+    task = Task("waves", dict(base.surface_params), base.scene.to_json(), 48, 36, "iso", 128,
+                70.0, tangent_field="radial")
+    got = evaluate(task)
+    table = build_table(Recipe("t", "waves", dict(base.surface_params), base.scene, 48, 36,
+                               tangent_field="radial", fov_deg=70.0), grid=128)
+    assert got["score"] == got["coverage_iso"] == table.coverage_iso
+    assert got["score"] == np.count_nonzero(table.iso_histogram) / N_ISO_CELLS
+    assert evaluate(Task(**{**task.__dict__, "objective": "4d"}))["score"] == table.coverage_4d
+
+
+def test_iso_search_keeps_its_objective_and_fov():
+    res = optimize(_cfg(evaluations=8, objective="iso", fov_deg=80.0), progress=False)
+    assert res.best["score"] == res.best["coverage_iso"] > 0
+    recipe = best_recipe(res, "iso-test", 64, 48)
+    assert recipe.fov_deg == 80.0
+    assert "--objective iso" in recipe.description and "--fov 80" in recipe.description
+    with pytest.raises(ValueError, match="fov_deg"):
+        optimize(_cfg(fov_deg=150.0), progress=False)
+
+
+def test_stack_search_on_the_isotropic_domain():
+    from brdfdiff.precompute.stackfile import iso_union_coverage
+    from brdfdiff.precompute.stacks import StackConfig, optimize_stack
+
+    base = shipped_recipes()["waves"]
+    cfg = StackConfig(base=base, views=2, evaluations=10, seed=4, width=40, height=30,
+                      chains=2, objective="iso")
+    a = optimize_stack(cfg, progress=False)
+    assert a.scenes == optimize_stack(cfg, progress=False).scenes
+    assert cfg.to_json()["objective"] == "iso"
+    assert "objective" not in StackConfig(base=base, views=2, evaluations=10).to_json()
+    views = [build_table(r) for r in a.recipes("s", 40, 30)]
+    assert a.coverage_union == pytest.approx(iso_union_coverage([v.iso_histogram
+                                                                 for v in views]))
+    assert a.coverage_union >= max(v["coverage_iso"] for v in a.per_view)
+    with pytest.raises(ValueError, match="objective"):
+        optimize_stack(StackConfig(base=base, views=2, evaluations=4, width=40, height=30,
+                                   objective="hellinger"), progress=False)
+
+
+def test_cli_iso_objective(tmp_path, capsys):
+    from brdfdiff.cli import main
+    from brdfdiff.precompute.recipes import load_recipe
+
+    rc = main(["tables", "optimize", "--family", "waves", "--objective", "iso", "--fov", "70",
+               "--evaluations", "6", "--width", "48", "--height", "36", "--workers", "1",
+               "--out", str(tmp_path), "--recipe-width", "64", "--recipe-height", "48",
+               "--no-progress"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "coverage_iso" in out
+    assert load_recipe(tmp_path / "waves-opt.json").fov_deg == 70.0
+    log = json.loads((tmp_path / "waves-opt.log.json").read_text())
+    assert 0 < log["recipe_size_coverage_iso"] <= 1 and log["config"]["objective"] == "iso"
+    rc = main(["tables", "optimize", "--family", "waves", "--stack", "2", "--objective", "iso",
+               "--evaluations", "4", "--width", "40", "--height", "30", "--workers", "1",
+               "--out", str(tmp_path), "--recipe-width", "48", "--recipe-height", "36",
+               "--no-progress", "--chains", "1"])
+    assert rc == 0
+    assert "union coverage_iso" in capsys.readouterr().out
+    log = json.loads((tmp_path / "waves-stack2.log.json").read_text())
+    assert "coverage_iso_union_search" in log and len(log["coverage_iso_views_recipe_size"]) == 2

@@ -260,3 +260,20 @@ def test_tangent_follows_its_field(recipes, field):
     ref = a - np.sum(a * n, 1, keepdims=True) * n
     ref /= np.linalg.norm(ref, axis=1, keepdims=True)
     assert np.max(np.abs(ref - tg)) < 1e-4
+
+
+def test_grazing_wide_view_does_not_divide_by_zero():
+    """A scene the isotropic stack search proposed (camera 1.4 degrees above the horizon at
+    0.31 m, field of view 90 degrees): the safe step of a ray far above the surface divided by
+    zero in floating point (sqrt(dg^2 + 2 mq g) rounded to dg).  It renders now, and the
+    tables of the shipped recipes did not change (their digests were compared before and
+    after the fix)."""
+    from brdfdiff.precompute.build import Recipe, build_table
+    from brdfdiff.precompute.scene import Scene
+
+    scene = Scene(rv=0.30615, theta_v=88.57472, phi_v=61.54416, ri=7.33934, theta_i=37.87419,
+                  phi_i=246.39518)
+    surface = {"s": 0.01323, "nu": 13.452, "m": 3.0, "R": 7.21937, "hs": 0.67079}
+    table = build_table(Recipe("grazing", "waves", surface, scene, 160, 120, "radial", 90.0),
+                        grid=128)
+    assert 0.0 < table.coverage_iso <= 1.0 and 0.0 <= table.dark_fraction <= 1.0
