@@ -676,6 +676,7 @@ def best_recipe(result: OptimizeResult, name: str, width: int = 640, height: int
         f"tables optimize --family {c.family} --evaluations {c.evaluations} --seed {c.seed} "
         f"--width {c.width} --height {c.height} --objective {c.objective} "
         f"--max-dark {c.max_dark:g}"
+        + ("" if c.start == "baseline" else f" --start {c.start}")
         + ("" if c.fov_deg == 50.0 else f" --fov {c.fov_deg:g}")
         + ("" if c.tangent_field == "radial" else f" --tangent-field {c.tangent_field}")
         + f"; coverage_4d {100 * b['coverage']:.2f} %"

@@ -430,7 +430,8 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
                  " --theta-d-span {:g} {:g}".format(*cfg.theta_d_span))
               + (" --start-stack STACK" if cfg.start else "")
               + ("" if cfg.objective == "coverage" else f" --objective {cfg.objective}")
-              + ("" if cfg.base.fov_deg == 50.0 else f" --fov {cfg.base.fov_deg:g}")
+              + ("" if cfg.base.fov_deg == 50.0 else
+                 f"; field of view {cfg.base.fov_deg:g} deg")
               + ("" if cfg.t0 == 0.05 else f" --t0 {cfg.t0:g}")
               + ("" if cfg.sigma0 == 0.2 else f" --sigma0 {cfg.sigma0:g}"))
     stack = StackRecipe(name, f"{cfg.views} (camera, light) views of the {cfg.base.name} "
