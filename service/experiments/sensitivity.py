@@ -118,6 +118,9 @@ OPTIMIZED_SURFACES = ("surface1", "surface2", "surface3")
 BASELINE_SURFACE = "sphere"
 #: Row key of the blind-spot share of each pair (not a metric: no sensitivity ratio is taken).
 VISIBLE_FRACTION = "visible_fraction"
+#: Row key: 1 when the pair's blind-spot report counted the isotropic domain, 0 for 4D
+#: (``blind_spot.domain``; both BRDFs of the pair isotropic under ``auto``).
+ISOTROPIC_DOMAIN = "blind_spot_isotropic_domain"
 
 CSV_FIELDS = ("material", "kind", "filter", "level", "surface", "metric", "value")
 
@@ -325,6 +328,8 @@ def run_task(task: Task, surfaces, metrics, resolution, store=None,
             vf = report.visible_fraction
             rows.append((task.material, kind, task.filter, task.level, s, VISIBLE_FRACTION,
                          float("nan") if vf is None else float(vf)))
+            rows.append((task.material, kind, task.filter, task.level, s, ISOTROPIC_DOMAIN,
+                         1.0 if report.domain == "isotropic" else 0.0))
     return rows
 
 
@@ -476,19 +481,34 @@ def sensitivity_ratios(rows, metrics, surfaces, baseline: str = BASELINE_SURFACE
 
 def visible_fraction_medians(rows, surfaces) -> dict:
     """Median ``visible_fraction`` (the blind-spot report, :mod:`brdfdiff.blindspot`) of the
-    degraded pairs (level > 0) per surface, with the number of pairs it is defined for.
+    degraded pairs (level > 0) per surface, with the number of pairs it is defined for, also
+    per material kind, and how many pairs were counted on the isotropic domain.
 
     Returns
     -------
     dict
-        ``{surface: {"median": float, "n": int}}``; NaN (n 0) where no pair had a value.
+        ``{surface: {"median": float, "n": int, "isotropic_domain": int,
+        "by_kind": {kind: {"median", "n"}}}}``; NaN (n 0) where no pair had a value.
     """
     acc = defaultdict(list)
-    for _, _, _, level, surface, metric, value in rows:
-        if metric == VISIBLE_FRACTION and float(level) > 0 and math.isfinite(float(value)):
+    by_kind = defaultdict(list)
+    iso = defaultdict(int)
+    for _, kind, _, level, surface, metric, value in rows:
+        if float(level) <= 0:
+            continue
+        if metric == VISIBLE_FRACTION and math.isfinite(float(value)):
             acc[surface].append(float(value))
-    return {s: {"median": float(np.median(acc[s])) if acc[s] else float("nan"),
-                "n": len(acc[s])} for s in surfaces}
+            by_kind[surface, kind].append(float(value))
+        elif metric == ISOTROPIC_DOMAIN and float(value) == 1.0:
+            iso[surface] += 1
+
+    def med(values):
+        return {"median": float(np.median(values)) if values else float("nan"),
+                "n": len(values)}
+
+    kinds = sorted({k for _, k in by_kind})
+    return {s: {**med(acc[s]), "isotropic_domain": iso[s],
+                "by_kind": {k: med(by_kind[s, k]) for k in kinds}} for s in surfaces}
 
 
 # ------------------------------------------------------------------------------------- outputs
@@ -626,9 +646,14 @@ def write_summary(out_dir, result: dict, summary: dict, command: str = "") -> tu
            f"{'the lit pixels' if result.get('region') == 'lit' else 'the whole image'}.", "",
            doc["definition"] + ".", "", summary_markdown(summary, surfaces), "",
            "Median visible_fraction of the degraded pairs (share of the BRDF difference in "
-           "the onion cells the surface sees; brdfdiff.blindspot):", "",
-           "| surface | median visible_fraction | pairs |", "|---|---|---|"]
-    md += [f"| {name} | {_fmt(v['median'])} | {v['n']} |"
+           "the cells the surface sees, on the pair's own domain: the isotropic domain when "
+           "both BRDFs are isotropic, else the 4D onion cells; brdfdiff.blindspot):", "",
+           "| surface | median visible_fraction | isotropic materials | anisotropic materials "
+           "| pairs | on the isotropic domain |", "|---|---|---|---|---|---|"]
+    md += [f"| {name} | {_fmt(v['median'])} | "
+           f"{_fmt(v['by_kind'].get('isotropic', {}).get('median', float('nan')))} | "
+           f"{_fmt(v['by_kind'].get('anisotropic', {}).get('median', float('nan')))} | "
+           f"{v['n']} | {v['isotropic_domain']} |"
            for name, v in doc["visible_fraction"].items()]
     md += [""]
     if result["skipped"]:

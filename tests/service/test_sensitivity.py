@@ -165,3 +165,22 @@ def test_visible_fraction_of_every_pair_and_its_median(cli_run):
         assert summary[s]["n"] == 6
         assert summary[s]["median"] == pytest.approx((values[2] + values[3]) / 2)
     assert "median visible_fraction" in (out / "summary.md").read_text()
+
+
+def test_isotropic_pairs_are_counted_on_their_own_domain(cli_run):
+    """plastic (isotropic, tabulated in the UTIA layout) stays isotropic by content under
+    azimuthal smoothing, so its pairs are counted on the isotropic domain; fabric_satin is
+    anisotropic and stays on 4D.  The summary splits the medians by material kind."""
+    out, _ = cli_run
+    rows = sx.read_csv(out / "sensitivity.csv")
+    flags = {(m, f, lv, s): v for m, _, f, lv, s, mm, v in rows if mm == sx.ISOTROPIC_DOMAIN}
+    assert flags and set(flags.values()) <= {0.0, 1.0}
+    assert all(v == 1.0 for (m, *_), v in flags.items() if m == "plastic")
+    assert all(v == 0.0 for (m, *_), v in flags.items() if m == "fabric_satin")
+    summary = json.loads((out / "summary.json").read_text())["visible_fraction"]
+    for s in ("sphere", "surface2"):
+        degraded_plastic = sum(1 for (m, f, lv, ss) in flags if m == "plastic" and lv > 0
+                               and ss == s)
+        assert summary[s]["isotropic_domain"] == degraded_plastic > 0
+        assert set(summary[s]["by_kind"]) == {"isotropic", "anisotropic"}
+    assert "on the isotropic domain" in (out / "summary.md").read_text()
