@@ -1,7 +1,8 @@
 """Coverage of shipped recipes and view stacks at several image sizes (the README's table).
 
     python bench/coverage_report.py                          # surface2, surface2-opt, waves,
-                                                             # waves-stack4, waves-stack8
+                                                             # waves-stack4, waves-stack8,
+                                                             # waves-iso, waves-iso-stack2
     python bench/coverage_report.py waves --sizes 1280x960   # one name, one size
     python bench/coverage_report.py --figure docs/thetahd.png surface2-opt waves
 
@@ -35,7 +36,8 @@ from brdfdiff.precompute.coverage import N_NODES
 from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
 from brdfdiff.precompute.stackfile import iso_union_coverage
 
-DEFAULT = ("surface2", "surface2-opt", "waves", "waves-stack4", "waves-stack8")
+DEFAULT = ("surface2", "surface2-opt", "waves", "waves-stack4", "waves-stack8", "waves-iso",
+           "waves-iso-stack2")
 SIZES = ("320x240", "640x480", "1280x960", "1920x1440")
 
 

@@ -87,6 +87,8 @@ def test_viewer_compares_two_materials(page, server_url):
     summary = page.inner_text('.blind-spot[data-surface="surface2"] .blind-spot-summary')
     pct = float(summary.split("sees ")[1].split(" %")[0])
     assert 0 < pct < 100
+    # both materials are isotropic (alpha_x = alpha_y): the report counts the isotropic domain
+    assert "the isotropic domain (1,183 cells" in summary, summary
     warned = page.locator('.blind-spot[data-surface="surface2"] .blind-spot-warning').count()
     assert warned == (1 if pct < 50 else 0)
     if warned:
