@@ -164,7 +164,6 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
     ValueError
         On a bad shape, a non-finite float value or an unsupported dtype.
     """
-    from PIL import Image
 
     arr = _check_finite_shape(image, "write_png")
     if arr.dtype == np.uint8:
@@ -176,10 +175,37 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
               else np.rint(np.clip(arr, 0.0, 1.0) * 255.0).astype(np.uint8))
     else:
         raise ValueError(f"write_png: expected uint8 or float in [0,1], got dtype {arr.dtype}")
-    img = Image.fromarray(np.ascontiguousarray(u8), mode="L" if u8.ndim == 2 else "RGB")
+    data = encode_png(u8)
     with atomic_path(path, ".png") as tmp:
-        img.save(tmp, format="PNG", compress_level=1)
+        Path(tmp).write_bytes(data)
     return Path(path)
+
+
+def encode_png(image: np.ndarray) -> bytes:
+    """The bytes of an 8-bit PNG of a uint8 image: the one encoder of every PNG brdfdiff writes
+    (files, HTTP responses), so the same image gives the same bytes everywhere.
+
+    Parameters
+    ----------
+    image : ndarray of shape (H, W, 3) or (H, W), uint8
+
+    Returns
+    -------
+    bytes
+        PNG, zlib level 1 (fast; the images are heat maps and renders).
+    """
+    import io
+
+    from PIL import Image
+
+    arr = np.asarray(image)
+    if arr.dtype != np.uint8 or arr.ndim not in (2, 3):
+        raise ValueError(f"encode_png: expected a uint8 (H, W) or (H, W, 3) image, got "
+                         f"{arr.dtype} {arr.shape}")
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(arr), mode="L" if arr.ndim == 2 else "RGB").save(
+        buf, format="PNG", compress_level=1)
+    return buf.getvalue()
 
 
 def read_png(path: str | os.PathLike) -> np.ndarray:

@@ -25,7 +25,8 @@ import numpy as np
 from brdfdiff import imageio
 from brdfdiff.metrics import MAPS, difference_maps
 
-__all__ = ["difference_maps", "heatmap_rgb", "write_maps", "MAP_NAMES", "MAP_RANGES"]
+__all__ = ["difference_maps", "heatmap_rgb", "map_heatmap", "write_maps", "MAP_NAMES",
+           "MAP_RANGES"]
 
 MAP_NAMES = tuple(MAPS)
 #: Fixed display ranges of the heat maps (maps not listed: data min/max).
@@ -94,6 +95,23 @@ def heatmap_rgb(
     return np.asarray(img)
 
 
+def map_heatmap(name: str, values: np.ndarray) -> np.ndarray:
+    """The heat map of difference map ``name``, styled by its metric alone.
+
+    The colour range and colormap are those of ``MAPS[name].style``
+    (:class:`brdfdiff.metrics.MapStyle`); a map without a style gets its data range and
+    inferno.  ``brdfdiff compare --maps`` and the HTTP map downloads both draw through here.
+
+    Returns
+    -------
+    ndarray of shape (H, W + bar, 3), uint8
+        :func:`heatmap_rgb` of the map.
+    """
+    style = MAPS[name].style if name in MAPS else None
+    vmin, vmax = style.display_range if style and style.display_range else (None, None)
+    return heatmap_rgb(values, vmin, vmax, style.cmap if style else "inferno", name)
+
+
 def write_maps(
     out_dir: str | os.PathLike,
     ref_linear: np.ndarray,
@@ -135,8 +153,5 @@ def write_maps(
         if np.asarray(m).shape != np.asarray(ref_linear).shape[:2]:
             raise ValueError(f"map {name!r} has shape {np.shape(m)}, expected image shape")
         written.append(imageio.write_exr(out / f"{prefix}{name}.exr", m))
-        style = MAPS[name].style if name in MAPS else None
-        vmin, vmax = (style.display_range if style and style.display_range else (None, None))
-        png = heatmap_rgb(m, vmin, vmax, style.cmap if style else "inferno", name)
-        written.append(imageio.write_png(out / f"{prefix}{name}.png", png))
+        written.append(imageio.write_png(out / f"{prefix}{name}.png", map_heatmap(name, m)))
     return written

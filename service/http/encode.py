@@ -22,21 +22,17 @@ def to_uint8(display: np.ndarray) -> np.ndarray:
 
 
 def png_bytes(image: np.ndarray) -> bytes:
-    """8-bit PNG of a uint8 image, or of a float display image in [0, 1].
+    """8-bit PNG of a uint8 image, or of a float display image in [0, 1]: the bytes
+    :func:`brdfdiff.imageio.write_png` writes for the same image.
 
     Parameters
     ----------
     image : ndarray, shape (H, W, 3) or (H, W)
     """
-    from PIL import Image
-
     arr = np.asarray(image)
     if arr.dtype != np.uint8:
         arr = to_uint8(arr)
-    buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(arr), mode="L" if arr.ndim == 2 else "RGB").save(
-        buf, format="PNG", compress_level=1)
-    return buf.getvalue()
+    return imageio.encode_png(arr)
 
 
 def exr_bytes(image: np.ndarray) -> bytes:
@@ -48,10 +44,9 @@ def exr_bytes(image: np.ndarray) -> bytes:
 
 
 def heatmap_png(name: str, values: np.ndarray) -> bytes:
-    """The heat-map PNG of difference map ``name`` (as ``brdfdiff compare --maps`` writes)."""
-    vmin, vmax = maps_module.MAP_RANGES.get(name, (None, None))
-    cmap = getattr(maps_module, "_CMAPS", {}).get(name, "inferno")
-    return png_bytes(maps_module.heatmap_rgb(values, vmin, vmax, cmap, name))
+    """The heat-map PNG of difference map ``name``: the bytes ``brdfdiff compare --maps``
+    writes (:func:`brdfdiff.maps.map_heatmap`, :func:`brdfdiff.imageio.encode_png`)."""
+    return imageio.encode_png(maps_module.map_heatmap(name, values))
 
 
 def directions_csv(table) -> bytes:

@@ -368,3 +368,27 @@ def test_released_images_are_recomputed_identically(http_settings):
     with tempfile.TemporaryDirectory() as tmp:
         np.testing.assert_array_equal(exr(after[2].content, Path(tmp) / "a.exr"),
                                       exr(fresh[2], Path(tmp) / "b.exr"))
+
+
+def test_http_maps_are_the_cli_maps_byte_for_byte(client, result, http_tables, tmp_path,
+                                                   monkeypatch):
+    """Every map name and both renders: the PNG a client downloads is the file
+    ``brdfdiff compare --maps`` writes for the same pair, surface and size (one styling, the
+    metric's, and one PNG encoder)."""
+    from brdfdiff.cli import main
+    from brdfdiff.maps import MAP_NAMES
+
+    monkeypatch.setenv("BRDFDIFF_TABLES", str(http_tables))
+    maps = tmp_path / "maps"
+    rc = main(["compare", json.dumps(GGX_A), json.dumps(GGX_B), "--surface", "surface2",
+               "--resolution", f"{W}x{H}", "--maps", str(maps)])
+    assert rc == 0
+    urls = result["surfaces"]["surface2"]["maps"]
+    assert set(urls) == set(MAP_NAMES)
+    for name in MAP_NAMES:
+        got = client.get(urls[name])
+        assert got.status_code == 200
+        assert got.content == (maps / f"surface2_{name}.png").read_bytes(), name
+    for render, stem in (("reference", "ref"), ("test", "test")):
+        got = client.get(result["surfaces"]["surface2"]["renders"][render])
+        assert got.content == (maps / f"surface2_{stem}.png").read_bytes(), render
