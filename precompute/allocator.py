@@ -14,8 +14,10 @@ this project's 2-core machine (measured with ``python bench/bench_compare.py``).
   that, so a process keeps at most about 64 MiB per malloc arena above its working set.
 
 Setting them also turns off glibc's dynamic adjustment.  A no-op on other C libraries (musl,
-macOS, Windows), and when ``BRDFDIFF_MALLOC_TUNE=0``.  The comparison engine, the ``brdfdiff``
-command and the HTTP service call it; results do not depend on it.
+macOS, Windows), and when ``BRDFDIFF_MALLOC_TUNE=0``.  The ``brdfdiff`` command (and so the
+HTTP service it starts) calls it at start; the library does not touch the heap of a program
+that imports it, which may opt in by calling :func:`tune_allocator` itself (worth it for a
+loop of compares at 640x480).  Results do not depend on it.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import ctypes.util
 import os
 import threading
 
-__all__ = ["tune_allocator", "MMAP_THRESHOLD", "TRIM_THRESHOLD"]
+__all__ = ["tune_allocator", "is_tuned", "MMAP_THRESHOLD", "TRIM_THRESHOLD"]
 
 #: Bytes: allocations below this come from the heap (glibc's maximum on 64-bit).
 MMAP_THRESHOLD = 32 * 1024 * 1024
@@ -55,6 +57,11 @@ def tune_allocator() -> bool:
         if "done" not in _state:
             _state["done"] = _apply()
     return _state["done"]
+
+
+def is_tuned() -> bool:
+    """Whether :func:`tune_allocator` has set the thresholds in this process."""
+    return bool(_state.get("done"))
 
 
 def _apply() -> bool:

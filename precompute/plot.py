@@ -44,11 +44,9 @@ def unfold_iso(hist: np.ndarray) -> np.ndarray:
 
 def plot_table(table, out: str | os.PathLike) -> Path:
     """Write a PNG with the three panels for a :class:`~brdfdiff.precompute.tables.LoadedTable`."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # matplotlib's object API: no pyplot state, no backend switched in the caller's process
     from matplotlib.colors import ListedColormap
+    from matplotlib.figure import Figure
 
     from .atomic import atomic_path
 
@@ -56,7 +54,8 @@ def plot_table(table, out: str | os.PathLike) -> Path:
     hd = table.data.get("half_diff_histogram")
     mask = table.data["mask"]
     a = table.attrs
-    fig, axes = plt.subplots(2, 2, figsize=(14, 11), constrained_layout=True)
+    fig = Figure(figsize=(14, 11), layout="constrained")
+    axes = fig.subplots(2, 2)
     axes = axes.ravel()
     ax = axes[0]
     img = unfold_onion(onion.astype(float))
@@ -96,9 +95,6 @@ def plot_table(table, out: str | os.PathLike) -> Path:
     ax.set_xticks([])
     ax.set_yticks([])
     final = Path(out)
-    try:
-        with atomic_path(final) as tmp:
-            fig.savefig(tmp, format="png", dpi=100)
-    finally:
-        plt.close(fig)
+    with atomic_path(final) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
     return final

@@ -43,7 +43,9 @@ def tables_dir() -> Path:
 
 
 def numba_cache_dir() -> Path:
-    """Where numba writes compiled kernels: ``$NUMBA_CACHE_DIR`` or ``cache_root()/numba``."""
+    """Where the ``brdfdiff`` command has numba write compiled kernels: ``$NUMBA_CACHE_DIR``
+    or ``cache_root()/numba`` (:func:`configure_numba_cache`; a library caller's numba keeps
+    its own choice)."""
     env = os.environ.get("NUMBA_CACHE_DIR")
     if env:
         return Path(env).expanduser()
@@ -53,12 +55,19 @@ def numba_cache_dir() -> Path:
 def configure_numba_cache() -> None:
     """Point numba's kernel cache at :func:`numba_cache_dir` unless the user chose one.
 
-    Without this numba writes ``__pycache__/*.nbi|*.nbc`` beside the source files, that is
-    into the installed package.  Called by ``brdfdiff/__init__.py`` before any kernel is
-    defined; works whether or not numba was already imported (the cache locator reads
-    ``numba.config.CACHE_DIR`` when each ``cache=True`` function is defined).
+    Process-wide (numba reads ``NUMBA_CACHE_DIR`` and ``numba.config.CACHE_DIR``; it has no
+    per-function cache directory), so only brdfdiff's own processes call it: the ``brdfdiff``
+    command (every subcommand, ``serve`` included) before any kernel is defined, and through
+    the environment the worker and helper processes it starts.  ``import brdfdiff`` does not:
+    a program that imports the library keeps numba's own choice (``NUMBA_CACHE_DIR`` if set,
+    else ``__pycache__`` beside the sources when writable, else numba's user-wide cache).
+
+    An ``NUMBA_CACHE_DIR`` already in the environment, even empty (numba's default), is the
+    user's or the parent process's choice and is kept.  Works whether or not numba was already
+    imported (the cache locator reads ``numba.config.CACHE_DIR`` when each ``cache=True``
+    function is defined).
     """
-    if os.environ.get("NUMBA_CACHE_DIR"):
+    if "NUMBA_CACHE_DIR" in os.environ:
         return
     path = str(numba_cache_dir())
     os.environ["NUMBA_CACHE_DIR"] = path

@@ -22,11 +22,10 @@ Layout: the repository's ``service/`` folder is this package, ``precompute/`` is
 
 from __future__ import annotations
 
-from .precompute.userdirs import configure_numba_cache as _configure_numba_cache
-
-# Before any numba kernel is defined: compiled kernels go to the user cache, never into the
-# installed package (see brdfdiff.precompute.userdirs).
-_configure_numba_cache()
+# Importing brdfdiff changes nothing in the importing process: no environment variable, no
+# setting of numba, matplotlib or the C heap.  The brdfdiff command sets its own numba cache
+# directory and heap thresholds (brdfdiff.cli.main); a library caller may opt in to the heap
+# tuning with brdfdiff.precompute.allocator.tune_allocator().
 
 _API = ("compare", "render", "check", "load_brdf", "parse_brdf", "list_tables", "load_table",
         "build_table", "CompareResult", "BRDFError", "warmup", "rank_surfaces")

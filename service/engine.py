@@ -22,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 
-from brdfdiff.precompute.allocator import tune_allocator
 from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks, tables_dir
 from brdfdiff.precompute.render import RENDERER_VERSION
 from brdfdiff.precompute.stackfile import StackTable, build_to_file, read_stack_table
@@ -446,11 +445,11 @@ def compare(
 
     Notes
     -----
-    The first call sets the C heap's mmap and trim thresholds for this process
-    (:func:`brdfdiff.precompute.allocator.tune_allocator`; ``BRDFDIFF_MALLOC_TUNE=0`` turns
-    that off): image buffers are then reused between compares, not faulted in afresh.
+    Nothing in the calling process is changed.  The ``brdfdiff`` command and service set the C
+    heap's mmap and trim thresholds at start (image buffers are then reused between compares,
+    not faulted in afresh: :func:`brdfdiff.precompute.allocator.tune_allocator`); a library
+    caller that compares in a loop may call that function itself.
     """
-    tune_allocator()
     store = store or default_store()
     cache = reference_cache if reference_cache is not None else _DEFAULT_REFERENCE_CACHE
     display = display or DisplaySettings()

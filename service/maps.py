@@ -37,10 +37,7 @@ _LUTS: dict = {}
 
 def _lut(name: str) -> np.ndarray:
     if name not in _LUTS:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        from matplotlib import colormaps
+        from matplotlib import colormaps  # the colormap registry needs no backend
 
         _LUTS[name] = (colormaps[name](np.linspace(0, 1, 256))[:, :3] * 255).round().astype(
             np.uint8

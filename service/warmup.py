@@ -135,7 +135,7 @@ def synthetic_table(size=KERNEL_TABLE_SIZE, seed: int = 0):
     """
     import numpy as np
 
-    from .precompute.coverage import onion_histogram
+    from .precompute.coverage import N_ISO_CELLS, lit_iso_histogram, onion_histogram
     from .precompute.tables import LoadedTable, content_digest
 
     w, h = size
@@ -151,8 +151,11 @@ def synthetic_table(size=KERNEL_TABLE_SIZE, seed: int = 0):
     hist = onion_histogram(*(data[k][lit].astype(np.float64)
                              for k in ("theta_i", "phi_i", "theta_v", "phi_v")))
     data["onion_histogram"] = hist.astype(np.uint32)
+    iso = lit_iso_histogram(data["theta_i"], data["phi_i"], data["theta_v"], data["phi_v"], mask)
+    data["iso_histogram"] = iso.astype(np.uint32)
     attrs = {"name": "sphere", "width": w, "height": h,
              "coverage_4d": float(np.count_nonzero(hist)) / hist.size,
+             "coverage_iso": float(np.count_nonzero(iso)) / N_ISO_CELLS,
              "dark_fraction": 0.0, "surface": "synthetic", "surface_params": {}}
     return LoadedTable(path=Path("synthetic"), data=data, attrs=attrs,
                        digest=content_digest({k: data[k] for k in
@@ -221,7 +224,11 @@ def _marker() -> Path:
         version = metadata.version("brdfdiff")
     except metadata.PackageNotFoundError:
         version = "source"
-    return numba_cache_dir() / f"brdfdiff-{version}-numba-{numba.__version__}.warm"
+    # beside the kernels of the cache this process uses (numba's default has no one
+    # directory: the marker then sits in brdfdiff's, keyed by that choice)
+    where = Path(numba.config.CACHE_DIR) if numba.config.CACHE_DIR else numba_cache_dir()
+    tag = "" if numba.config.CACHE_DIR else "-numba-default-cache"
+    return where / f"brdfdiff-{version}-numba-{numba.__version__}{tag}.warm"
 
 
 def is_warm() -> bool:
@@ -253,10 +260,16 @@ def start_kernel_warmup():
     import subprocess
     import sys
 
+    import numba
+
+    # the helper compiles into this process's cache, whatever chose it (the command's user
+    # cache directory, the user's NUMBA_CACHE_DIR, or numba's default: an empty value)
+    env = dict(os.environ)
+    env["NUMBA_CACHE_DIR"] = str(numba.config.CACHE_DIR or "")
     try:
         return subprocess.Popen([sys.executable, "-m", "brdfdiff", "warmup", "--kernels-only"],
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL, env=dict(os.environ))
+                                stderr=subprocess.DEVNULL, env=env)
     except OSError:
         return None
 

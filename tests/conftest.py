@@ -2,9 +2,19 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
-from brdfdiff.precompute.build import Recipe, build_table
+from brdfdiff.precompute.userdirs import numba_cache_dir
+
+# The test session is a library caller that chooses where numba caches, before any kernel is
+# defined: the directory the brdfdiff command uses, so the kernels compiled here serve the
+# command's subprocesses too (importing brdfdiff no longer sets it; tests/service/
+# test_polite_library.py checks that).
+os.environ.setdefault("NUMBA_CACHE_DIR", str(numba_cache_dir()))
+
+from brdfdiff.precompute.build import Recipe, build_table  # noqa: E402
 from brdfdiff.precompute.recipes import shipped_recipes
 
 SMALL = (160, 120)

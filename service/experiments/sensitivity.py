@@ -554,17 +554,16 @@ def write_plot(path, rows, metrics, filters, surfaces, title: str = "") -> Path:
 
     Non-finite points (PSNR of identical images) are left out.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # matplotlib's object API: no pyplot state, no backend switched in the caller's process
+    from matplotlib import colormaps
+    from matplotlib.figure import Figure
 
     from brdfdiff.metrics import METRICS
 
     main = _main_rows(rows, metrics)
-    fig, axes = plt.subplots(len(metrics), len(filters), squeeze=False,
-                             figsize=(3.6 * len(filters), 2.3 * len(metrics) + 0.6))
-    colors = dict(zip(surfaces, plt.cm.tab10.colors, strict=False))
+    fig = Figure(figsize=(3.6 * len(filters), 2.3 * len(metrics) + 0.6))
+    axes = fig.subplots(len(metrics), len(filters), squeeze=False)
+    colors = dict(zip(surfaces, colormaps["tab10"].colors, strict=False))
     for i, m in enumerate(metrics):
         for j, f in enumerate(filters):
             ax = axes[i][j]
@@ -589,7 +588,6 @@ def write_plot(path, rows, metrics, filters, surfaces, title: str = "") -> Path:
     fig.tight_layout(rect=(0, 0, 1, 1 - 0.7 / fig.get_figheight()))
     path = Path(path)
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path
 
 

@@ -145,11 +145,13 @@ class WorkPool:
         with self._running_lock:
             self._running += 1
             running = self._running
+        before = numba.get_num_threads()
         try:
             threads = self.cores // running if parallel else 1
             numba.set_num_threads(max(1, min(numba.config.NUMBA_NUM_THREADS, threads)))
             return fn(*args, **kwargs)
         finally:
+            numba.set_num_threads(before)  # the worker thread's count as it was
             with self._running_lock:
                 self._running -= 1
 

@@ -188,13 +188,14 @@ def test_import_is_lazy_and_versioned():
     import sys
 
     code = ("import sys, brdfdiff; assert 'numba' not in sys.modules, 'numba imported'; "
-            "print(brdfdiff.__version__); import os; print(os.environ['NUMBA_CACHE_DIR'])")
+            "print(brdfdiff.__version__); import os; "
+            "print(os.environ.get('NUMBA_CACHE_DIR', 'unset'))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, env={"PATH": "/usr/bin:/bin", "HOME": "/tmp/api-home",
                                           "BRDFDIFF_CACHE_DIR": "/tmp/api-cache"})
     version, cache = out.stdout.split()
     assert version == brdfdiff.__version__
-    assert cache == "/tmp/api-cache/numba"
+    assert cache == "unset"  # the library sets nothing; the brdfdiff command does
     assert "compare" in dir(brdfdiff)
     with pytest.raises(AttributeError, match="no attribute 'nothing'"):
         brdfdiff.nothing  # noqa: B018

@@ -56,9 +56,10 @@ def test_synthetic_table_has_a_real_tables_layout(tmp_path):
     real = TableStore(tmp_path).get("sphere", (48, 36))
     fake = synthetic_table((48, 36))
     for key in ("theta_i", "phi_i", "theta_v", "phi_v", "mask", "light_distance",
-                "onion_histogram"):
+                "onion_histogram", "iso_histogram"):
         assert fake.data[key].dtype == real.data[key].dtype, key
         assert fake.data[key].shape == real.data[key].shape, key
+    assert set(real.attrs) >= set(fake.attrs) >= {"coverage_4d", "coverage_iso"}
     store = TableStore(tmp_path / "none", build_missing=False)
     store.add("sphere", fake)
     assert store.shading("sphere", (48, 36)).index.size == (48 - 8) * (36 - 8)
@@ -67,9 +68,11 @@ def test_synthetic_table_has_a_real_tables_layout(tmp_path):
 def test_kernels_only_and_the_warm_marker(tmp_path, monkeypatch, capsys):
     from brdfdiff import warmup
 
-    # the marker lives in the numba cache directory, read from the environment at each call
-    # (numba itself keeps the directory it was started with)
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    import numba
+
+    # the marker lives beside the kernels of the cache this process's numba uses
+    # (numba.config.CACHE_DIR, read at each call; the kernels defined already keep theirs)
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
     assert not warmup.is_warm()
     assert main(["warmup", "--kernels-only"]) == 0
     assert warmup.is_warm()

@@ -1,0 +1,72 @@
+"""A library leaves its caller's process alone: importing brdfdiff and comparing change no
+environment variable, no numba setting, no matplotlib backend and no heap threshold; the heap
+tuning is there for whoever asks for it.  Each check runs in a fresh interpreter."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+PROGRAM = r"""
+import json, os, sys
+before = dict(os.environ)
+import matplotlib
+import numba
+numba.set_num_threads(1)  # the caller's own choice, which must survive
+state = lambda: {"threads": numba.get_num_threads(), "cache": numba.config.CACHE_DIR,
+                 "backend": matplotlib.get_backend()}
+first = state()
+import brdfdiff
+result = brdfdiff.compare(
+    {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2}},
+    {"model": "ggx", "params": {"alpha_x": 0.3, "alpha_y": 0.3}},
+    surfaces=["surface2"], resolution=(48, 36), maps=["flip", "ssim"], tables=sys.argv[1])
+assert result.surfaces["surface2"].metrics["rmse"] > 0
+from brdfdiff.precompute import allocator
+out = {"env_changed": sorted(k for k in set(os.environ) | set(before)
+                             if os.environ.get(k) != before.get(k)),
+       "before": first, "after": state(), "tuned": allocator.is_tuned()}
+allocator.tune_allocator()  # the opt-in
+out["tuned_on_request"] = allocator.is_tuned()
+print(json.dumps(out))
+"""
+
+
+def _run(code, env, *args):
+    r = subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True,
+                       text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr
+    return r.stdout.strip().splitlines()[-1]
+
+
+def test_import_and_compare_change_nothing(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "BRDFDIFF_MALLOC_TUNE"}
+    # the kernels of this test session's cache, a choice of the caller's that must be kept
+    env.setdefault("NUMBA_CACHE_DIR", str(tmp_path / "numba"))
+    out = json.loads(_run(PROGRAM, env, tmp_path / "tables"))
+    assert out["env_changed"] == []
+    assert out["after"] == out["before"]
+    assert out["after"]["threads"] == 1
+    assert out["tuned"] is False and out["tuned_on_request"] is True
+
+
+def test_import_sets_no_numba_cache_directory():
+    """Without NUMBA_CACHE_DIR the import leaves numba's default alone (the brdfdiff command
+    sets its own; a library caller keeps numba's choice)."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    code = ("import os, numba, brdfdiff, brdfdiff.api, brdfdiff.engine; "
+            "print(repr((os.environ.get('NUMBA_CACHE_DIR'), numba.config.CACHE_DIR)))")
+    assert _run(code, env) == repr((None, ""))
+
+
+def test_the_command_keeps_its_kernels_in_the_user_cache(tmp_path):
+    """brdfdiff's own process sets the cache directory before any kernel exists."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["BRDFDIFF_CACHE_DIR"] = str(tmp_path / "cache")
+    code = ("import os, numba\nfrom brdfdiff.cli import main\n"
+            "try:\n    main(['--version'])\nexcept SystemExit:\n    pass\n"
+            "print(repr((os.environ.get('NUMBA_CACHE_DIR'), numba.config.CACHE_DIR)))")
+    got = eval(_run(code, env))  # noqa: S307 - our own repr of two strings
+    assert got[0] == got[1] == str(tmp_path / "cache" / "numba")
