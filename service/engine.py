@@ -31,6 +31,7 @@ from brdfdiff.precompute.tables import LoadedTable, TableError, read_table
 from .display import DisplaySettings
 from .validate import MAX_SIDE
 from .maps import MAP_NAMES, difference_maps
+from .reproducibility import environment
 from .metrics.domain import DOMAIN_DIFFERENCE_KEY
 from .metrics import (
     DEFAULT_METRICS,
@@ -526,6 +527,7 @@ def compare(
         "brdfdiff": version(),
         "python": platform.python_version(),
         "numpy": np.__version__,
+        "environment": environment(),
         "region": region,
         "implementation": implementation,
         "display": display.as_dict(),
