@@ -9,7 +9,9 @@ c_ssim), with its parts: once with the reference cache off (both BRDFs shaded an
 every call) and once with it on (the repeated reference is reused; the test is not).  Last, an
 isotropic pair (Lambert + GGX lobes) compared with its blind-spot report on the 4D domain and on
 the isotropic domain (``blind_spot_domain``; skipped by code that predates the option): the
-median full compare and the median of its blind-spot part.
+median full compare and the median of its blind-spot part.  And the cost of re-creating a
+released result's images (``images_only``: renders, every map, the blind spot, no metric)
+against the full compare with every map.
 Measured BRDF files are written with our own writers into a temporary directory.
 """
 
@@ -25,6 +27,7 @@ import numba
 
 from brdfdiff.brdf import parse_material, read_merl, read_utia, write_merl, write_utia
 from brdfdiff.engine import ReferenceCache, TableStore, compare
+from brdfdiff.maps import MAP_NAMES
 from brdfdiff.shading import shade
 
 GGX = {"model": "ggx", "params": {"alpha_x": 0.08, "alpha_y": 0.3, "f0": 0.9}}
@@ -84,6 +87,23 @@ def main() -> None:
             print(f"full compare, {label} ({what}): {total:.1f} ms")
             print("  last run parts (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in
                                                      parts.timings_ms.items()))
+    # a released result's images (the service's _rebuild): renders, every map and the blind
+    # spot without the metrics, against the compare that made them
+    for images_only in (False, True):
+        cache = ReferenceCache()
+
+        def run_images(images_only=images_only, cache=cache):
+            return compare(ref, test, surfaces=["surface2"], store=store, maps=list(MAP_NAMES),
+                           reference_cache=cache, images_only=images_only)
+
+        try:
+            total = median_ms(run_images, args.repeat)
+        except TypeError:  # the code before images_only existed
+            print("images only (renders, maps, blind spot; no metrics): not available")
+            continue
+        what = ("images only (renders, maps, blind spot; no metrics)" if images_only else
+                "full compare with every map (metrics, renders, maps, blind spot)")
+        print(f"{what}, cached reference: {total:.1f} ms")
     iso_ref, iso_test = parse_material(ISO), parse_material(ISO_B)
     for domain in ("4d", "isotropic"):
         cache = ReferenceCache()

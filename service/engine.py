@@ -395,6 +395,7 @@ def compare(
     blind_spot_samples: int = 1,
     implementation: str = "fast",
     blind_spot_domain: str = "auto",
+    images_only: bool = False,
 ) -> CompareResult:
     """Compare two BRDFs on one or more surfaces.
 
@@ -434,6 +435,10 @@ def compare(
         of the isotropic domain when both BRDFs are isotropic and the 13^4 onion cells
         otherwise.  The ``domain_error`` metric is integrated on the same domain.  The choice
         and the isotropy of each side are in ``reproducibility["blind_spot"]``.
+    images_only : bool
+        Compute no metric: the renders, display images, maps and blind-spot report only, the
+        same arrays a full compare gives (the service re-creates the images of a kept result
+        this way).  ``metrics`` are then ignored and every ``SurfaceResult.metrics`` is empty.
     implementation : {"fast", "reference"}
         Which implementation computes the metrics and maps: ours (default) or the well-kept
         library's (scikit-image, colour-science, flip-evaluator, numpy; see
@@ -457,7 +462,8 @@ def compare(
     surfaces = list(surfaces or DEFAULT_SURFACES)
     for s in surfaces:
         store.recipe(s)
-    metrics = _check_list("metric", metrics or DEFAULT_METRICS, list(METRICS))
+    metrics = [] if images_only else _check_list("metric", metrics or DEFAULT_METRICS,
+                                                 list(METRICS))
     maps = _check_list("map", maps or DEFAULT_MAPS, list(MAP_NAMES))
     if region not in ("image", "lit"):
         raise ValueError(f"region must be 'image' or 'lit', got {region!r}")

@@ -54,12 +54,15 @@ def _options(service, opts) -> dict:
             "implementation": opts.implementation}
 
 
-def _compute(service, ref, tests: list, o: dict) -> list[tuple[dict, dict]]:
+def _compute(service, ref, tests: list, o: dict,
+             images_only: bool = False) -> list[tuple[dict, dict]]:
     """``[(document, kept surfaces)]``, one per test, by :func:`brdfdiff.engine.compare_many`
-    (the reference side prepared once)."""
+    (the reference side prepared once); ``images_only``: no metric is computed (the document
+    is then not the result's: a caller keeps its recorded one)."""
     from brdfdiff.engine import compare_many
 
     results = compare_many(ref, tests, surfaces=o["surfaces"], metrics=o["metrics"],
+                           images_only=images_only,
                            maps=o["maps"], resolution=o["resolution"], region=o["region"],
                            store=service.store, reference_cache=service.reference_cache,
                            blind_spot=o["blind_spot"],
@@ -179,7 +182,8 @@ def _rebuild(service, rid: str, record: dict, created: float | None = None) -> S
         test, _ = resolve_brdf(service, "test", recipe["test"])
     except ApiError as exc:
         raise ApiError(exc.status, f"result {rid!r}: {exc.detail}") from None
-    [(_, kept)] = _compute(service, ref, [test], recipe["options"])
+    # the renders, maps and blind spot only: the metrics are in the recorded document
+    [(_, kept)] = _compute(service, ref, [test], recipe["options"], images_only=True)
     item = StoredResult(id=rid, document=record["document"], surfaces=kept, recipe=recipe)
     if created is not None:
         item.created = created

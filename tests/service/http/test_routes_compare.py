@@ -329,6 +329,34 @@ def test_blind_spot_domain_option(client):
     assert "blind_spot_domain" in _detail(_compare(client, blind_spot_domain="3d"), 422)
 
 
+def test_released_images_do_not_rerun_the_metrics(http_settings, monkeypatch):
+    """Downloading an image of a result whose images were let go re-creates the renders and
+    maps only: the metrics (counted at the engine's one call site) do not run again, and the
+    image is the one a fresh compare gives."""
+    import brdfdiff.engine as engine
+
+    calls = []
+    real = engine.compute_metrics
+
+    def counted(ctx, metrics, *args, **kwargs):
+        calls.append(list(metrics))
+        return real(ctx, metrics, *args, **kwargs)
+
+    monkeypatch.setattr(engine, "compute_metrics", counted)
+    with make_client(http_settings, result_images=1) as c:
+        first = _compare(c, maps=["ssim", "flip"]).json()
+        assert calls and all(calls)  # the compare ran its metrics
+        url = first["surfaces"]["surface2"]["maps"]["flip"]
+        _compare(c, test={"model": "ggx", "params": {"alpha_x": 0.4, "alpha_y": 0.4}})
+        assert c.app.state.service.results.get(first["id"]).surfaces is None
+        del calls[:]
+        got = c.get(url)
+        assert got.status_code == 200
+        assert all(m == [] for m in calls), calls  # no metric computed for the image
+        fresh = _compare(c, maps=["ssim", "flip"]).json()["surfaces"]["surface2"]
+        assert c.get(fresh["maps"]["flip"]).content == got.content
+
+
 def test_released_images_are_recomputed_identically(http_settings):
     # a window of one result with images: the first result's images are released when the
     # second is made, and are then recomputed from its recipe, byte for byte the same
