@@ -482,33 +482,40 @@ def sensitivity_ratios(rows, metrics, surfaces, baseline: str = BASELINE_SURFACE
 def visible_fraction_medians(rows, surfaces) -> dict:
     """Median ``visible_fraction`` (the blind-spot report, :mod:`brdfdiff.blindspot`) of the
     degraded pairs (level > 0) per surface, with the number of pairs it is defined for, also
-    per material kind, and how many pairs were counted on the isotropic domain.
+    per material kind and per domain of the pair's report (``"isotropic"`` when both BRDFs
+    are isotropic, else ``"4d"``), and how many pairs were counted on the isotropic domain.
 
     Returns
     -------
     dict
         ``{surface: {"median": float, "n": int, "isotropic_domain": int,
-        "by_kind": {kind: {"median", "n"}}}}``; NaN (n 0) where no pair had a value.
+        "by_kind": {kind: {"median", "n"}}, "by_domain": {domain: {"median", "n"}}}}``; NaN
+        (n 0) where no pair had a value.
     """
-    acc = defaultdict(list)
-    by_kind = defaultdict(list)
-    iso = defaultdict(int)
-    for _, kind, _, level, surface, metric, value in rows:
+    values = {}
+    domain = {}
+    for material, kind, filt, level, surface, metric, value in rows:
         if float(level) <= 0:
             continue
+        key = (material, kind, filt, float(level), surface)
         if metric == VISIBLE_FRACTION and math.isfinite(float(value)):
-            acc[surface].append(float(value))
-            by_kind[surface, kind].append(float(value))
-        elif metric == ISOTROPIC_DOMAIN and float(value) == 1.0:
-            iso[surface] += 1
+            values[key] = float(value)
+        elif metric == ISOTROPIC_DOMAIN:
+            domain[key] = "isotropic" if float(value) == 1.0 else "4d"
+    acc, by_kind, by_domain = defaultdict(list), defaultdict(list), defaultdict(list)
+    for key, v in values.items():
+        acc[key[4]].append(v)
+        by_kind[key[4], key[1]].append(v)
+        by_domain[key[4], domain.get(key, "4d")].append(v)
 
-    def med(values):
-        return {"median": float(np.median(values)) if values else float("nan"),
-                "n": len(values)}
+    def med(vs):
+        return {"median": float(np.median(vs)) if vs else float("nan"), "n": len(vs)}
 
     kinds = sorted({k for _, k in by_kind})
-    return {s: {**med(acc[s]), "isotropic_domain": iso[s],
-                "by_kind": {k: med(by_kind[s, k]) for k in kinds}} for s in surfaces}
+    return {s: {**med(acc[s]), "isotropic_domain": len(by_domain[s, "isotropic"]),
+                "by_kind": {k: med(by_kind[s, k]) for k in kinds},
+                "by_domain": {d: med(by_domain[s, d]) for d in ("isotropic", "4d")}}
+            for s in surfaces}
 
 
 # ------------------------------------------------------------------------------------- outputs
@@ -643,16 +650,21 @@ def write_summary(out_dir, result: dict, summary: dict, command: str = "") -> tu
            f"{result['seconds']:.0f} s with {result['workers']} worker(s), metrics over "
            f"{'the lit pixels' if result.get('region') == 'lit' else 'the whole image'}.", "",
            doc["definition"] + ".", "", summary_markdown(summary, surfaces), "",
-           "Median visible_fraction of the degraded pairs (share of the BRDF difference in "
-           "the cells the surface sees, on the pair's own domain: the isotropic domain when "
-           "both BRDFs are isotropic, else the 4D onion cells; brdfdiff.blindspot):", "",
-           "| surface | median visible_fraction | isotropic materials | anisotropic materials "
-           "| pairs | on the isotropic domain |", "|---|---|---|---|---|---|"]
-    md += [f"| {name} | {_fmt(v['median'])} | "
-           f"{_fmt(v['by_kind'].get('isotropic', {}).get('median', float('nan')))} | "
-           f"{_fmt(v['by_kind'].get('anisotropic', {}).get('median', float('nan')))} | "
-           f"{v['n']} | {v['isotropic_domain']} |"
+           "The median visible_fraction of the degraded pairs (the share of the BRDF "
+           "difference in the cells the surface sees, on the pair's own domain: the isotropic "
+           "domain when both BRDFs are isotropic, else the 4D onion cells; "
+           "brdfdiff.blindspot):", "",
+           "| surface | all pairs | pairs on the isotropic domain | pairs on the 4D domain "
+           "| isotropic materials | anisotropic materials |", "|---|---|---|---|---|---|"]
+
+    def cell(group):
+        return f"{_fmt(group.get('median', float('nan')))} ({group.get('n', 0)})"
+
+    md += [f"| {name} | {cell(v)} | {cell(v['by_domain']['isotropic'])} | "
+           f"{cell(v['by_domain']['4d'])} | {cell(v['by_kind'].get('isotropic', {}))} | "
+           f"{cell(v['by_kind'].get('anisotropic', {}))} |"
            for name, v in doc["visible_fraction"].items()]
+    md += ["", "(medians, with the number of pairs in brackets)"]
     md += [""]
     if result["skipped"]:
         md += ["Skipped metrics: " + "; ".join(f"{k} ({v})" for k, v in

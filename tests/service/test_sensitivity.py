@@ -183,4 +183,7 @@ def test_isotropic_pairs_are_counted_on_their_own_domain(cli_run):
                                and ss == s)
         assert summary[s]["isotropic_domain"] == degraded_plastic > 0
         assert set(summary[s]["by_kind"]) == {"isotropic", "anisotropic"}
-    assert "on the isotropic domain" in (out / "summary.md").read_text()
+        by_domain = summary[s]["by_domain"]
+        assert by_domain["isotropic"]["n"] == degraded_plastic
+        assert by_domain["isotropic"]["n"] + by_domain["4d"]["n"] == summary[s]["n"]
+    assert "pairs on the isotropic domain" in (out / "summary.md").read_text()

@@ -12,6 +12,7 @@ import io
 from fastapi import APIRouter, Depends, Query, Request
 from fastapi import Path as PathParam
 from fastapi.responses import JSONResponse, Response
+from starlette.concurrency import run_in_threadpool
 
 from ..bodies import _limited_stream, check_content_length, parse_multipart, read_upload
 from ..deps import Service, require_token
@@ -111,7 +112,7 @@ _ID = PathParam(..., description="sha256:<64 hex digits>, as POST /v1/brdfs retu
             responses=error_responses(404, 422))
 async def describe_brdf(service: Service, brdf_id: str = _ID):
     """The stored BRDF's description (404 "upload it again" when evicted or unknown)."""
-    desc = service.brdfs.describe(_hex(brdf_id))
+    desc = await run_in_threadpool(service.brdfs.describe, _hex(brdf_id))  # off the loop
     if desc is None:
         raise ApiError(404, evicted_message(brdf_id))
     return JSONResponse(desc)
@@ -122,6 +123,7 @@ async def describe_brdf(service: Service, brdf_id: str = _ID):
                         404: {"description": "Unknown or evicted: upload it again"}})
 async def has_brdf(service: Service, brdf_id: str = _ID):
     """Whether the server has the BRDF (200) or not (404), without a body."""
-    if parse_brdf_id(brdf_id) is None or not service.brdfs.has(parse_brdf_id(brdf_id)):
+    if parse_brdf_id(brdf_id) is None or not await run_in_threadpool(
+            service.brdfs.has, parse_brdf_id(brdf_id)):
         return Response(status_code=404)
     return Response(status_code=200)

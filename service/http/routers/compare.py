@@ -9,6 +9,7 @@ import time
 from fastapi import APIRouter, Depends, Query, Request
 from fastapi import Path as PathParam
 from fastapi.responses import JSONResponse, Response
+from starlette.concurrency import run_in_threadpool
 
 from brdfdiff.engine import MAP_NAMES
 from brdfdiff.metrics import METRICS
@@ -191,11 +192,14 @@ def _rebuild(service, rid: str, record: dict, created: float | None = None) -> S
     return item
 
 
-def _document(service, result_id: str) -> dict:
+async def _document(service, result_id: str) -> dict:
+    """The document of a result: from memory, else read from the shared data directory on a
+    thread (the event loop never waits on the disk)."""
     item = service.results.get(result_id)
     if item is not None:
         return item.document
-    record = service.result_disk.get(result_id) if _RESULT_ID.match(result_id) else None
+    record = (await run_in_threadpool(service.result_disk.get, result_id)
+              if _RESULT_ID.match(result_id) else None)
     if record is None:
         raise ApiError(404, f"result {result_id!r}: unknown or expired")
     return record["document"]
@@ -205,7 +209,7 @@ def _document(service, result_id: str) -> dict:
             responses=error_responses(404))
 async def result_doc(result_id: str, service: Service):
     """The JSON document of a kept compare result (whichever process computed it)."""
-    return JSONResponse(_document(service, result_id))
+    return JSONResponse(await _document(service, result_id))
 
 
 @router.get("/v1/results/{result_id}/{image}", response_class=Response,
@@ -223,7 +227,7 @@ async def result_image(
     Works on every process of the service: an image is kept in the shared data directory once
     encoded, and a result computed elsewhere is recomputed from its recipe when needed.
     """
-    doc = _document(service, result_id)
+    doc = await _document(service, result_id)
     stem, _, ext = image.rpartition(".")
     if ext not in ("png", "exr") or stem not in (*MAP_NAMES, *RENDERS, BLIND_SPOT_IMAGE) or (
             stem == BLIND_SPOT_IMAGE and ext != "png"):
@@ -247,14 +251,15 @@ async def result_image(
     if item is not None:
         with item.lock:
             data = item.encoded.get(key)
+    # disk reads and writes on a thread: the event loop never waits on the disk
     if data is None:
-        data = service.result_disk.get_image(result_id, sname, image)
+        data = await run_in_threadpool(service.result_disk.get_image, result_id, sname, image)
         if data is not None:
             return Response(data, media_type=media, headers=headers)
     if data is None:
         if item is None or item.surfaces is None:  # kept elsewhere, or its images released
             record = ({"document": item.document, "recipe": item.recipe} if item is not None
-                      else service.result_disk.get(result_id))
+                      else await run_in_threadpool(service.result_disk.get, result_id))
             if record is None:
                 raise ApiError(404, f"result {result_id!r}: unknown or expired")
             item = await service.run(_rebuild, service, result_id, record,
@@ -263,7 +268,7 @@ async def result_image(
         data = await service.pool.run(_encode, stem, ext, s, sname)
         with item.lock:
             item.encoded[key] = data
-        service.result_disk.put_image(result_id, sname, image, data)
+        await run_in_threadpool(service.result_disk.put_image, result_id, sname, image, data)
     return Response(data, media_type=media, headers=headers)
 
 

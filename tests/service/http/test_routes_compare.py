@@ -420,3 +420,46 @@ def test_http_maps_are_the_cli_maps_byte_for_byte(client, result, http_tables, t
     for render, stem in (("reference", "ref"), ("test", "test")):
         got = client.get(result["surfaces"]["surface2"]["renders"][render])
         assert got.content == (maps / f"surface2_{stem}.png").read_bytes(), render
+
+
+def test_a_slow_disk_never_stalls_the_event_loop(http_settings, tmp_path, monkeypatch):
+    """A second process's view of a result (nothing in memory: the document and the images
+    come from the shared data directory) on a disk that takes 0.2 s per call, simulated: a
+    ticker on the service's event loop sees no gap over 10 ms while the reads run."""
+    import threading
+    import time as _time
+
+    from brdfdiff.http.storage import ResultDisk
+
+    with make_client(http_settings, data_dir=tmp_path) as a:
+        doc = _compare(a, maps=["abs_diff"]).json()
+        url = doc["surfaces"]["surface2"]["maps"]["abs_diff"]
+        assert a.get(url).status_code == 200  # encoded once: kept on disk
+    for name in ("get", "get_image", "put_image"):
+        real = getattr(ResultDisk, name)
+
+        def slow(self, *args, _real=real):
+            _time.sleep(0.2)
+            return _real(self, *args)
+
+        monkeypatch.setattr(ResultDisk, name, slow)
+    with make_client(http_settings, data_dir=tmp_path) as b:
+        gaps, stop = [], threading.Event()
+
+        async def ticker():
+            loop = asyncio.get_running_loop()
+            last = loop.time()
+            while not stop.is_set():
+                await asyncio.sleep(0.001)
+                now = loop.time()
+                gaps.append(now - last)
+                last = now
+
+        b.portal.start_task_soon(ticker)
+        _time.sleep(0.05)
+        assert b.get(f"/v1/results/{doc['id']}").json()["id"] == doc["id"]
+        got = b.get(url)
+        stop.set()
+        _time.sleep(0.01)
+    assert got.status_code == 200
+    assert len(gaps) > 50 and max(gaps) <= 0.010, max(gaps)
