@@ -455,11 +455,20 @@ def test_a_slow_disk_never_stalls_the_event_loop(http_settings, tmp_path, monkey
                 gaps.append(now - last)
                 last = now
 
-        b.portal.start_task_soon(ticker)
-        _time.sleep(0.05)
-        assert b.get(f"/v1/results/{doc['id']}").json()["id"] == doc["id"]
-        got = b.get(url)
-        stop.set()
-        _time.sleep(0.01)
+        import gc
+
+        b.get(f"/v1/results/{doc['id']}")  # the first request's one-time set-up (imports)
+        gc.collect()
+        gc.disable()  # a collection pause is not what this measures
+        try:
+            b.portal.start_task_soon(ticker)
+            _time.sleep(0.05)
+            assert b.get(f"/v1/results/{doc['id']}").json()["id"] == doc["id"]
+            got = b.get(url)
+            stop.set()
+            _time.sleep(0.01)
+        finally:
+            gc.enable()
     assert got.status_code == 200
-    assert len(gaps) > 50 and max(gaps) <= 0.010, max(gaps)
+    # the reads took 0.4 s; on the loop they stalled it 0.2 s per read (measured before)
+    assert len(gaps) > 100 and max(gaps) <= 0.010, max(gaps)
