@@ -17,6 +17,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["temp_path", "commit", "atomic_path", "write_bytes_atomic", "write_json_atomic"]
 
@@ -112,7 +113,7 @@ def write_json_atomic(path: str | os.PathLike, data: Any, indent: int | None = 2
     """
     final = Path(path)
     if not (final.parent if str(final.parent) else Path(".")).is_dir():
-        raise ValueError(f"{final}: directory {final.parent} does not exist")
+        raise InvalidInput(f"{final}: directory {final.parent} does not exist")
     text = json.dumps(data, indent=indent, allow_nan=allow_nan)
     with atomic_path(final) as tmp:
         tmp.write_text(text + ("\n" if indent is not None else ""))

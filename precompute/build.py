@@ -19,6 +19,7 @@ from .coverage import (
 from .render import DirectionImage, TANGENT_FIELDS, render_directions
 from .scene import Scene
 from .surfaces import resolve_surface_params, surface_spec
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["Recipe", "DirectionTable", "build_table", "MAX_PIXELS"]
 
@@ -47,15 +48,15 @@ class Recipe:
         self.scene.validate()
         for label, v in (("width", self.width), ("height", self.height)):
             if not isinstance(v, int | np.integer) or v <= 0:
-                raise ValueError(f"{label} must be a positive integer, got {v!r}")
+                raise InvalidInput(f"{label} must be a positive integer, got {v!r}")
         if self.width * self.height > MAX_PIXELS:
-            raise ValueError(f"image {self.width}x{self.height} exceeds {MAX_PIXELS} pixels")
+            raise InvalidInput(f"image {self.width}x{self.height} exceeds {MAX_PIXELS} pixels")
         if self.tangent_field not in TANGENT_FIELDS:
-            raise ValueError(
+            raise InvalidInput(
                 f"tangent_field {self.tangent_field!r} not one of {', '.join(TANGENT_FIELDS)}"
             )
         if not (math.isfinite(self.fov_deg) and 1.0 <= self.fov_deg <= 120.0):
-            raise ValueError(f"fov_deg={self.fov_deg} outside [1, 120]")
+            raise InvalidInput(f"fov_deg={self.fov_deg} outside [1, 120]")
 
     def with_size(self, width: int, height: int) -> Recipe:
         return Recipe(
@@ -92,7 +93,7 @@ class Recipe:
                 description=str(data.get("description", "")),
             )
         except (KeyError, TypeError) as exc:
-            raise ValueError(f"recipe is missing or has a malformed field: {exc}") from None
+            raise InvalidInput(f"recipe is missing or has a malformed field: {exc}") from None
         return recipe
 
 

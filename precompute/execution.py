@@ -36,6 +36,7 @@ import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 from typing import Protocol
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor",
            "default_workers", "DASK_MISSING"]
@@ -163,7 +164,7 @@ class ProcessExecutor(_Base):
                  preload: Sequence[str] = ("brdfdiff.precompute.optimize",),
                  threads_per_worker: int | None = None):
         if workers < 1:
-            raise ValueError(f"workers must be >= 1, got {workers}")
+            raise InvalidInput(f"workers must be >= 1, got {workers}")
         self.workers = int(workers)
         if start_method is None:
             start_method = "forkserver" if sys.platform != "win32" else "spawn"
@@ -249,13 +250,13 @@ def _probe(address: str, timeout: float) -> None:
         parts = urlsplit(address)
         host, port = parts.hostname, parts.port
     except ValueError:
-        raise ValueError(f"--scheduler {address}: not a tcp://HOST:PORT address") from None
+        raise InvalidInput(f"--scheduler {address}: not a tcp://HOST:PORT address") from None
     if not host or not port:
-        raise ValueError(f"--scheduler {address}: not a tcp://HOST:PORT address")
+        raise InvalidInput(f"--scheduler {address}: not a tcp://HOST:PORT address")
     try:
         socket.create_connection((host, port), timeout=min(timeout, 10.0)).close()
     except OSError as exc:
-        raise ValueError(f"--scheduler {address}: cannot connect "
+        raise InvalidInput(f"--scheduler {address}: cannot connect "
                          f"({exc.strerror or exc.__class__.__name__})") from None
 
 
@@ -286,7 +287,7 @@ class DaskExecutor(_Base):
         try:
             import distributed
         except ImportError:
-            raise ValueError(DASK_MISSING) from None
+            raise InvalidInput(DASK_MISSING) from None
         if isinstance(scheduler, distributed.Client):
             self.client = scheduler
             self._own = False
@@ -296,7 +297,7 @@ class DaskExecutor(_Base):
                 self.client = distributed.Client(scheduler, timeout=timeout,
                                                  set_as_default=False)
             except (OSError, TimeoutError) as exc:
-                raise ValueError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+                raise InvalidInput(f"--scheduler {scheduler}: cannot connect ({exc})") from None
             self._own = True
         self.address = self.client.scheduler.address
         self.retries = int(retries)
@@ -366,7 +367,7 @@ def make_executor(workers: int | None = None, n_tasks: int | None = None,
         return DaskExecutor(scheduler, retries=retries)
     k = workers or default_workers()
     if k < 1:
-        raise ValueError(f"workers must be >= 1, got {k}")
+        raise InvalidInput(f"workers must be >= 1, got {k}")
     if n_tasks is not None:
         k = min(k, max(1, n_tasks))
     return SerialExecutor() if k <= 1 else ProcessExecutor(k, preload=preload)

@@ -51,6 +51,7 @@ from .build import Recipe, build_table
 from .coverage import N_ISO_CELLS, N_NODES
 from .scene import SCENE_RANGES, Scene
 from .surfaces import resolve_surface_params, surface_spec
+from brdfdiff.errors import InvalidInput
 
 __all__ = [
     "Dim",
@@ -140,11 +141,11 @@ class ParamSpace:
         for d in self.dims:
             v = (surface if d.group == "surface" else scene).get(d.name)
             if v is None or not math.isfinite(v) or not (d.low <= v <= d.high):
-                raise ValueError(
+                raise InvalidInput(
                     f"{self.family}: parameter {d.name}={v} outside [{d.low:g}, {d.high:g}]"
                 )
             if d.integer and v != round(v):
-                raise ValueError(f"{self.family}: parameter {d.name}={v} must be an integer")
+                raise InvalidInput(f"{self.family}: parameter {d.name}={v} must be an integer")
         resolve_surface_params(self.family, surface)
         Scene(**scene).validate()
 
@@ -328,25 +329,25 @@ class OptimizeConfig(AnnealConfig):
     def validate(self) -> None:
         surface_spec(self.family)
         if self.evaluations < 1:
-            raise ValueError(f"evaluations must be >= 1, got {self.evaluations}")
+            raise InvalidInput(f"evaluations must be >= 1, got {self.evaluations}")
         if self.objective not in OBJECTIVES:
-            raise ValueError(
+            raise InvalidInput(
                 f"objective {self.objective!r} not one of {', '.join(OBJECTIVES)}"
             )
         if not (0.0 <= self.max_dark <= 1.0):
-            raise ValueError(f"max_dark={self.max_dark} outside [0, 1]")
+            raise InvalidInput(f"max_dark={self.max_dark} outside [0, 1]")
         if not (math.isfinite(self.fov_deg) and 1.0 <= self.fov_deg <= 120.0):
-            raise ValueError(f"fov_deg={self.fov_deg} outside [1, 120]")
+            raise InvalidInput(f"fov_deg={self.fov_deg} outside [1, 120]")
         if self.chains < 1:
-            raise ValueError(f"chains must be >= 1, got {self.chains}")
+            raise InvalidInput(f"chains must be >= 1, got {self.chains}")
         if self.width < 1 or self.height < 1:
-            raise ValueError("width and height must be positive")
+            raise InvalidInput("width and height must be positive")
         if self.start not in ("baseline", "random"):
-            raise ValueError(f"start {self.start!r} not one of baseline, random")
+            raise InvalidInput(f"start {self.start!r} not one of baseline, random")
         from .render import TANGENT_FIELDS
 
         if self.tangent_field not in TANGENT_FIELDS:
-            raise ValueError(f"tangent_field {self.tangent_field!r} not one of "
+            raise InvalidInput(f"tangent_field {self.tangent_field!r} not one of "
                              f"{', '.join(TANGENT_FIELDS)}")
 
     def to_json(self) -> dict:
@@ -415,7 +416,7 @@ def read_checkpoint(path: Path | None) -> dict | None:
     try:
         state = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: checkpoint is not valid JSON ({exc.msg})") from None
+        raise InvalidInput(f"{path}: checkpoint is not valid JSON ({exc.msg})") from None
     for stale in path.parent.glob(f".{path.name}.*.tmp"):
         stale.unlink(missing_ok=True)
     return state
@@ -530,11 +531,11 @@ class _Run:
 
     def restore(self, state: dict) -> None:
         if state.get("version") != CHECKPOINT_VERSION:
-            raise ValueError(f"checkpoint version {state.get('version')} is not supported")
+            raise InvalidInput(f"checkpoint version {state.get('version')} is not supported")
         mine = self.cfg.to_json()
         for k, v in mine.items():
             if state["config"].get(k) != v:
-                raise ValueError(
+                raise InvalidInput(
                     f"checkpoint was written for {k}={state['config'].get(k)!r}, "
                     f"this run has {k}={v!r}"
                 )
@@ -666,7 +667,7 @@ def best_recipe(result: OptimizeResult, name: str, width: int = 640, height: int
                 description: str | None = None) -> Recipe:
     """The best feasible point of ``result`` as a recipe (``ValueError`` when none is)."""
     if result.best is None:
-        raise ValueError(
+        raise InvalidInput(
             f"no evaluated point satisfied dark <= {result.config.max_dark:g}; "
             "try more evaluations or a larger --max-dark"
         )
@@ -712,9 +713,9 @@ def output_dirs(out: str | os.PathLike | None) -> tuple[Path, Path, Path]:
         try:
             d.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise ValueError(f"{d}: cannot create output directory ({exc.strerror})") from None
+            raise InvalidInput(f"{d}: cannot create output directory ({exc.strerror})") from None
         if not os.access(d, os.W_OK):
-            raise ValueError(f"{d}: output directory is not writable")
+            raise InvalidInput(f"{d}: output directory is not writable")
     return dirs
 
 

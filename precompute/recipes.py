@@ -11,6 +11,7 @@ from pathlib import Path
 
 from .build import Recipe
 from .userdirs import tables_dir
+from brdfdiff.errors import InvalidInput
 
 __all__ = [
     "tables_dir",
@@ -40,14 +41,14 @@ def load_recipe(path: str | os.PathLike) -> Recipe:
     try:
         data = json.loads(p.read_text())
     except FileNotFoundError:
-        raise ValueError(f"{p}: no such recipe") from None
+        raise InvalidInput(f"{p}: no such recipe") from None
     except json.JSONDecodeError as exc:
-        raise ValueError(f"{p}: invalid JSON ({exc.msg} at line {exc.lineno})") from None
+        raise InvalidInput(f"{p}: invalid JSON ({exc.msg} at line {exc.lineno})") from None
     try:
         recipe = Recipe.from_json(data)
         recipe.validate()
     except ValueError as exc:
-        raise ValueError(f"{p}: {exc}") from None
+        raise InvalidInput(f"{p}: {exc}") from None
     return recipe
 
 
@@ -108,11 +109,11 @@ class StackRecipe:
 
     def validate(self) -> None:
         if not self.views:
-            raise ValueError(f"stack {self.name}: no views")
+            raise InvalidInput(f"stack {self.name}: no views")
         for v in self.views:
             v.validate()
             if v.surface != self.surface:
-                raise ValueError(f"stack {self.name}: every view must show the same surface "
+                raise InvalidInput(f"stack {self.name}: every view must show the same surface "
                                  f"family ({self.surface}), view {v.name} shows {v.surface}")
 
     def to_json(self) -> dict:
@@ -129,9 +130,9 @@ def load_stack_recipe(path: str | os.PathLike) -> StackRecipe:
                             tuple(Recipe.from_json(v) for v in data["views"]))
         stack.validate()
     except FileNotFoundError:
-        raise ValueError(f"{p}: no such stack recipe") from None
+        raise InvalidInput(f"{p}: no such stack recipe") from None
     except (KeyError, TypeError, json.JSONDecodeError, ValueError) as exc:
-        raise ValueError(f"{p}: invalid stack recipe ({exc})") from None
+        raise InvalidInput(f"{p}: invalid stack recipe ({exc})") from None
     return stack
 
 

@@ -40,6 +40,7 @@ from .surfaces import (
     kernel_params,
 )
 from ._fastmath import atan2_fast
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["DirectionImage", "render_directions", "cell_bounds", "pole_bounds", "trace_rays",
            "TANGENT_FIELDS", "RENDERER_VERSION"]
@@ -910,7 +911,7 @@ def render_directions(
         uint8 with 0 background, 1 lit, 2 shadowed, 3 facing away from the light.
     """
     if tangent_field not in TANGENT_FIELDS:
-        raise ValueError(f"tangent_field must be one of {', '.join(TANGENT_FIELDS)}")
+        raise InvalidInput(f"tangent_field must be one of {', '.join(TANGENT_FIELDS)}")
     half, cells, zlo, zhi = _prepare(kind, packed, grid)
     plane_u, plane_v, right, up, forward = camera.image_plane(width, height)
     basis = np.stack([right, up, forward])

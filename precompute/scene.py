@@ -17,6 +17,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["Camera", "PointLight", "Scene", "spherical_to_cartesian", "SCENE_RANGES"]
 
@@ -145,7 +146,7 @@ class Scene:
         for name, (lo, hi) in SCENE_RANGES.items():
             value = getattr(self, name)
             if not (math.isfinite(value) and lo <= value <= hi):
-                raise ValueError(f"scene parameter {name}={value:g} outside [{lo:g}, {hi:g}]")
+                raise InvalidInput(f"scene parameter {name}={value:g} outside [{lo:g}, {hi:g}]")
 
     def camera(self, fov_deg: float = 50.0) -> Camera:
         pos = spherical_to_cartesian(self.rv, self.theta_v, self.phi_v)

@@ -38,6 +38,7 @@ from .tables import (
     read_table,
     write_table,
 )
+from brdfdiff.errors import InvalidInput
 
 __all__ = [
     "BuildStopped",
@@ -77,7 +78,7 @@ def write_stack(path: str | os.PathLike, tables: list[DirectionTable],
     """
     final = Path(path)
     if not tables:
-        raise ValueError("a stack needs at least one view")
+        raise InvalidInput("a stack needs at least one view")
     if not final.parent.is_dir():
         raise TableError(f"{final}: output directory {final.parent} does not exist")
     tmp = _temp_path(final)
@@ -409,7 +410,7 @@ def write_direction_csv(table, path: str | os.PathLike) -> int:
         header = "view," + header
     final = Path(path)
     if not (final.parent if str(final.parent) else Path(".")).is_dir():
-        raise ValueError(f"{final}: directory {final.parent} does not exist")
+        raise InvalidInput(f"{final}: directory {final.parent} does not exist")
     stack = f" ({views} views)" if views > 1 else ""
     with atomic_path(final) as tmp, open(tmp, "w") as fh:
         fh.write(f"# brdfdiff direction list: {table.name} {table.width}x{table.height}{stack}; "

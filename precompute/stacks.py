@@ -44,6 +44,7 @@ from .optimize import (
 )
 from .scene import SCENE_RANGES, Scene
 from .stackfile import union_count
+from brdfdiff.errors import InvalidInput
 
 __all__ = [
     "StackConfig",
@@ -97,7 +98,7 @@ class StackConfig(AnnealConfig):
 
     def validate_objective(self) -> None:
         if self.objective not in ("coverage", "4d", "iso"):
-            raise ValueError(f"objective {self.objective!r}: a stack search maximises union "
+            raise InvalidInput(f"objective {self.objective!r}: a stack search maximises union "
                              "coverage, one of coverage (4d) or iso")
 
     def to_json(self) -> dict:
@@ -298,12 +299,12 @@ class _StackRun:
 
     def restore(self, state: dict) -> None:
         if state.get("version") != CHECKPOINT_VERSION or state.get("kind") != "stack":
-            raise ValueError("checkpoint is not a stack search checkpoint of version "
+            raise InvalidInput("checkpoint is not a stack search checkpoint of version "
                              f"{CHECKPOINT_VERSION}")
         mine = json.loads(json.dumps(self.cfg.to_json()))
         for k, v in mine.items():
             if state["config"].get(k) != v:
-                raise ValueError(f"checkpoint was written for {k}={state['config'].get(k)!r}, "
+                raise InvalidInput(f"checkpoint was written for {k}={state['config'].get(k)!r}, "
                                  f"this run has {k}={v!r}")
         an = self.annealer
         for r, st in zip(an.rngs, state["rng"], strict=True):
@@ -339,10 +340,10 @@ def optimize_stack(cfg: StackConfig, executor=None, progress: bool = True,
         Stop (after writing the checkpoint) once this many evaluations are done (tests).
     """
     if cfg.views < 1 or cfg.evaluations < cfg.views:
-        raise ValueError(f"need views >= 1 and evaluations >= views, got {cfg.views}, "
+        raise InvalidInput(f"need views >= 1 and evaluations >= views, got {cfg.views}, "
                          f"{cfg.evaluations}")
     if cfg.start is not None and len(cfg.start) != cfg.views:
-        raise ValueError(f"start: {len(cfg.start)} views given for a stack of {cfg.views}")
+        raise InvalidInput(f"start: {len(cfg.start)} views given for a stack of {cfg.views}")
     cfg.validate_objective()
     cfg.base.validate()
     executor = executor or SerialExecutor()
@@ -384,7 +385,7 @@ def optimize_stack(cfg: StackConfig, executor=None, progress: bool = True,
     if an.best is None:
         span = "" if cfg.theta_d_span is None else (
             f" and theta_d spanning {cfg.theta_d_span[0]:g}-{cfg.theta_d_span[1]:g} deg")
-        raise ValueError(f"no stack satisfied dark <= {cfg.max_dark:g} in every view{span}")
+        raise InvalidInput(f"no stack satisfied dark <= {cfg.max_dark:g} in every view{span}")
     score, views = an.best
     per_view = [{k: v[k] for k in ("coverage", "coverage_iso", "dark", "theta_d") if k in v}
                 for v in views]

@@ -62,6 +62,7 @@ import numba
 import numpy as np
 
 from ._fastmath import atan2_fast, sincos
+from brdfdiff.errors import InvalidInput
 
 __all__ = [
     "SURFACES",
@@ -194,7 +195,7 @@ def surface_spec(name: str) -> SurfaceSpec:
     try:
         return SURFACES[name]
     except KeyError:
-        raise ValueError(
+        raise InvalidInput(
             f"unknown surface {name!r}; choose one of {', '.join(SURFACES)}"
         ) from None
 
@@ -225,7 +226,7 @@ def resolve_surface_params(name: str, params: dict | None = None) -> tuple[dict,
     params = dict(params or {})
     unknown = set(params) - set(spec.param_names)
     if unknown:
-        raise ValueError(
+        raise InvalidInput(
             f"surface {name}: unknown parameter(s) {', '.join(sorted(unknown))}; "
             f"expected {', '.join(spec.param_names)}"
         )
@@ -233,10 +234,10 @@ def resolve_surface_params(name: str, params: dict | None = None) -> tuple[dict,
     for p in spec.params:
         value = float(params.get(p.name, p.default))
         if not math.isfinite(value):
-            raise ValueError(f"surface {name}: parameter {p.name} must be finite, got {value}")
+            raise InvalidInput(f"surface {name}: parameter {p.name} must be finite, got {value}")
         special = p.name == "m2_threshold" and value == -1.0
         if not special and not (p.low <= value <= p.high):
-            raise ValueError(
+            raise InvalidInput(
                 f"surface {name}: parameter {p.name}={value:g} outside [{p.low:g}, {p.high:g}]"
             )
         resolved[p.name] = value
@@ -271,7 +272,7 @@ def kernel_params(packed) -> tuple[float, ...]:
     """
     values = [float(v) for v in np.asarray(packed, np.float64).ravel()]
     if len(values) > KERNEL_PARAMS:
-        raise ValueError(f"{len(values)} surface parameters, at most {KERNEL_PARAMS} supported")
+        raise InvalidInput(f"{len(values)} surface parameters, at most {KERNEL_PARAMS} supported")
     return tuple(values + [0.0] * (KERNEL_PARAMS - len(values)))
 
 

@@ -6,6 +6,8 @@ The schema is a public contract documented in ``tables/FORMAT.md``; bump
 
 from __future__ import annotations
 
+from brdfdiff.errors import InvalidInput
+
 import hashlib
 import json
 import os
@@ -44,7 +46,7 @@ _REQUIRED_ATTRS = (
 )
 
 
-class TableError(ValueError):
+class TableError(InvalidInput):
     """A direction table file is missing, unreadable or does not follow the schema."""
 
 

@@ -35,6 +35,7 @@ from .brdf import BRDF, BRDFError
 from .brdf import load_brdf as _load_brdf
 from .brdf import parse_material
 from .engine import CompareResult
+from brdfdiff.errors import InvalidInput, NotFound
 
 __all__ = ["compare", "render", "check", "rank_surfaces", "load_brdf", "parse_brdf", "list_tables",
            "load_table", "build_table", "warmup", "UserBRDF", "CompareResult", "BRDFError"]
@@ -118,7 +119,7 @@ class UserBRDF(BRDF):
                             f"{type(exc).__name__}: {exc}") from exc
         try:
             arr = np.asarray(out, dtype=np.float64)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError):  # wholesale-ok: np.asarray of the user's output
             raise BRDFError(f"{self.field}: {self.name}.evaluate returned "
                             f"{type(out).__name__}, expected a numeric array of shape "
                             f"({n}, 3)") from None
@@ -218,8 +219,8 @@ def _store(tables):
     raise TypeError(f"tables: expected a directory or a TableStore, got {type(tables).__name__}")
 
 
-def _surface_error(exc: LookupError) -> LookupError:
-    return LookupError(f"surfaces: {exc.args[0] if exc.args else exc}")
+def _surface_error(exc: NotFound) -> NotFound:
+    return NotFound(f"surfaces: {exc}", kind="surface")
 
 
 # ------------------------------------------------------------------------------ comparing
@@ -285,7 +286,7 @@ def compare(reference, test, surfaces=None, metrics=None, maps=None, resolution=
                               resolution=_resolution(resolution), region=region,
                               store=_store(tables), implementation=implementation,
                               blind_spot=blind_spot, blind_spot_domain=blind_spot_domain)
-    except LookupError as exc:
+    except NotFound as exc:
         raise _surface_error(exc) from None
 
 
@@ -322,7 +323,7 @@ def rank_surfaces(reference, test, surfaces=None, resolution=None, *, tables=Non
         return engine.rank_surfaces(ref, tst, surfaces=_names(surfaces, "surfaces"),
                                     resolution=_resolution(resolution), store=_store(tables),
                                     domain=blind_spot_domain)
-    except LookupError as exc:
+    except NotFound as exc:
         raise _surface_error(exc) from None
 
 
@@ -351,7 +352,7 @@ def render(brdf, surface: str = "surface2", resolution=None, *, tables=None) -> 
         raise TypeError(f"surface: expected a name, got {type(surface).__name__}")
     try:
         image, _ = engine.render(b, surface, _resolution(resolution), store=_store(tables))
-    except LookupError as exc:
+    except NotFound as exc:
         raise _surface_error(exc) from None
     return image
 
@@ -423,13 +424,13 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
                         f"{type(value).__name__}")
 
     if implementation is not None and implementation not in ("fast", "reference"):
-        raise ValueError(f"implementation: expected 'fast' or 'reference', got "
+        raise InvalidInput(f"implementation: expected 'fast' or 'reference', got "
                          f"{implementation!r}")
     if blind_spot_domain is not None and blind_spot_domain not in DOMAIN_CHOICES:
-        raise ValueError(f"blind_spot_domain: expected one of {', '.join(DOMAIN_CHOICES)}, "
+        raise InvalidInput(f"blind_spot_domain: expected one of {', '.join(DOMAIN_CHOICES)}, "
                          f"got {blind_spot_domain!r}")
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
-        raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
+        raise InvalidInput(f"workers: expected an integer >= 1, got {workers!r}")
     rules = Rules(fail_above=thresholds(fail_above, "fail_above"),
                   fail_below=thresholds(fail_below, "fail_below"),
                   warn_above=thresholds(warn_above, "warn_above"),
@@ -440,11 +441,11 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
                  "implementation": implementation, "blind_spot_domain": blind_spot_domain}
     if config is not None:
         if reference is not None or test is not None:
-            raise ValueError("config: give either config or reference and test, not both")
+            raise InvalidInput("config: give either config or reference and test, not both")
         cfg = load_config(config, overrides)
     else:
         if reference is None or test is None:
-            raise ValueError("reference, test: both are needed (or give config)")
+            raise InvalidInput("reference, test: both are needed (or give config)")
         cfg = GateConfig(pairs=(single_pair(_source_text(reference, "reference"),
                                             _source_text(test, "test"), None, overrides),))
     if baseline is not None:
@@ -499,18 +500,18 @@ def load_table(name_or_path, resolution=None, *, tables=None):
     if isinstance(name_or_path, os.PathLike) or (
             isinstance(name_or_path, str) and name_or_path.endswith((".h5", ".hdf5"))):
         if resolution is not None:
-            raise ValueError("resolution: only for a recipe name, not a file")
+            raise InvalidInput("resolution: only for a recipe name, not a file")
         try:
             return read_any_table(name_or_path)
         except TableError as exc:
-            raise ValueError(f"name_or_path: {exc}") from None
+            raise InvalidInput(f"name_or_path: {exc}") from None
     if not isinstance(name_or_path, str):
         raise TypeError(f"name_or_path: expected a name or a path, got "
                         f"{type(name_or_path).__name__}")
     try:
         return _store(tables).get(name_or_path, _resolution(resolution))
-    except LookupError as exc:
-        raise LookupError(f"name_or_path: {exc.args[0] if exc.args else exc}") from None
+    except NotFound as exc:
+        raise NotFound(f"name_or_path: {exc.args[0] if exc.args else exc}") from None
 
 
 def build_table(name: str, resolution=None, *, out=None) -> Path:
@@ -540,8 +541,8 @@ def build_table(name: str, resolution=None, *, out=None) -> Path:
     size = _resolution(resolution)
     try:
         store.recipe(name)
-    except LookupError as exc:
-        raise LookupError(f"name: {exc.args[0]}") from None
+    except NotFound as exc:
+        raise NotFound(f"name: {exc.args[0]}") from None
     path = store.path(name, size)
     store.directory.mkdir(parents=True, exist_ok=True)
     path.unlink(missing_ok=True)  # build anew, even when a table is there

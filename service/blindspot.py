@@ -105,6 +105,7 @@ import numpy as np
 from brdfdiff.display import REC709_LUMA
 from brdfdiff.precompute.coverage import N_ISO_BINS, N_NODES
 from brdfdiff.precompute.plot import unfold_iso, unfold_onion
+from brdfdiff.errors import InvalidInput
 
 __all__ = [
     "DEFAULT_SAMPLES_PER_AXIS",
@@ -369,7 +370,7 @@ def _build_iso_samples(n: int, theta_i_bins) -> DomainSamples:
 
 def _check_domain(domain) -> str:
     if domain not in DOMAINS:
-        raise ValueError(f"blind_spot_domain: expected one of {', '.join(DOMAINS)}, got "
+        raise InvalidInput(f"blind_spot_domain: expected one of {', '.join(DOMAINS)}, got "
                          f"{domain!r}")
     return domain
 
@@ -377,7 +378,7 @@ def _check_domain(domain) -> str:
 def _check_n(samples_per_axis) -> int:
     if isinstance(samples_per_axis, bool) or not isinstance(samples_per_axis, int | np.integer) \
             or not 1 <= int(samples_per_axis) <= 16:
-        raise ValueError(f"samples_per_axis: expected an integer in 1..16, got "
+        raise InvalidInput(f"samples_per_axis: expected an integer in 1..16, got "
                          f"{samples_per_axis!r}")
     return int(samples_per_axis)
 
@@ -413,7 +414,7 @@ def domain_samples(samples_per_axis: int = DEFAULT_SAMPLES_PER_AXIS,
     n = _check_n(samples_per_axis)
     domain = _check_domain(domain)
     if n > _max_cached(domain):
-        raise ValueError(f"samples_per_axis: {n} > {_max_cached(domain)} is evaluated in "
+        raise InvalidInput(f"samples_per_axis: {n} > {_max_cached(domain)} is evaluated in "
                          "chunks; call domain_difference / domain_error instead")
     s = _cached_samples(n, domain)
     for a in (s.theta_i, s.phi_i, s.theta_o, s.phi_o, s.weight, s.band, s.cell_weight):
@@ -467,7 +468,7 @@ def pair_domain(reference, test, requested: str = "auto") -> tuple[str, dict]:
         False when one is not, None when neither is known to be anisotropic and one is unknown.
     """
     if requested not in DOMAIN_CHOICES:
-        raise ValueError(f"blind_spot_domain: expected one of {', '.join(DOMAIN_CHOICES)}, "
+        raise InvalidInput(f"blind_spot_domain: expected one of {', '.join(DOMAIN_CHOICES)}, "
                          f"got {requested!r}")
     sides = {"reference": _isotropy_of(reference), "test": _isotropy_of(test)}
     flags = [v["isotropic"] for v in sides.values()]
@@ -498,7 +499,7 @@ def seen_cells(histogram, domain: str = "4d") -> np.ndarray:
     what = "onion_histogram" if domain == "4d" else "iso_histogram"
     if isinstance(histogram, list | tuple):
         if not histogram:
-            raise ValueError(f"{what}: an empty list of views")
+            raise InvalidInput(f"{what}: an empty list of views")
         hist = np.stack([np.asarray(h) for h in histogram])
     else:
         hist = np.asarray(histogram)
@@ -507,7 +508,7 @@ def seen_cells(histogram, domain: str = "4d") -> np.ndarray:
         return hist > 0
     if hist.ndim == len(cell) + 1 and hist.shape[1:] == cell:
         return (hist > 0).any(axis=0)
-    raise ValueError(f"{what}: expected shape {cell} or (K, *{cell}), got {hist.shape}")
+    raise InvalidInput(f"{what}: expected shape {cell} or (K, *{cell}), got {hist.shape}")
 
 
 def _as_seen(seen, domain: str = "4d") -> np.ndarray:
@@ -516,7 +517,7 @@ def _as_seen(seen, domain: str = "4d") -> np.ndarray:
     arr = None if isinstance(seen, list | tuple) else np.asarray(seen)
     if arr is not None and arr.dtype == bool:
         if arr.shape != _CELL_SHAPE[domain]:
-            raise ValueError(f"seen: expected a mask of shape {_CELL_SHAPE[domain]} "
+            raise InvalidInput(f"seen: expected a mask of shape {_CELL_SHAPE[domain]} "
                              f"({domain} domain), got {arr.shape}")
         return arr
     return seen_cells(seen, domain)
@@ -532,7 +533,7 @@ def _planar(brdf, s: DomainSamples, field_name: str) -> np.ndarray:
     if fn is not None:
         f = np.asarray(fn(*args), np.float32)
         if f.shape != (3, n):
-            raise ValueError(f"{field_name}: evaluate_planar returned shape {f.shape}, "
+            raise InvalidInput(f"{field_name}: evaluate_planar returned shape {f.shape}, "
                              f"expected (3, {n})")
     else:
         fn = getattr(brdf, "evaluate", None)
@@ -543,7 +544,7 @@ def _planar(brdf, s: DomainSamples, field_name: str) -> np.ndarray:
             fn = brdf
         f = np.asarray(fn(*args), np.float32)
         if f.shape != (n, 3):
-            raise ValueError(f"{field_name}: evaluate returned shape {f.shape}, "
+            raise InvalidInput(f"{field_name}: evaluate returned shape {f.shape}, "
                              f"expected ({n}, 3)")
         f = f.T
     return f
@@ -563,7 +564,7 @@ def _luminance(brdf, s: DomainSamples, measure: str, field_name: str):
     scale = _luma_kernel(f, REC709_LUMA, measure == "log_luminance", np.float32(LOG_EPSILON),
                          s.weight, y)
     if not math.isfinite(scale):
-        raise ValueError(f"{field_name}: the BRDF returned non-finite values")
+        raise InvalidInput(f"{field_name}: the BRDF returned non-finite values")
     return y, scale
 
 
@@ -604,7 +605,7 @@ def _difference_kernel(f, w, use_log, eps, y_ref, weight, band, spc, cell_d, ban
 
 def _check_measure(measure) -> str:
     if measure not in MEASURES:
-        raise ValueError(f"measure: expected one of {', '.join(MEASURES)}, got {measure!r}")
+        raise InvalidInput(f"measure: expected one of {', '.join(MEASURES)}, got {measure!r}")
     return measure
 
 
@@ -751,7 +752,7 @@ class DomainDifference:
         """
         mask = _as_seen(seen, self.domain)
         if isinstance(top, bool) or not isinstance(top, int | np.integer) or top < 0:
-            raise ValueError(f"top: expected an integer >= 0, got {top!r}")
+            raise InvalidInput(f"top: expected an integer >= 0, got {top!r}")
         d, w = self.cell_difference, self.cell_weight
         total = self.total
         seen_d = float(d[mask].sum())
@@ -836,11 +837,11 @@ def domain_difference(reference, test, samples_per_axis: int = DEFAULT_SAMPLES_P
     domain = _check_domain(domain)
     if reference_side is None:
         if reference is None:
-            raise ValueError("reference: None without a reference_side")
+            raise InvalidInput("reference: None without a reference_side")
         reference_side = DomainReference.from_brdf(reference, n, measure, domain)
     elif (reference_side.samples_per_axis, reference_side.measure,
           reference_side.domain) != (n, measure, domain):
-        raise ValueError(f"reference_side: built for samples_per_axis="
+        raise InvalidInput(f"reference_side: built for samples_per_axis="
                          f"{reference_side.samples_per_axis}, measure="
                          f"{reference_side.measure!r}, domain={reference_side.domain!r}; "
                          f"asked for {n}, {measure!r}, {domain!r}")
@@ -860,7 +861,7 @@ def domain_difference(reference, test, samples_per_axis: int = DEFAULT_SAMPLES_P
                            cell_d[first:first + m], band_d[first:first + m])
         cell_w += s.cell_weight
     if not np.isfinite(cell_d).all():
-        raise ValueError("test: the BRDF returned non-finite values")
+        raise InvalidInput("test: the BRDF returned non-finite values")
     cell_d = cell_d.reshape(shape)
     if domain == "isotropic":
         cell_d, cell_w = _fold(cell_d), _fold(cell_w)
@@ -1019,7 +1020,7 @@ def blindspot_image(report: BlindSpotReport, decades: float = 4.0) -> np.ndarray
     ndarray of shape (169, 169, 3) (4D) or (13, 169, 3) (isotropic), uint8
     """
     if not decades > 0:
-        raise ValueError(f"decades: expected > 0, got {decades!r}")
+        raise InvalidInput(f"decades: expected > 0, got {decades!r}")
     unfold = unfold_onion if report.domain == "4d" else unfold_iso
     d = unfold(np.asarray(report.cell_difference, float))
     seen = unfold(np.asarray(report.seen, bool))

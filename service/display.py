@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass
 
 import numba as nb
 import numpy as np
+from brdfdiff.errors import InvalidInput
 
 __all__ = [
     "DisplaySettings",
@@ -61,11 +62,11 @@ class DisplaySettings:
 
     def __post_init__(self) -> None:
         if not (0.0 < float(self.percentile) <= 100.0):
-            raise ValueError(
+            raise InvalidInput(
                 f"DisplaySettings.percentile must be in (0, 100], got {self.percentile}"
             )
         if self.exposure is not None and not (np.isfinite(self.exposure) and self.exposure > 0):
-            raise ValueError(
+            raise InvalidInput(
                 f"DisplaySettings.exposure must be finite and > 0, got {self.exposure}"
             )
 
@@ -196,18 +197,19 @@ def check_images(ref: np.ndarray, test: np.ndarray, mask: np.ndarray | None = No
     ref = np.asarray(ref)
     test = np.asarray(test)
     if ref.ndim != 3 or ref.shape[2] != 3:
-        raise ValueError(f"reference must have shape (H, W, 3), got {ref.shape}")
+        raise InvalidInput(f"reference must have shape (H, W, 3), got {ref.shape}")
     if test.shape != ref.shape:
-        raise ValueError(f"shape mismatch: reference {ref.shape} vs test {test.shape}")
+        raise InvalidInput(f"shape mismatch: reference {ref.shape} vs test {test.shape}")
     for name, a in (("reference", ref), ("test", test)):
         if not np.issubdtype(a.dtype, np.number):
-            raise ValueError(f"{name} image must be numeric, got dtype {a.dtype}")
+            raise InvalidInput(f"{name} image must be numeric, got dtype {a.dtype}")
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"{name} image contains NaN or Inf values")
+            raise InvalidInput(f"{name} image contains NaN or Inf values")
     if mask is not None:
         mask = np.asarray(mask)
         if mask.shape != ref.shape[:2]:
-            raise ValueError(f"mask shape {mask.shape} does not match image shape {ref.shape[:2]}")
+            raise InvalidInput(f"mask shape {mask.shape} does not match image shape "
+                               f"{ref.shape[:2]}")
         mask = mask.astype(bool)
     return ref, test, mask
 
@@ -418,7 +420,7 @@ def percentile_exact(vals: np.ndarray, q: float, dtype=None):
     v = np.ascontiguousarray(vals, dtype=np.float32).reshape(-1)
     n = v.shape[0]
     if n == 0:
-        raise ValueError("percentile of an empty array")
+        raise InvalidInput("percentile of an empty array")
     dt = np.float32 if dtype is None else np.dtype(dtype).type
     vi = (n - 1) * np.true_divide(np.float64(q), 100)
     if vi >= n - 1:

@@ -43,6 +43,7 @@ from .metrics import (
 )
 from .reference_cache import ReferenceCache
 from .shading import ShadingTable, shade
+from brdfdiff.errors import InvalidInput, NotFound
 
 _log = logging.getLogger("brdfdiff.tables")
 
@@ -119,9 +120,8 @@ class TableStore:
             return self._recipes[name]
         if name in self._stacks:
             return self._stacks[name]
-        raise LookupError(
-            f"unknown surface {name!r}; available: {', '.join(self.names())}"
-        )
+        raise NotFound(f"unknown surface {name!r}; available: {', '.join(self.names())}",
+                       kind="surface")
 
     def default_size(self, name: str) -> tuple[int, int]:
         r = self.recipe(name)
@@ -149,7 +149,7 @@ class TableStore:
         r = self.recipe(name)
         w, h = size or (r.width, r.height)
         if not (0 < w <= MAX_SIDE and 0 < h <= MAX_SIDE):
-            raise ValueError(f"resolution {w}x{h} outside 1..{MAX_SIDE}")
+            raise InvalidInput(f"resolution {w}x{h} outside 1..{MAX_SIDE}")
         return (r.name, int(w), int(h))
 
     def get(self, name: str, size: tuple[int, int] | None = None, stop=None) -> LoadedTable:
@@ -231,12 +231,12 @@ class TableStore:
         if reasons:
             note = f"{path}: not used, {'; '.join(reasons)}"
             if not self.build_missing:
-                raise LookupError(f"{what} {name} {w}x{h}: {note}")
+                raise NotFound(f"{what} {name} {w}x{h}: {note}")
             _log.warning("%s; rebuilding it (the file is replaced)", note)
             if self.log:
                 self.log(f"replacing {path}: {'; '.join(reasons)}")
         elif not self.build_missing:
-            raise LookupError(f"{what} {name} {w}x{h} is not built ({path})")
+            raise NotFound(f"{what} {name} {w}x{h} is not built ({path})")
         recipe = self.recipe(name).with_size(w, h)
         t0 = time.perf_counter()
         self.directory.mkdir(parents=True, exist_ok=True)
@@ -375,7 +375,7 @@ def _check_list(kind: str, names, valid) -> list[str]:
     names = list(names)
     bad = [n for n in names if n not in valid]
     if bad:
-        raise ValueError(f"unknown {kind} {', '.join(map(repr, bad))}; valid: {', '.join(valid)}")
+        raise InvalidInput(f"unknown {kind} {', '.join(map(repr, bad))}; valid: {', '.join(valid)}")
     return names
 
 
@@ -466,7 +466,7 @@ def compare(
                                                  list(METRICS))
     maps = _check_list("map", maps or DEFAULT_MAPS, list(MAP_NAMES))
     if region not in ("image", "lit"):
-        raise ValueError(f"region must be 'image' or 'lit', got {region!r}")
+        raise InvalidInput(f"region must be 'image' or 'lit', got {region!r}")
     check_implementation(implementation)
     size = tuple(int(v) for v in resolution) if resolution else None
     from .blindspot import pair_domain

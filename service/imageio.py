@@ -27,6 +27,7 @@ import numpy as np
 
 from brdfdiff.display import quantize_uint8
 from brdfdiff.precompute import atomic
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["write_exr", "read_exr", "write_png", "read_png", "atomic_path"]
 
@@ -62,9 +63,9 @@ def _check_finite_shape(image: np.ndarray, what: str) -> np.ndarray:
     if arr.ndim == 3 and arr.shape[2] == 1:
         arr = arr[..., 0]
     if not (arr.ndim == 2 or (arr.ndim == 3 and arr.shape[2] == 3)):
-        raise ValueError(f"{what}: expected an (H, W) or (H, W, 3) array, got shape {arr.shape}")
+        raise InvalidInput(f"{what}: expected an (H, W) or (H, W, 3) array, got shape {arr.shape}")
     if arr.shape[0] == 0 or arr.shape[1] == 0:
-        raise ValueError(f"{what}: empty image of shape {arr.shape}")
+        raise InvalidInput(f"{what}: empty image of shape {arr.shape}")
     return arr
 
 
@@ -93,7 +94,7 @@ def write_exr(path: str | os.PathLike, image: np.ndarray) -> Path:
 
     arr = _check_finite_shape(image, "write_exr")
     if not np.issubdtype(arr.dtype, np.number):
-        raise ValueError(f"write_exr: numeric array required, got dtype {arr.dtype}")
+        raise InvalidInput(f"write_exr: numeric array required, got dtype {arr.dtype}")
     arr = np.ascontiguousarray(arr, dtype=np.float32)
     if arr.ndim == 2:
         channels = {"Y": arr}
@@ -140,7 +141,7 @@ def read_exr(path: str | os.PathLike) -> np.ndarray:
         return chans["Y"].astype(np.float32, copy=False)
     if len(chans) == 1:
         return next(iter(chans.values())).astype(np.float32, copy=False)
-    raise ValueError(f"read_exr: {path} has channels {sorted(chans)}; expected R,G,B or Y")
+    raise InvalidInput(f"read_exr: {path} has channels {sorted(chans)}; expected R,G,B or Y")
 
 
 def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
@@ -170,11 +171,11 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
         u8 = arr
     elif np.issubdtype(arr.dtype, np.floating):
         if not np.all(np.isfinite(arr)):
-            raise ValueError("write_png: image contains NaN or Inf")
+            raise InvalidInput("write_png: image contains NaN or Inf")
         u8 = (quantize_uint8(arr) if arr.dtype == np.float32
               else np.rint(np.clip(arr, 0.0, 1.0) * 255.0).astype(np.uint8))
     else:
-        raise ValueError(f"write_png: expected uint8 or float in [0,1], got dtype {arr.dtype}")
+        raise InvalidInput(f"write_png: expected uint8 or float in [0,1], got dtype {arr.dtype}")
     data = encode_png(u8)
     with atomic_path(path, ".png") as tmp:
         Path(tmp).write_bytes(data)
@@ -200,7 +201,7 @@ def encode_png(image: np.ndarray) -> bytes:
 
     arr = np.asarray(image)
     if arr.dtype != np.uint8 or arr.ndim not in (2, 3):
-        raise ValueError(f"encode_png: expected a uint8 (H, W) or (H, W, 3) image, got "
+        raise InvalidInput(f"encode_png: expected a uint8 (H, W) or (H, W, 3) image, got "
                          f"{arr.dtype} {arr.shape}")
     buf = io.BytesIO()
     Image.fromarray(np.ascontiguousarray(arr), mode="L" if arr.ndim == 2 else "RGB").save(

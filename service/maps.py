@@ -24,6 +24,7 @@ import numpy as np
 
 from brdfdiff import imageio
 from brdfdiff.metrics import MAPS, difference_maps
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["difference_maps", "heatmap_rgb", "map_heatmap", "write_maps", "MAP_NAMES",
            "MAP_RANGES"]
@@ -70,7 +71,7 @@ def heatmap_rgb(
 
     m = np.asarray(m, np.float32)
     if m.ndim != 2 or not np.all(np.isfinite(m)):
-        raise ValueError("heatmap_rgb needs a finite (H, W) map")
+        raise InvalidInput("heatmap_rgb needs a finite (H, W) map")
     lo = float(m.min()) if vmin is None else float(vmin)
     hi = float(m.max()) if vmax is None else float(vmax)
     span = hi - lo if hi > lo else 1.0
@@ -148,7 +149,7 @@ def write_maps(
     ]
     for name, m in maps.items():
         if np.asarray(m).shape != np.asarray(ref_linear).shape[:2]:
-            raise ValueError(f"map {name!r} has shape {np.shape(m)}, expected image shape")
+            raise InvalidInput(f"map {name!r} has shape {np.shape(m)}, expected image shape")
         written.append(imageio.write_exr(out / f"{prefix}{name}.exr", m))
         written.append(imageio.write_png(out / f"{prefix}{name}.png", map_heatmap(name, m)))
     return written

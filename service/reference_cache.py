@@ -16,6 +16,7 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["ReferenceCache", "DEFAULT_REFERENCE_CACHE_BYTES"]
 
@@ -41,7 +42,7 @@ class ReferenceCache:
 
     def __init__(self, max_bytes: int = DEFAULT_REFERENCE_CACHE_BYTES):
         if max_bytes < 0:
-            raise ValueError(f"max_bytes must be >= 0, got {max_bytes}")
+            raise InvalidInput(f"max_bytes must be >= 0, got {max_bytes}")
         self.max_bytes = int(max_bytes)
         self._items: OrderedDict[Hashable, object] = OrderedDict()
         self._sizes: dict[Hashable, int] = {}

@@ -20,6 +20,7 @@ import numba
 import numpy as np
 
 from brdfdiff.brdf.base import BRDF
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["ShadingTable", "shade"]
 
@@ -118,7 +119,7 @@ def shade(brdf, table: ShadingTable, intensity: float = 1.0) -> np.ndarray:
             f = BRDF._planar_from_evaluate(brdf, table.theta_i, table.phi_i, table.theta_v,
                                            table.phi_v)
         if f.shape != (3, table.index.size):
-            raise ValueError(f"{getattr(brdf, 'name', 'brdf')}: evaluate returned shape "
+            raise InvalidInput(f"{getattr(brdf, 'name', 'brdf')}: evaluate returned shape "
                              f"{f.shape[::-1]}, expected ({table.index.size}, 3)")
         _scatter(image, table.index, f, table.geometry, np.float32(intensity))
     return image.reshape(h, w, 3)

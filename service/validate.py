@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 import numpy as np
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["MAX_SIDE", "parse_resolution", "names"]
 
@@ -28,16 +29,16 @@ def parse_resolution(value, field: str = "resolution") -> tuple[int, int]:
         try:
             w, h = (int(v) for v in value.lower().split("x"))
         except ValueError:
-            raise ValueError(f"{field}: expected 'WxH' (e.g. 640x480), got {value!r}") from None
+            raise InvalidInput(f"{field}: expected 'WxH' (e.g. 640x480), got {value!r}") from None
     else:
         try:
             w, h = value
         except (TypeError, ValueError):
-            raise ValueError(f"{field}: expected (W, H), got {value!r}") from None
+            raise InvalidInput(f"{field}: expected (W, H), got {value!r}") from None
         if not all(isinstance(v, int | np.integer) and not isinstance(v, bool) for v in (w, h)):
-            raise ValueError(f"{field}: expected two integers, got {value!r}")
+            raise InvalidInput(f"{field}: expected two integers, got {value!r}")
     if not (0 < w <= MAX_SIDE and 0 < h <= MAX_SIDE):
-        raise ValueError(f"{field}: {w}x{h} outside 1..{MAX_SIDE}")
+        raise InvalidInput(f"{field}: {w}x{h} outside 1..{MAX_SIDE}")
     return int(w), int(h)
 
 
@@ -54,5 +55,5 @@ def names(value, field: str) -> list[str] | None:
     if bad:
         raise TypeError(f"{field}: expected names (str), got {bad[0]!r}")
     if not out:
-        raise ValueError(f"{field}: empty list")
+        raise InvalidInput(f"{field}: empty list")
     return out

@@ -16,13 +16,14 @@ import hashlib
 import math
 
 import numpy as np
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["BRDF", "BRDFError", "prepare_angles", "interleave", "sha256_hex", "HALF_PI"]
 
 HALF_PI = 0.5 * math.pi
 
 
-class BRDFError(ValueError):
+class BRDFError(InvalidInput):
     """Invalid BRDF specification or BRDF file.
 
     The message always names the offending file or spec field first, then says what is wrong,
@@ -154,11 +155,11 @@ def prepare_angles(theta_i, phi_i, theta_o, phi_o) -> tuple[np.ndarray, ...]:
         if arr.dtype != np.float32 and arr.dtype != np.float64:
             arr = arr.astype(np.float64)
         if arr.ndim != 1:
-            raise ValueError(f"evaluate: {name} must be 1-D, got shape {arr.shape}")
+            raise InvalidInput(f"evaluate: {name} must be 1-D, got shape {arr.shape}")
         arrays.append(np.ascontiguousarray(arr))
     n = arrays[0].shape[0]
     if any(a.shape[0] != n for a in arrays):
-        raise ValueError("evaluate: theta_i, phi_i, theta_o, phi_o must have equal lengths, got "
+        raise InvalidInput("evaluate: theta_i, phi_i, theta_o, phi_o must have equal lengths, got "
                          + ", ".join(str(a.shape[0]) for a in arrays))
     dtypes = {a.dtype for a in arrays}
     if len(dtypes) > 1:  # one dtype for all four keeps the number of compiled kernels small

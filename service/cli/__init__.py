@@ -5,9 +5,10 @@ subparsers and sets ``func``; a command parses its arguments, calls the library 
 Numerics and file formats live below (``brdfdiff.engine``, ``brdfdiff.precompute``, ...).
 
 Exit codes: 0 success, 1 a check failed (``check``), 2 bad input or usage (one line on
-stderr, no traceback), 130 interrupted by Ctrl-C (SIGINT; one line on stderr, no traceback;
-worker processes are terminated).  ``serve`` exits 0 when stopped by SIGINT or SIGTERM
-(``docs/service.md``).
+stderr, no traceback: :class:`brdfdiff.errors.InvalidInput`, :class:`~brdfdiff.errors.NotFound`,
+an unreadable file), 3 an internal error (a bug: the traceback on stderr), 130 interrupted by
+Ctrl-C (SIGINT; one line on stderr, no traceback; worker processes are terminated).
+``serve`` exits 0 when stopped by SIGINT or SIGTERM (``docs/service.md``).
 
 To add a command: a new module here with ``register(sub)``, and one line in :data:`COMMANDS`.
 """
@@ -18,14 +19,22 @@ import argparse
 import importlib
 import sys
 
-__all__ = ["main", "build_parser", "UsageError", "COMMANDS"]
+from brdfdiff.errors import InvalidInput, NotFound
+
+__all__ = ["main", "build_parser", "UsageError", "COMMANDS", "EXIT_BAD_INPUT",
+           "EXIT_INTERNAL"]
+
+#: Exit status of bad input or usage (one line on stderr).
+EXIT_BAD_INPUT = 2
+#: Exit status of an internal error, a bug (the traceback on stderr).
+EXIT_INTERNAL = 3
 
 #: The command modules, in the order ``brdfdiff --help`` lists them.
 COMMANDS = ("tables", "compare", "check", "serve", "experiment", "warmup")
 
 
-class UsageError(Exception):
-    """Bad input: reported as one line on stderr with exit code 2."""
+class UsageError(InvalidInput):
+    """Bad usage: reported as one line on stderr with exit code 2."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -47,8 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="brdfdiff",
         description="Compare BRDFs from single optimized images (Havran, Filip, Myszkowski 2016).",
-        epilog="Exit codes: 0 success, 1 a check failed, 2 bad input or usage, 130 interrupted "
-        "(Ctrl-C); serve exits 0 when stopped by SIGINT or SIGTERM.",
+        epilog="Exit codes: 0 success, 1 a check failed, 2 bad input or usage, 3 internal error "
+        "(a bug; traceback on stderr), 130 interrupted (Ctrl-C); serve exits 0 when stopped by "
+        "SIGINT or SIGTERM.",
     )
     parser.add_argument("--version", action="version", version=f"brdfdiff {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -77,16 +87,22 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except UsageError as exc:
         print(f"brdfdiff: error: {exc}", file=sys.stderr)
-        return 2
-    except (ValueError, OSError, LookupError) as exc:
-        msg = (exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)) or \
-            exc.__class__.__name__
+        return EXIT_BAD_INPUT
+    except (InvalidInput, NotFound, OSError) as exc:  # the user's to fix: one line
+        msg = str(exc) or exc.__class__.__name__
         if isinstance(exc, OSError) and exc.filename:
             msg = f"{exc.filename}: {exc.strerror}"
         print(f"brdfdiff: error: {msg.splitlines()[0]}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:  # Ctrl-C: one line, the shell's status for SIGINT
         interrupted = True
+    except Exception:  # a bug, never bad input: the traceback, and a status of its own
+        import traceback
+
+        traceback.print_exc(file=sys.stderr)
+        print(f"brdfdiff: internal error (a bug in brdfdiff {_version()}: please report it "
+              "with the traceback above)", file=sys.stderr)
+        return EXIT_INTERNAL
     if interrupted:
         # the interrupted frames may hold a process pool in a reference cycle; collect it
         # now, so that its queues' semaphores are released before the interpreter exits

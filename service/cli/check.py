@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from .types import comma_list, nonneg_float, percent, positive_int, resolution
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["register"]
 
@@ -109,18 +110,18 @@ def _build_config(args):
         pixel_hardfail=args.pixel_hardfail,
     )
     if args.pixel_fail_percent is not None and args.pixel_fail is None and not args.config:
-        raise ValueError("--pixel-fail-percent needs --pixel-fail")
+        raise InvalidInput("--pixel-fail-percent needs --pixel-fail")
     overrides = {"surfaces": tuple(args.surface or ()), "resolution": args.resolution,
                  "region": args.region, "metrics": comma_list(args.metrics), "rules": rules,
                  "implementation": args.implementation,
                  "blind_spot_domain": args.blind_spot_domain}
     if args.config:
         if args.reference or args.test or args.name:
-            raise ValueError("give either --config FILE or REF TEST [--name], not both")
+            raise InvalidInput("give either --config FILE or REF TEST [--name], not both")
         config = load_config(args.config, overrides)
     else:
         if not (args.reference and args.test):
-            raise ValueError("need REF and TEST, or --config FILE (see brdfdiff check -h)")
+            raise InvalidInput("need REF and TEST, or --config FILE (see brdfdiff check -h)")
         config = GateConfig(pairs=(single_pair(args.reference, args.test, args.name,
                                                overrides),))
     bs = config.baseline
@@ -138,13 +139,13 @@ def _build_config(args):
         for m in kw["metrics"]:
             try:
                 base_metric(m)
-            except ValueError as exc:
-                raise ValueError(f"--baseline-metrics: {exc}") from None
+            except InvalidInput as exc:
+                raise InvalidInput(f"--baseline-metrics: {exc}") from None
     if args.update_baseline:
         kw["update"] = True
     bs = replace(bs, **kw)
     if bs.update and bs.file is None:
-        raise ValueError("--update-baseline needs --baseline FILE (or [baseline] file = ...)")
+        raise InvalidInput("--update-baseline needs --baseline FILE (or [baseline] file = ...)")
     return replace(config, baseline=bs)
 
 
@@ -152,12 +153,12 @@ def _check_outputs(args) -> None:
     for opt in ("junit", "json", "summary"):
         value = getattr(args, opt)
         if value and not Path(value).parent.is_dir():
-            raise ValueError(f"{value}: directory {Path(value).parent} does not exist "
+            raise InvalidInput(f"{value}: directory {Path(value).parent} does not exist "
                              f"(--{opt})")
     for opt in ("html", "maps"):
         value = getattr(args, opt)
         if value and Path(value).exists() and not Path(value).is_dir():
-            raise ValueError(f"{value}: not a directory (--{opt})")
+            raise InvalidInput(f"{value}: not a directory (--{opt})")
 
 
 def _logger(quiet: bool, bar):

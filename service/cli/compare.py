@@ -10,6 +10,7 @@ from pathlib import Path
 from brdfdiff.precompute.atomic import write_json_atomic
 
 from .types import positive_int, resolution
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["register", "format_table"]
 
@@ -39,13 +40,13 @@ def _cmd_render(args) -> int:
     out = Path(args.out)
     suffix = out.suffix.lower()
     if suffix not in (".exr", ".png"):
-        raise ValueError(f"{out}: output must end in .exr (linear) or .png (display preview)")
+        raise InvalidInput(f"{out}: output must end in .exr (linear) or .png (display preview)")
     if not out.parent.is_dir():
-        raise ValueError(f"{out}: directory {out.parent} does not exist")
+        raise InvalidInput(f"{out}: directory {out.parent} does not exist")
     brdf = load_brdf(args.brdf, "BRDF")
     size = (args.width, args.height) if args.width else None
     if (args.width is None) != (args.height is None):
-        raise ValueError("--width and --height must be given together")
+        raise InvalidInput("--width and --height must be given together")
     image, st = render(brdf, args.surface, size, store=_store())
     if suffix == ".exr":
         write_exr(out, image)
@@ -146,7 +147,7 @@ def _cmd_compare(args) -> int:
     several = len(tests) > 1
     loaded = [load_brdf(t, f"TEST {k + 1}" if several else "TEST") for k, t in enumerate(tests)]
     if args.json and not Path(args.json).parent.is_dir():
-        raise ValueError(f"{args.json}: directory {Path(args.json).parent} does not exist")
+        raise InvalidInput(f"{args.json}: directory {Path(args.json).parent} does not exist")
     if args.rank_surfaces:
         store = _store()
         rankings = []
@@ -219,7 +220,7 @@ def _cmd_degrade(args) -> int:
     try:
         degrade_file(args.input, args.output, args.filter, args.level)
     except BRDFError as exc:
-        raise ValueError(str(exc)) from None
+        raise InvalidInput(str(exc)) from None
     print(f"{args.filter} level {args.level:g}: {args.input} -> {args.output}")
     return 0
 

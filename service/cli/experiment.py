@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from .types import positive_int, resolution
+from brdfdiff.errors import InvalidInput, NotFound
 
 __all__ = ["register"]
 
@@ -24,7 +25,7 @@ def _cmd_sensitivity(args) -> int:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ValueError(f"{out}: cannot create output directory ({exc.strerror})") from None
+        raise InvalidInput(f"{out}: cannot create output directory ({exc.strerror})") from None
     surfaces = None
     if args.surfaces:
         surfaces = [s for item in args.surfaces for s in _list(item)]
@@ -37,8 +38,8 @@ def _cmd_sensitivity(args) -> int:
             surfaces=surfaces, metrics=metrics, materials=materials, filters=filters,
             n_levels=args.levels, resolution=args.resolution, workers=args.workers,
             store=store, region=args.region, log=lambda line: print(line, flush=True))
-    except LookupError as exc:
-        raise ValueError(str(exc).strip("'\"")) from None
+    except NotFound as exc:
+        raise InvalidInput(str(exc)) from None
     command = "brdfdiff " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     csv_path = sx.write_csv(out / "sensitivity.csv", result["rows"])
     summary = sx.sensitivity_ratios(result["rows"], result["metrics"], result["surfaces"])

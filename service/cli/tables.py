@@ -14,6 +14,7 @@ from pathlib import Path
 
 from . import UsageError
 from .types import fraction, positive_int
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["register"]
 
@@ -226,7 +227,7 @@ def _cmd_stack(args) -> int:
     if args.surface_recipe:
         base = load_recipe(args.surface_recipe)
         if base.surface != args.family:
-            raise ValueError(f"{args.surface_recipe}: surface {base.surface} is not "
+            raise InvalidInput(f"{args.surface_recipe}: surface {base.surface} is not "
                              f"--family {args.family}")
     else:
         opt = recipes_dir() / f"{args.family}-opt.json"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 from .types import resolution
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["register"]
 
@@ -15,7 +16,7 @@ def _cmd_warmup(args) -> int:
 
     if args.kernels_only:
         if args.tables_only:
-            raise ValueError("--kernels-only and --tables-only exclude each other")
+            raise InvalidInput("--kernels-only and --tables-only exclude each other")
         n = warm_kernels(log=lambda line: print(line, flush=True))
         print(f"warm: {n} kernel comparisons (numba cache: "
               f"{os.environ.get('NUMBA_CACHE_DIR')})")

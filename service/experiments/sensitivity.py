@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from brdfdiff.precompute.atomic import atomic_path
+from brdfdiff.errors import InvalidInput
 
 __all__ = [
     "MATERIALS",
@@ -168,7 +169,7 @@ def available_metrics(names=None, size=None) -> tuple[list[str], dict[str, str]]
     names = list(METRICS) if names is None else list(names)
     bad = [n for n in names if n not in METRICS]
     if bad:
-        raise ValueError(f"unknown metric(s) {', '.join(bad)}; valid: {', '.join(METRICS)}")
+        raise InvalidInput(f"unknown metric(s) {', '.join(bad)}; valid: {', '.join(METRICS)}")
     skipped = {}
     for n in names:
         reason = METRICS[n].unavailable_reason()
@@ -250,12 +251,12 @@ def make_tasks(materials=None, filters=None, n_levels: int | None = None) -> lis
                                ("filter", filters, FILTER_LEVELS)):
         bad = [n for n in names if n not in valid]
         if bad:
-            raise ValueError(f"unknown {kind}(s) {', '.join(bad)}; valid: {', '.join(valid)}")
+            raise InvalidInput(f"unknown {kind}(s) {', '.join(bad)}; valid: {', '.join(valid)}")
     n_max = len(FILTER_LEVELS["smoothing"]) - 1
     if n_levels is None:
         n_levels = n_max
     if not 1 <= n_levels <= n_max:
-        raise ValueError(f"--levels must be in 1..{n_max}, got {n_levels}")
+        raise InvalidInput(f"--levels must be in 1..{n_max}, got {n_levels}")
     tasks = []
     for m in materials:
         kind = MATERIALS[m][0]
@@ -375,14 +376,14 @@ def run_experiment(surfaces=None, metrics=None, materials=None, filters=None,
         store.recipe(s)  # LookupError on unknown names
     tasks = make_tasks(materials, filters, n_levels)
     if workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
+        raise InvalidInput(f"--workers must be >= 1, got {workers}")
     if region not in ("image", "lit"):
-        raise ValueError(f"region must be 'image' or 'lit', got {region!r}")
+        raise InvalidInput(f"region must be 'image' or 'lit', got {region!r}")
     size = tuple(int(v) for v in resolution) if resolution else None
     res = list(size or store.default_size(surfaces[0]))
     metrics, skipped = available_metrics(metrics, res)
     if not metrics:
-        raise ValueError("no metric left to compute")
+        raise InvalidInput("no metric left to compute")
     for name, why in skipped.items():
         log(f"skipping metric {name}: {why}")
     for s in surfaces:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["BASELINE_FORMAT", "load_baseline", "baseline_entry", "write_baseline", "read_raw_pairs"]
 
@@ -31,7 +32,7 @@ def _to_float(v, where: str) -> float:
     if isinstance(v, str) and v in ("inf", "-inf", "nan"):
         return float(v)
     if isinstance(v, bool) or not isinstance(v, int | float):
-        raise ValueError(f"{where}: expected a number, got {v!r}")
+        raise InvalidInput(f"{where}: expected a number, got {v!r}")
     return float(v)
 
 
@@ -60,34 +61,34 @@ def load_baseline(path) -> dict:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ValueError(f"{path}: baseline file not found (create it with "
+        raise InvalidInput(f"{path}: baseline file not found (create it with "
                          "--update-baseline)") from None
     except OSError as exc:
-        raise ValueError(f"{path}: cannot read baseline ({exc.strerror})") from None
+        raise InvalidInput(f"{path}: cannot read baseline ({exc.strerror})") from None
     except UnicodeDecodeError:
-        raise ValueError(f"{path}: baseline is not UTF-8 JSON") from None
+        raise InvalidInput(f"{path}: baseline is not UTF-8 JSON") from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: invalid baseline JSON at line {exc.lineno} column "
+        raise InvalidInput(f"{path}: invalid baseline JSON at line {exc.lineno} column "
                          f"{exc.colno}: {exc.msg}") from None
     if not isinstance(doc, dict) or doc.get("format") != BASELINE_FORMAT:
-        raise ValueError(f"{path}: not a brdfdiff baseline (expected \"format\": "
+        raise InvalidInput(f"{path}: not a brdfdiff baseline (expected \"format\": "
                          f"\"{BASELINE_FORMAT}\")")
     if doc.get("version") != _VERSION:
-        raise ValueError(f"{path}: unsupported baseline version {doc.get('version')!r}")
+        raise InvalidInput(f"{path}: unsupported baseline version {doc.get('version')!r}")
     pairs = doc.get("pairs")
     if not isinstance(pairs, dict):
-        raise ValueError(f"{path}: baseline has no \"pairs\" object")
+        raise InvalidInput(f"{path}: baseline has no \"pairs\" object")
     out = {}
     for name, entry in pairs.items():
         where = f"{path}: pair {name!r}"
         if not isinstance(entry, dict) or not isinstance(entry.get("surfaces"), dict):
-            raise ValueError(f"{where}: expected {{\"surfaces\": {{...}}}}")
+            raise InvalidInput(f"{where}: expected {{\"surfaces\": {{...}}}}")
         surfaces = {}
         for sname, values in entry["surfaces"].items():
             if not isinstance(values, dict):
-                raise ValueError(f"{where}: surface {sname!r}: expected metric values")
+                raise InvalidInput(f"{where}: surface {sname!r}: expected metric values")
             surfaces[sname] = {k: _to_float(v, f"{where}: {sname}.{k}") for k, v in
                                values.items()}
         res = entry.get("resolution")

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from brdfdiff.validate import parse_resolution
+from brdfdiff.errors import InvalidInput
 
 __all__ = [
     "Rules",
@@ -117,15 +118,15 @@ def base_metric(key: str) -> str:
         for s in spec.stats:
             if key == f"{name}_{s}":
                 return name
-    raise ValueError(f"unknown metric {key!r}; valid: {', '.join(metric_keys())}")
+    raise InvalidInput(f"unknown metric {key!r}; valid: {', '.join(metric_keys())}")
 
 
 def _number(value, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError(f"{what}: expected a number, got {value!r}")
+        raise InvalidInput(f"{what}: expected a number, got {value!r}")
     v = float(value)
     if not math.isfinite(v):
-        raise ValueError(f"{what}: expected a finite number, got {value!r}")
+        raise InvalidInput(f"{what}: expected a finite number, got {value!r}")
     return v
 
 
@@ -207,7 +208,7 @@ def _rules_from_table(table: dict, where: str) -> Rules:
             continue
         t = table[kind]
         if not isinstance(t, dict):
-            raise ValueError(f"{where}: {kind} must be a table of METRIC = VALUE")
+            raise InvalidInput(f"{where}: {kind} must be a table of METRIC = VALUE")
         limits = {}
         for key, value in t.items():
             base_metric(key)
@@ -217,7 +218,7 @@ def _rules_from_table(table: dict, where: str) -> Rules:
         if k in table:
             v = _number(table[k], f"{where}: {k}")
             if v < 0 or (k == "pixel_fail_percent" and v > 100):
-                raise ValueError(f"{where}: {k} out of range: {v:g}")
+                raise InvalidInput(f"{where}: {k} out of range: {v:g}")
             kw[k] = v
     return Rules(**kw)
 
@@ -247,18 +248,18 @@ def parse_threshold(text: str, option: str = "threshold") -> dict[str, float]:
         name, sep, value = item.partition("=")
         name, value = name.strip(), value.strip()
         if not sep or not name or not value:
-            raise ValueError(f"{option}: expected METRIC=VALUE (e.g. delta_e2000=1.0), "
+            raise InvalidInput(f"{option}: expected METRIC=VALUE (e.g. delta_e2000=1.0), "
                              f"got {text!r}")
         try:
             v = float(value)
         except ValueError:
-            raise ValueError(f"{option}: {name}: expected a number, got {value!r}") from None
+            raise InvalidInput(f"{option}: {name}: expected a number, got {value!r}") from None
         if not math.isfinite(v):
-            raise ValueError(f"{option}: {name}: expected a finite number, got {value!r}")
+            raise InvalidInput(f"{option}: {name}: expected a finite number, got {value!r}")
         try:
             base_metric(name)
-        except ValueError as exc:
-            raise ValueError(f"{option}: {exc}") from None
+        except InvalidInput as exc:
+            raise InvalidInput(f"{option}: {exc}") from None
         out[name] = v
     return out
 
@@ -350,7 +351,7 @@ class GateConfig:
 
 def _parse_resolution(value, where: str) -> tuple[int, int]:
     if isinstance(value, tuple):
-        raise ValueError(f"{where}: resolution: expected 'WxH' or [W, H], got {value!r}")
+        raise InvalidInput(f"{where}: resolution: expected 'WxH' or [W, H], got {value!r}")
     return parse_resolution(value, f"{where}: resolution")
 
 
@@ -358,7 +359,7 @@ def _str_list(value, where: str, key: str) -> tuple[str, ...]:
     if isinstance(value, str):
         value = [value]
     if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
-        raise ValueError(f"{where}: {key} must be a non-empty list of strings")
+        raise InvalidInput(f"{where}: {key} must be a non-empty list of strings")
     return tuple(value)
 
 
@@ -368,7 +369,7 @@ def _check_surfaces(surfaces, where: str) -> None:
     known = [*shipped_recipes(), *shipped_stacks()]  # a view stack gates like a surface
     bad = [s for s in surfaces if s not in known]
     if bad:
-        raise ValueError(f"{where}: unknown surface {', '.join(map(repr, bad))}; available: "
+        raise InvalidInput(f"{where}: unknown surface {', '.join(map(repr, bad))}; available: "
                          f"{', '.join(known)}")
 
 
@@ -377,7 +378,7 @@ def _check_metrics(metrics, where: str) -> None:
 
     bad = [m for m in metrics if m not in METRICS]
     if bad:
-        raise ValueError(f"{where}: unknown metric {', '.join(map(repr, bad))}; valid: "
+        raise InvalidInput(f"{where}: unknown metric {', '.join(map(repr, bad))}; valid: "
                          f"{', '.join(METRICS)}")
 
 
@@ -391,7 +392,7 @@ def _settings(table: dict, where: str) -> dict:
         out["resolution"] = _parse_resolution(table["resolution"], where)
     if "region" in table:
         if table["region"] not in ("image", "lit"):
-            raise ValueError(f"{where}: region must be 'image' or 'lit', got {table['region']!r}")
+            raise InvalidInput(f"{where}: region must be 'image' or 'lit', got {table['region']!r}")
         out["region"] = table["region"]
     if "metrics" in table:
         out["metrics"] = _str_list(table["metrics"], where, "metrics")
@@ -400,14 +401,14 @@ def _settings(table: dict, where: str) -> dict:
         from brdfdiff.metrics import IMPLEMENTATIONS
 
         if table["implementation"] not in IMPLEMENTATIONS:
-            raise ValueError(f"{where}: implementation must be one of "
+            raise InvalidInput(f"{where}: implementation must be one of "
                              f"{', '.join(IMPLEMENTATIONS)}, got {table['implementation']!r}")
         out["implementation"] = table["implementation"]
     if "blind_spot_domain" in table:
         from brdfdiff.blindspot import DOMAIN_CHOICES
 
         if table["blind_spot_domain"] not in DOMAIN_CHOICES:
-            raise ValueError(f"{where}: blind_spot_domain must be one of "
+            raise InvalidInput(f"{where}: blind_spot_domain must be one of "
                              f"{', '.join(DOMAIN_CHOICES)}, got {table['blind_spot_domain']!r}")
         out["blind_spot_domain"] = table["blind_spot_domain"]
     out["rules"] = _rules_from_table(table, where)
@@ -478,10 +479,10 @@ def _expand(text: str, base: Path, where: str, side: str):
         key = hit.groups() if hit else (rel,)
         out.append((key, str(full), rel))
     if not out:
-        raise ValueError(f"{where}: {side} glob {text!r} matches no files (relative to {base})")
+        raise InvalidInput(f"{where}: {side} glob {text!r} matches no files (relative to {base})")
     keys = [k for k, _, _ in out]
     if len(set(keys)) != len(keys):
-        raise ValueError(f"{where}: {side} glob {text!r} gives two files the same key")
+        raise InvalidInput(f"{where}: {side} glob {text!r} gives two files the same key")
     return sorted(out, key=lambda t: t[0])
 
 
@@ -498,10 +499,10 @@ def _pair_up(ref, test, where: str):
     missing_t = [rmap[k][2] for k in rmap if k not in tmap]
     missing_r = [tmap[k][2] for k in tmap if k not in rmap]
     if missing_t:
-        raise ValueError(f"{where}: no test file pairs with reference {missing_t[0]} "
+        raise InvalidInput(f"{where}: no test file pairs with reference {missing_t[0]} "
                          f"({len(missing_t)} unpaired)")
     if missing_r:
-        raise ValueError(f"{where}: no reference file pairs with test {missing_r[0]} "
+        raise InvalidInput(f"{where}: no reference file pairs with test {missing_r[0]} "
                          f"({len(missing_r)} unpaired)")
     return [(k, rmap[k], tmap[k]) for k in sorted(rmap)]
 
@@ -509,12 +510,12 @@ def _pair_up(ref, test, where: str):
 def _make_pairs(entry: dict, defaults: dict, base: Path, where: str) -> list[PairSpec]:
     for key in ("reference", "test"):
         if key not in entry:
-            raise ValueError(f"{where}: missing key {key!r}")
+            raise InvalidInput(f"{where}: missing key {key!r}")
         if not isinstance(entry[key], str) or not entry[key].strip():
-            raise ValueError(f"{where}: {key} must be a non-empty string")
+            raise InvalidInput(f"{where}: {key} must be a non-empty string")
     name = entry.get("name")
     if name is not None and (not isinstance(name, str) or not name.strip()):
-        raise ValueError(f"{where}: name must be a non-empty string")
+        raise InvalidInput(f"{where}: name must be a non-empty string")
     own = _settings(entry, where)
     rules = defaults.get("rules", Rules()).merged(own.pop("rules"))
     settings = {**{k: v for k, v in defaults.items() if k != "rules"}, **own, "rules": rules}
@@ -535,22 +536,22 @@ def _make_pairs(entry: dict, defaults: dict, base: Path, where: str) -> list[Pai
 
 def _baseline_settings(table, base: Path, where: str) -> BaselineSettings:
     if not isinstance(table, dict):
-        raise ValueError(f"{where}: [baseline] must be a table")
+        raise InvalidInput(f"{where}: [baseline] must be a table")
     unknown = sorted(set(table) - set(_BASELINE_KEYS))
     if unknown:
-        raise ValueError(f"{where}: unknown key {unknown[0]!r} in [baseline]; valid: "
+        raise InvalidInput(f"{where}: unknown key {unknown[0]!r} in [baseline]; valid: "
                          f"{', '.join(_BASELINE_KEYS)}")
     kw = {}
     if "file" in table:
         if not isinstance(table["file"], str):
-            raise ValueError(f"{where}: baseline.file must be a string")
+            raise InvalidInput(f"{where}: baseline.file must be a string")
         p = Path(table["file"])
         kw["file"] = p if p.is_absolute() else base / p
     for k in ("tolerance", "epsilon"):
         if k in table:
             kw[k] = _number(table[k], f"{where}: baseline.{k}")
             if kw[k] < 0:
-                raise ValueError(f"{where}: baseline.{k} must be >= 0")
+                raise InvalidInput(f"{where}: baseline.{k} must be >= 0")
     if "metrics" in table:
         kw["metrics"] = _str_list(table["metrics"], where, "baseline.metrics")
         for m in kw["metrics"]:
@@ -584,43 +585,44 @@ def load_config(path, overrides: dict | None = None) -> GateConfig:
     try:
         text = path.read_bytes().decode("utf-8")
     except OSError as exc:
-        raise ValueError(f"{path}: cannot read config ({exc.strerror})") from None
+        raise InvalidInput(f"{path}: cannot read config ({exc.strerror})") from None
     except UnicodeDecodeError:
-        raise ValueError(f"{path}: config is not UTF-8 text") from None
+        raise InvalidInput(f"{path}: config is not UTF-8 text") from None
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: invalid TOML: {exc}") from None
+        raise InvalidInput(f"{path}: invalid TOML: {exc}") from None
     try:
         return _build_config(doc, path, overrides or {})
-    except ValueError as exc:
-        raise ValueError(f"{path}: {exc}") from None
+    except InvalidInput as exc:
+        raise InvalidInput(f"{path}: {exc}") from None
 
 
 def _build_config(doc: dict, path: Path, overrides: dict) -> GateConfig:
     unknown = sorted(set(doc) - {"pair", "defaults", "baseline"})
     if unknown:
-        raise ValueError(f"unknown top-level key {unknown[0]!r}; expected [[pair]], [defaults], "
+        raise InvalidInput(f"unknown top-level key {unknown[0]!r}; expected [[pair]], [defaults], "
                          "[baseline]")
     base = path.resolve().parent
     defaults_table = doc.get("defaults", {})
     if not isinstance(defaults_table, dict):
-        raise ValueError("[defaults] must be a table")
+        raise InvalidInput("[defaults] must be a table")
     bad = sorted(set(defaults_table) - set(_SETTING_KEYS))
     if bad:
-        raise ValueError(f"unknown key {bad[0]!r} in [defaults]; valid: {', '.join(_SETTING_KEYS)}")
+        raise InvalidInput(f"unknown key {bad[0]!r} in [defaults]; valid: "
+                           f"{', '.join(_SETTING_KEYS)}")
     defaults = _settings(defaults_table, "[defaults]")
     pairs_doc = doc.get("pair")
     if not isinstance(pairs_doc, list) or not pairs_doc:
-        raise ValueError("no [[pair]] tables (each needs reference = ... and test = ...)")
+        raise InvalidInput("no [[pair]] tables (each needs reference = ... and test = ...)")
     pairs: list[PairSpec] = []
     for i, entry in enumerate(pairs_doc, 1):
         where = f"pair {i}"
         if not isinstance(entry, dict):
-            raise ValueError(f"{where}: must be a table")
+            raise InvalidInput(f"{where}: must be a table")
         bad = sorted(set(entry) - set(_PAIR_KEYS))
         if bad:
-            raise ValueError(f"{where}: unknown key {bad[0]!r}; valid: {', '.join(_PAIR_KEYS)}")
+            raise InvalidInput(f"{where}: unknown key {bad[0]!r}; valid: {', '.join(_PAIR_KEYS)}")
         pairs.extend(_make_pairs(entry, defaults, base, where))
     pairs = [_apply_overrides(p, overrides) for p in pairs]
     _check_unique(pairs)
@@ -640,7 +642,8 @@ def _check_unique(pairs) -> None:
     seen = set()
     for p in pairs:
         if p.name in seen:
-            raise ValueError(f"duplicate pair name {p.name!r} (set name = ... to tell them apart)")
+            raise InvalidInput(f"duplicate pair name {p.name!r} (set name = ... to tell them "
+                               "apart)")
         seen.add(p.name)
 
 

@@ -16,6 +16,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from brdfdiff.imageio import atomic_path
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["format_text", "report_json", "write_json", "junit_xml", "write_junit",
            "markdown_summary", "write_summary", "write_html", "write_failing_maps", "slug"]
@@ -34,7 +35,7 @@ def _fmt(v) -> str:
 def _write_text(path, text: str) -> Path:
     path = Path(path)
     if not path.parent.is_dir():
-        raise ValueError(f"{path}: directory {path.parent} does not exist")
+        raise InvalidInput(f"{path}: directory {path.parent} does not exist")
     with atomic_path(path) as tmp:
         Path(tmp).write_text(text, encoding="utf-8")
     return path
@@ -190,7 +191,7 @@ def write_junit(path, report) -> Path:
     """Write :func:`junit_xml` atomically."""
     path = Path(path)
     if not path.parent.is_dir():
-        raise ValueError(f"{path}: directory {path.parent} does not exist")
+        raise InvalidInput(f"{path}: directory {path.parent} does not exist")
     with atomic_path(path) as tmp:
         Path(tmp).write_bytes(junit_xml(report))
     return path

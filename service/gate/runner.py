@@ -13,6 +13,8 @@ data it reads the files itself (per-process table cache).
 
 from __future__ import annotations
 
+from brdfdiff.errors import BrdfdiffError, InvalidInput
+
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -27,7 +29,7 @@ __all__ = ["PairTask", "SurfaceOutcome", "PairOutcome", "GateReport", "GateInput
            "GateShared", "run_pair", "run_gate"]
 
 
-class GateInputError(ValueError):
+class GateInputError(InvalidInput):
     """Bad input found while running (unreadable BRDF file, ...): exit code 2."""
 
 
@@ -186,10 +188,10 @@ def _shared_store(shared: GateShared):
 
         class _ShippedStore(TableStore):
             def _load_or_build(self, name, w, h, stop=None):
-                try:
-                    return shared.tables[(name, w, h)]
-                except KeyError:  # not shipped (cannot happen for the run's pairs)
+                table = shared.tables.get((name, w, h))
+                if table is None:  # not shipped (cannot happen for the run's pairs)
                     return super()._load_or_build(name, w, h, stop=stop)
+                return table
 
         _SHARED_STORES.clear()  # one run at a time per worker: drop older runs' tables
         store = _SHARED_STORES[shared.token] = _ShippedStore(directory=shared.tables_dir,
@@ -246,7 +248,7 @@ def run_pair(task: PairTask, shared: GateShared | None = None) -> PairOutcome:
                          maps=list(task.maps), resolution=pair.resolution, region=pair.region,
                          store=store, implementation=pair.implementation,
                          blind_spot_domain=pair.blind_spot_domain)
-    except (ValueError, OSError, LookupError) as exc:
+    except (BrdfdiffError, OSError) as exc:
         return PairOutcome(task.index, pair, error=f"pair {pair.name!r}: {_first_line(exc)}",
                            seconds=time.perf_counter() - t0)
     surfaces = []
@@ -367,7 +369,7 @@ def _load_brdfs(pairs) -> dict:
                 continue
             try:
                 out[src] = load_brdf_arg(src, label)
-            except (ValueError, OSError, LookupError) as exc:
+            except (BrdfdiffError, OSError) as exc:
                 raise GateInputError(f"pair {p.name!r}: {_first_line(exc)}") from None
     return out
 

@@ -19,6 +19,8 @@ from fastapi import Request
 from pydantic import ValidationError
 from starlette.formparsers import FormParser, MultiPartException, MultiPartParser
 
+from brdfdiff.errors import InvalidInput
+
 from .deps import ServiceState
 from .errors import ApiError, format_validation, loads_json
 
@@ -295,7 +297,7 @@ def resolve_brdf(service: ServiceState, part: str, value):
     except BRDFError as exc:
         status = 415 if _UNRECOGNISED in str(exc) else 422
         raise ApiError(status, f"{part}: {exc}") from None
-    except ValueError as exc:  # over the store's disk budget
+    except InvalidInput as exc:  # over the store's disk budget
         raise ApiError(413, f"{part}: {exc}") from None
 
 

@@ -9,6 +9,7 @@ overridden on its own (``app.dependency_overrides``).
 
 from __future__ import annotations
 
+import re
 import secrets
 import threading
 from dataclasses import dataclass, field
@@ -18,6 +19,7 @@ from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from brdfdiff.engine import TableStore
+from brdfdiff.errors import InvalidInput, NotFound
 from brdfdiff.reference_cache import ReferenceCache
 from brdfdiff.warmup import WarmupState
 
@@ -27,6 +29,10 @@ from .settings import Settings
 from .storage import BrdfStore, ResultDisk
 
 __all__ = ["ServiceState", "get_service", "Service", "require_token", "require_ready"]
+
+
+#: A ``WxH`` query value.
+_WXH = re.compile(r"(\d{1,6})x(\d{1,6})")
 
 
 @dataclass
@@ -127,28 +133,29 @@ class ServiceState:
         """:meth:`resolution` of a ``WxH`` query parameter."""
         if text is None:
             return self.settings.default_resolution
-        try:
-            w, h = (int(v) for v in text.lower().split("x"))
-        except ValueError:
+        match = _WXH.fullmatch(text.strip().lower())
+        if match is None:
             raise ApiError(422, f"resolution: expected WxH (one of "
-                           f"{', '.join(self.allowed_resolutions)}), got {text!r}") from None
-        return self.resolution((w, h))
+                           f"{', '.join(self.allowed_resolutions)}), got {text!r}")
+        return self.resolution((int(match[1]), int(match[2])))
 
     def surface_name(self, name: str, field: str) -> str:
         """``name`` if the store knows it (404 naming ``field`` otherwise)."""
         try:
             self.store.recipe(name)
-        except LookupError as exc:
+        except NotFound as exc:
             raise ApiError(404, f"{field}: {exc}") from None
         return name
 
     async def run(self, fn, *args, **kwargs):
-        """Run CPU work on the pool; LookupError -> 404, ValueError (BRDFError) -> 422."""
+        """Run CPU work on the pool: :class:`~brdfdiff.errors.NotFound` -> 404,
+        :class:`~brdfdiff.errors.InvalidInput` (BRDFError among them) -> 422.  Any other
+        exception is a bug and propagates to the 500 handler (:mod:`brdfdiff.http.errors`)."""
         try:
             return await self.pool.run(fn, *args, **kwargs)
-        except LookupError as exc:
+        except NotFound as exc:
             raise ApiError(404, str(exc)) from None
-        except ValueError as exc:
+        except InvalidInput as exc:
             raise ApiError(422, str(exc)) from None
 
 

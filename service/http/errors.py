@@ -8,6 +8,7 @@ any unexpected exception (logged, 500 without a traceback) onto JSON responses.
 from __future__ import annotations
 
 import json
+import uuid
 import logging
 
 from fastapi import FastAPI
@@ -18,6 +19,7 @@ from starlette.requests import ClientDisconnect
 
 from .runtime import Saturated
 from .schemas import ErrorBody
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["ApiError", "error_responses", "format_validation", "loads_json",
            "install_handlers"]
@@ -60,7 +62,7 @@ def format_validation(errors) -> str:
 
 
 def _reject_constant(name: str):
-    raise ValueError(f"{name} is not valid JSON (NaN and Infinity are not allowed)")
+    raise InvalidInput(f"{name} is not valid JSON (NaN and Infinity are not allowed)")
 
 
 def _json_depth(raw: str, limit: int) -> int:
@@ -135,5 +137,10 @@ def install_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(Exception)
     async def _internal(request, exc: Exception):
-        log.exception("internal error on %s %s", request.method, request.url.path)
-        return JSONResponse({"detail": "internal server error"}, status_code=500)
+        # a bug, never bad input: the client gets an id to quote, the log the traceback
+        request_id = uuid.uuid4().hex[:16]
+        log.error("internal error %s on %s %s", request_id, request.method, request.url.path,
+                  exc_info=exc)
+        return JSONResponse({"detail": f"internal server error (request id {request_id})",
+                             "request_id": request_id}, status_code=500,
+                            headers={"X-Request-Id": request_id})

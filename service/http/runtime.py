@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from brdfdiff.errors import Busy
+
 import asyncio
 import bisect
 import concurrent.futures
@@ -19,12 +21,11 @@ __all__ = ["Saturated", "ShuttingDown", "WorkPool", "StoredSurface", "StoredResu
            "ResultStore"]
 
 
-class Saturated(Exception):
+class Saturated(Busy):
     """Every worker is busy and the wait queue is full; ``retry_after`` in seconds."""
 
     def __init__(self, retry_after: int, message: str | None = None):
-        super().__init__(message or f"server busy, retry after {retry_after} s")
-        self.retry_after = retry_after
+        super().__init__(message or f"server busy, retry after {retry_after} s", retry_after)
 
 
 class ShuttingDown(Saturated):

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from brdfdiff.validate import parse_resolution
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["Settings", "RESOLUTIONS"]
 
@@ -144,21 +145,21 @@ class Settings:
 
     def __post_init__(self):
         if self.workers < 1 or self.max_queue < 0:
-            raise ValueError("workers must be >= 1 and max_queue >= 0")
+            raise InvalidInput("workers must be >= 1 and max_queue >= 0")
         if self.max_upload_bytes < 1 or self.result_capacity < 1 or self.max_body_bytes < 1:
-            raise ValueError("max_upload_bytes, max_body_bytes and result_capacity must be "
+            raise InvalidInput("max_upload_bytes, max_body_bytes and result_capacity must be "
                              "positive")
         if self.max_batch < 1 or self.processes < 1:
-            raise ValueError("max_batch and processes must be >= 1")
+            raise InvalidInput("max_batch and processes must be >= 1")
         if self.result_images < 0:
-            raise ValueError("result_images (BRDFDIFF_RESULT_IMAGES) must be >= 0")
+            raise InvalidInput("result_images (BRDFDIFF_RESULT_IMAGES) must be >= 0")
         if self.brdf_memory_bytes < 0 or self.brdf_disk_bytes < 0:
-            raise ValueError("brdf_memory_bytes and brdf_disk_bytes must be >= 0")
+            raise InvalidInput("brdf_memory_bytes and brdf_disk_bytes must be >= 0")
         if self.reference_cache_bytes < 0:
-            raise ValueError("reference_cache_bytes must be >= 0")
+            raise InvalidInput("reference_cache_bytes must be >= 0")
         if self.default_resolution is not None and \
                 tuple(self.default_resolution) not in self.resolutions:
-            raise ValueError(f"default resolution {self.default_resolution} is not one of the "
+            raise InvalidInput(f"default resolution {self.default_resolution} is not one of the "
                              "allowed resolutions")
 
     @classmethod
@@ -187,7 +188,7 @@ class Settings:
             try:
                 values[key] = conv(float(raw) * scale) if conv is int else conv(raw)
             except (ValueError, OverflowError):  # not a number, or inf for an int setting
-                raise ValueError(f"{var}: expected a number, got {raw!r}") from None
+                raise InvalidInput(f"{var}: expected a number, got {raw!r}") from None
 
         if env.get("BRDFDIFF_TABLES"):
             values["tables"] = Path(env["BRDFDIFF_TABLES"])
@@ -215,7 +216,7 @@ class Settings:
                 values["default_resolution"] = parse_resolution(
                     env["BRDFDIFF_DEFAULT_RESOLUTION"], "BRDFDIFF_DEFAULT_RESOLUTION")
             except ValueError as exc:
-                raise ValueError(str(exc)) from None
+                raise InvalidInput(str(exc)) from None
         names = {f.name for f in fields(cls)}
         for key, value in overrides.items():
             if key not in names:

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from brdfdiff.precompute.atomic import write_bytes_atomic
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["BRDF_ID", "BrdfStore", "ResultDisk", "parse_brdf_id", "evicted_message"]
 
@@ -133,7 +134,7 @@ class BrdfStore:
         created = not (data_path.is_file() and meta_path.is_file())
         if created:
             if len(data) > self.disk_bytes:
-                raise ValueError(f"{filename}: {len(data)} bytes is over the BRDF store's "
+                raise InvalidInput(f"{filename}: {len(data)} bytes is over the BRDF store's "
                                  f"disk budget of {self.disk_bytes} bytes "
                                  "(BRDFDIFF_BRDF_DISK_MB)")
             desc = {"id": f"sha256:{hexdigest}", "format": brdf.format,

@@ -55,6 +55,7 @@ from .perceptual import FLIP, FLIP_HDR, VDP
 from .pixelwise import ABS_DIFF, PSNR, RMSE, RMSE_DISPLAY
 from .domain import DOMAIN_ERROR
 from .structural import C_SSIM, MS_SSIM, SSIM
+from brdfdiff.errors import InvalidInput
 
 __all__ = [
     "METRICS",
@@ -99,11 +100,11 @@ MAPS: dict[str, DifferenceMap] = {
 
 def _check_names(metrics) -> list[str]:
     if isinstance(metrics, str):
-        raise ValueError(f"metrics must be a list of names, got the string {metrics!r}")
+        raise InvalidInput(f"metrics must be a list of names, got the string {metrics!r}")
     names = list(metrics)
     bad = [m for m in names if m not in METRICS]
     if bad:
-        raise ValueError(f"unknown metric(s) {bad}; valid metrics: {sorted(METRICS)}")
+        raise InvalidInput(f"unknown metric(s) {bad}; valid metrics: {sorted(METRICS)}")
     return names
 
 
@@ -193,5 +194,5 @@ def difference_maps(ctx: MetricContext, names: Iterable[str] = tuple(MAPS),
     names = list(names)
     bad = [n for n in names if n not in MAPS]
     if bad:
-        raise ValueError(f"unknown map(s) {bad}; valid maps: {list(MAPS)}")
+        raise InvalidInput(f"unknown map(s) {bad}; valid maps: {list(MAPS)}")
     return {n: MAPS[n].compute(ctx, implementation) for n in names}

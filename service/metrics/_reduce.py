@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["mean_squared_difference"]
 
@@ -74,7 +75,7 @@ def mean_squared_difference(a: np.ndarray, b: np.ndarray,
         The mean squared difference (float64 accumulation); NaN when nothing is selected.
     """
     if a.shape != b.shape:
-        raise ValueError(f"shape mismatch: {a.shape} vs {b.shape}")
+        raise InvalidInput(f"shape mismatch: {a.shape} vs {b.shape}")
     channels = a.shape[2] if a.ndim == 3 else 1
     fa = np.ascontiguousarray(a, np.float32).reshape(-1)
     fb = np.ascontiguousarray(b, np.float32).reshape(-1)
@@ -82,7 +83,7 @@ def mean_squared_difference(a: np.ndarray, b: np.ndarray,
         sel = np.zeros(0, np.bool_)
     else:
         if selection.shape != a.shape[:2]:
-            raise ValueError(f"selection shape {selection.shape} does not match {a.shape[:2]}")
+            raise InvalidInput(f"selection shape {selection.shape} does not match {a.shape[:2]}")
         sel = np.ascontiguousarray(selection, np.bool_).reshape(-1)
     total, count = _sum_sq_diff(fa, fb, sel, channels)
     return float(total / count) if count else float("nan")

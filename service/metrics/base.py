@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from brdfdiff.display import percentile_exact
+from brdfdiff.errors import InvalidInput
 
 if TYPE_CHECKING:
     from .context import MetricContext
@@ -55,7 +56,7 @@ _DISPLAY_MODEL = "sRGB IEC 61966-2-1, clip [0,1]"
 def check_implementation(implementation: str) -> str:
     """``implementation`` if it is one of :data:`IMPLEMENTATIONS`, else ValueError."""
     if implementation not in IMPLEMENTATIONS:
-        raise ValueError(f"implementation must be one of {list(IMPLEMENTATIONS)}, "
+        raise InvalidInput(f"implementation must be one of {list(IMPLEMENTATIONS)}, "
                          f"got {implementation!r}")
     return implementation
 
@@ -114,7 +115,7 @@ class Implementation:
 
     def __post_init__(self) -> None:
         if self.values is None and (self.map is None or self.reduce is None):
-            raise ValueError("an Implementation needs values, or map and reduce")
+            raise InvalidInput("an Implementation needs values, or map and reduce")
 
     def version(self) -> str:
         return library_version(self.library)
@@ -180,11 +181,11 @@ class Metric:
 
     def __post_init__(self) -> None:
         if self.direction not in ("lower", "higher"):
-            raise ValueError(f"{self.name}: direction must be 'lower' or 'higher'")
+            raise InvalidInput(f"{self.name}: direction must be 'lower' or 'higher'")
         if self.input not in ("linear", "display", "brdf"):
-            raise ValueError(f"{self.name}: input must be 'linear', 'display' or 'brdf'")
+            raise InvalidInput(f"{self.name}: input must be 'linear', 'display' or 'brdf'")
         if self.map_style is not None and self.fast.map is None:
-            raise ValueError(f"{self.name}: a published map needs an implementation with a map")
+            raise InvalidInput(f"{self.name}: a published map needs an implementation with a map")
         object.__setattr__(self, "_keys", (self.name, *(f"{self.name}_{s}" for s in self.stats)))
 
     def keys(self) -> tuple[str, ...]:
@@ -233,7 +234,7 @@ class Metric:
         """Per-pixel map, float32 (H, W) (shared with :meth:`values` within a context)."""
         which, imp, _ = self.resolve(implementation)
         if imp.map is None:
-            raise ValueError(f"metric {self.name!r} has no per-pixel map")
+            raise InvalidInput(f"metric {self.name!r} has no per-pixel map")
         return np.asarray(self._map(ctx, which, imp), np.float32)
 
     def record(self, ctx: MetricContext, implementation: str = "fast") -> dict:
@@ -262,7 +263,7 @@ class Metric:
     def difference_map(self) -> DifferenceMap:
         """This metric's published map as a :class:`DifferenceMap` (needs :attr:`map_style`)."""
         if self.map_style is None:
-            raise ValueError(f"metric {self.name!r} publishes no map")
+            raise InvalidInput(f"metric {self.name!r} publishes no map")
         return DifferenceMap(self.name, self.map, self.map_style)
 
 

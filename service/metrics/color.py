@@ -34,6 +34,7 @@ import numpy as np
 
 from brdfdiff.precompute._fastmath import atan2_vec as _atan2
 from brdfdiff.display import REC709_LUMA, _clip01, _srgb_enc1
+from brdfdiff.errors import InvalidInput
 
 __all__ = [
     "M_SRGB_TO_XYZ",
@@ -435,7 +436,7 @@ def delta_e2000_pairs(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
     a = np.asarray(lab1, dtype=np.float64)
     b = np.asarray(lab2, dtype=np.float64)
     if a.shape != b.shape or a.shape[-1] != 3:
-        raise ValueError(f"CIELAB arrays must have equal shapes (..., 3): {a.shape} vs {b.shape}")
+        raise InvalidInput(f"CIELAB arrays must have equal shapes (..., 3): {a.shape} vs {b.shape}")
     out = np.empty(a.shape[:-1], np.float64)
     _de2000_flat(
         np.ascontiguousarray(a).reshape(-1), np.ascontiguousarray(b).reshape(-1),
@@ -460,7 +461,7 @@ def delta_e2000_map(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(lab1, dtype=np.float32)
     b = np.ascontiguousarray(lab2, dtype=np.float32)
     if a.shape != b.shape or a.shape[-1] != 3:
-        raise ValueError(f"CIELAB arrays must have equal shapes (..., 3): {a.shape} vs {b.shape}")
+        raise InvalidInput(f"CIELAB arrays must have equal shapes (..., 3): {a.shape} vs {b.shape}")
     out = np.empty(a.shape[:-1], np.float32)
     _de2000_flat(a.reshape(-1), b.reshape(-1), out.reshape(-1))
     return out

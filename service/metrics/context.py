@@ -24,6 +24,7 @@ from brdfdiff.display import (
 )
 
 from . import color
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["MetricContext", "PreparedReference", "DEFAULT_DISPLAY"]
 
@@ -116,7 +117,7 @@ class MetricContext:
     def __init__(self, ref_linear, test_linear, mask, region="image",
                  display: DisplaySettings = DEFAULT_DISPLAY):
         if region not in ("image", "lit"):
-            raise ValueError(f"region must be 'image' or 'lit', got {region!r}")
+            raise InvalidInput(f"region must be 'image' or 'lit', got {region!r}")
         self._setup(PreparedReference(ref_linear, mask, display), test_linear, region)
 
     @classmethod
@@ -140,23 +141,23 @@ class MetricContext:
 
     def _setup(self, prepared: PreparedReference, test_linear, region: str) -> None:
         if region not in ("image", "lit"):
-            raise ValueError(f"region must be 'image' or 'lit', got {region!r}")
+            raise InvalidInput(f"region must be 'image' or 'lit', got {region!r}")
         ref = prepared.linear
         test = np.asarray(test_linear)
         if test.shape != ref.shape:
-            raise ValueError(f"shape mismatch: reference {ref.shape} vs test {test.shape}")
+            raise InvalidInput(f"shape mismatch: reference {ref.shape} vs test {test.shape}")
         if not np.issubdtype(test.dtype, np.number):
-            raise ValueError(f"test image must be numeric, got dtype {test.dtype}")
+            raise InvalidInput(f"test image must be numeric, got dtype {test.dtype}")
         if not np.all(np.isfinite(test)):
-            raise ValueError("test image contains NaN or Inf values")
+            raise InvalidInput("test image contains NaN or Inf values")
         self.ref_linear = ref
         self.test_linear = test.astype(np.float32, copy=False)
         self.mask = prepared.mask
         if region == "lit":
             if self.mask is None:
-                raise ValueError("region='lit' needs a mask")
+                raise InvalidInput("region='lit' needs a mask")
             if not self.mask.any():
-                raise ValueError("region='lit': the mask selects no pixels")
+                raise InvalidInput("region='lit': the mask selects no pixels")
         self.region = region
         self.settings = prepared.settings
         self._prepared = prepared

@@ -10,6 +10,7 @@ that integral once per comparison and hands it to every view's :class:`MetricCon
 from __future__ import annotations
 
 from .base import Implementation, Metric
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["DOMAIN_ERROR", "DOMAIN_DIFFERENCE_KEY"]
 
@@ -18,7 +19,7 @@ DOMAIN_DIFFERENCE_KEY = "domain_difference"
 
 
 def _missing():
-    raise ValueError("domain_error needs the two BRDFs, not images: compute it with "
+    raise InvalidInput("domain_error needs the two BRDFs, not images: compute it with "
                      "brdfdiff.compare / engine.compare (or brdfdiff.blindspot.domain_error)")
 
 

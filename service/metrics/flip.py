@@ -48,6 +48,7 @@ from ._filters import NEAREST, hpass, sep_filter, vpass
 from brdfdiff.display import check_images
 from .color import _flab as _flab_lut
 from .color import _lut_dec
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["flip_ldr", "flip_hdr", "auto_exposures", "num_exposures", "DEFAULT_PPD"]
 
@@ -78,9 +79,9 @@ def _validate(ref, test, ldr: bool):
     ref, test, _ = check_images(ref, test)
     for name, a in (("reference", ref), ("test", test)):
         if ldr and (a.min() < 0.0 or a.max() > 1.0):
-            raise ValueError(f"LDR-FLIP: {name} values must lie in [0, 1]")
+            raise InvalidInput(f"LDR-FLIP: {name} values must lie in [0, 1]")
         if not ldr and a.min() < 0.0:
-            raise ValueError(f"HDR-FLIP: {name} values must be non-negative")
+            raise InvalidInput(f"HDR-FLIP: {name} values must be non-negative")
     return ref.astype(np.float32), test.astype(np.float32)
 
 
@@ -292,7 +293,7 @@ def flip_ldr(ref_srgb: np.ndarray, test_srgb: np.ndarray, ppd: float = DEFAULT_P
         Bad shape, non-finite values, values outside [0, 1], bad ppd.
     """
     if not (np.isfinite(ppd) and ppd > 0):
-        raise ValueError(f"ppd must be finite and > 0, got {ppd}")
+        raise InvalidInput(f"ppd must be finite and > 0, got {ppd}")
     r, t = _validate(ref_srgb, test_srgb, ldr=True)
     return _ldr_from(r, t, ppd, srgb=True)
 
@@ -330,7 +331,7 @@ def auto_exposures(ref_linear: np.ndarray, mask: np.ndarray | None = None) -> tu
     y = 0.2126 * ref_linear[..., 0] + 0.7152 * ref_linear[..., 1] + 0.0722 * ref_linear[..., 2]
     sel = y[mask] if mask is not None else y[y > 0]
     if sel.size == 0 or float(np.median(sel)) <= 0:
-        raise ValueError("HDR-FLIP: reference luminance is zero over the selected pixels")
+        raise InvalidInput("HDR-FLIP: reference luminance is zero over the selected pixels")
     k0, k1, k2, k3, k4, k5 = 0.6 * 0.6 * 2.51, 0.6 * 0.03, 0.0, 0.6 * 0.6 * 2.43, 0.6 * 0.59, 0.14
     t = 0.85
     c0 = (k1 - k4 * t) / (k0 - k3 * t)
@@ -368,15 +369,15 @@ def flip_hdr(
         Per-pixel maximum of LDR-FLIP over the tone-mapped exposures.
     """
     if not (np.isfinite(start_exposure) and np.isfinite(stop_exposure)):
-        raise ValueError("HDR-FLIP exposures must be finite")
+        raise InvalidInput("HDR-FLIP exposures must be finite")
     if stop_exposure < start_exposure:
-        raise ValueError(f"stop exposure {stop_exposure} < start exposure {start_exposure}")
+        raise InvalidInput(f"stop exposure {stop_exposure} < start exposure {start_exposure}")
     if not (np.isfinite(ppd) and ppd > 0):
-        raise ValueError(f"ppd must be finite and > 0, got {ppd}")
+        raise InvalidInput(f"ppd must be finite and > 0, got {ppd}")
     r, t = _validate(ref_linear, test_linear, ldr=False)
     n = num_exposures(start_exposure, stop_exposure) if n_exposures is None else int(n_exposures)
     if n < 2:
-        raise ValueError("HDR-FLIP needs at least 2 exposures")
+        raise InvalidInput("HDR-FLIP needs at least 2 exposures")
     step = (stop_exposure - start_exposure) / (n - 1)
     out = None
     for i in range(n):

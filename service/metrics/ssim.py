@@ -26,6 +26,7 @@ import numba as nb
 import numpy as np
 
 from ._filters import gaussian_kernel
+from brdfdiff.errors import InvalidInput
 
 __all__ = [
     "ssim_map",
@@ -217,7 +218,7 @@ def ssim_map(x: np.ndarray, y: np.ndarray, data_range: float = 1.0, return_cs: b
         Only with ``return_cs``.
     """
     if x.shape != y.shape or x.ndim != 2:
-        raise ValueError(f"ssim_map needs two equal (H, W) arrays, got {x.shape} and {y.shape}")
+        raise InvalidInput(f"ssim_map needs two equal (H, W) arrays, got {x.shape} and {y.shape}")
     c1 = np.float32((0.01 * data_range) ** 2)
     c2 = np.float32((0.03 * data_range) ** 2)
     x = np.ascontiguousarray(x, np.float32)
@@ -253,7 +254,7 @@ def _crop_mean(m: np.ndarray, mask: np.ndarray | None, pad: int = WINDOW_RADIUS)
     sel = np.zeros((0, 0), np.bool_) if mask is None else np.ascontiguousarray(mask, np.bool_)
     s, n = _masked_sum(np.ascontiguousarray(m), sel, pad)
     if n == 0:
-        raise ValueError("region 'lit': no masked pixels inside the SSIM window border")
+        raise InvalidInput("region 'lit': no masked pixels inside the SSIM window border")
     return float(s / n)
 
 
@@ -283,7 +284,7 @@ def ssim_index(
             np.mean([ssim_index(x[..., c], y[..., c], data_range, mask) for c in range(x.shape[2])])
         )
     if min(x.shape) < 2 * WINDOW_RADIUS + 1:
-        raise ValueError(f"SSIM needs images of at least 11x11 pixels, got {x.shape}")
+        raise InvalidInput(f"SSIM needs images of at least 11x11 pixels, got {x.shape}")
     return _crop_mean(ssim_map(x, y, data_range), mask)
 
 
@@ -320,7 +321,7 @@ def ms_ssim(
     """
     n = len(MS_SSIM_WEIGHTS)
     if min(x.shape) < (2 * WINDOW_RADIUS + 1) * 2 ** (n - 1):
-        raise ValueError(f"MS-SSIM needs images of at least 176x176 pixels, got {x.shape}")
+        raise InvalidInput(f"MS-SSIM needs images of at least 176x176 pixels, got {x.shape}")
     x = np.asarray(x, np.float32)
     y = np.asarray(y, np.float32)
     m = None if mask is None else mask.astype(np.float32)
@@ -377,9 +378,9 @@ def cid(
         Only with ``return_maps``.
     """
     if lab1.shape != lab2.shape or lab1.ndim != 3:
-        raise ValueError(f"cid needs two equal (H, W, 3) arrays, got {lab1.shape}, {lab2.shape}")
+        raise InvalidInput(f"cid needs two equal (H, W, 3) arrays, got {lab1.shape}, {lab2.shape}")
     if min(lab1.shape[:2]) < 2 * WINDOW_RADIUS + 1:
-        raise ValueError(f"CID needs images of at least 11x11 pixels, got {lab1.shape[:2]}")
+        raise InvalidInput(f"CID needs images of at least 11x11 pixels, got {lab1.shape[:2]}")
     h, w = lab1.shape[:2]
     r = WINDOW_RADIUS
     tmp = np.empty((8, h, w), np.float32)
@@ -392,7 +393,7 @@ def cid(
     sel_valid = np.zeros((h, w), np.bool_)
     sel_valid[r : h - r, r : w - r] = sel[r : h - r, r : w - r]
     if not sel_valid.any():
-        raise ValueError("region 'lit': no masked pixels inside the CID window border")
+        raise InvalidInput("region 'lit': no masked pixels inside the CID window border")
     full = np.zeros((h, w), np.float32)
     # the per-row sums, added in row order (as numba's sum(axis=0), which cost seconds to
     # compile inside the kernel)

@@ -14,6 +14,7 @@ import numpy as np
 
 from . import ssim
 from .base import Implementation, MapStyle, Metric
+from brdfdiff.errors import InvalidInput
 
 __all__ = ["SSIM", "MS_SSIM", "C_SSIM", "skimage_ssim_map"]
 
@@ -48,7 +49,7 @@ def _ssim_reference_reduce(ctx, m):
     if ctx.sel is not None:
         c = c[ctx.sel[p:-p, p:-p]]
     if c.size == 0:
-        raise ValueError("region 'lit': no masked pixels inside the SSIM window border")
+        raise InvalidInput("region 'lit': no masked pixels inside the SSIM window border")
     return {"ssim": float(c.mean())}
 
 

@@ -14,6 +14,8 @@ from fastapi import Path as PathParam
 from fastapi.responses import JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 
+from brdfdiff.errors import InvalidInput
+
 from ..bodies import _limited_stream, check_content_length, parse_multipart, read_upload
 from ..deps import Service, require_token
 from ..errors import ApiError, error_responses
@@ -91,7 +93,7 @@ async def upload_brdf(
     except BRDFError as exc:
         status = 415 if "unrecognised BRDF format" in str(exc) else 422
         raise ApiError(status, f"file: {exc}") from None
-    except ValueError as exc:
+    except InvalidInput as exc:  # over the store's disk budget
         raise ApiError(413, f"file: {exc}") from None
     return JSONResponse({**desc, "created": created}, status_code=201 if created else 200,
                         headers={"Location": f"/v1/brdfs/{desc['id']}"})
