@@ -1,4 +1,6 @@
-"""Property-based run of schemathesis against /openapi.json: no 5xx for any generated request.
+"""Property-based run of schemathesis against /openapi.json: no 5xx for any generated request,
+and every response as the schema declares it (its status code, content type, headers and body
+against the route's declared model), so the OpenAPI schema cannot drift from what is sent.
 
 The operations are driven through schemathesis's documented Python API (each operation's
 ``as_strategy()`` under Hypothesis's own ``@given``) rather than ``@schema.parametrize()``
@@ -16,7 +18,17 @@ from hypothesis import strategies as st
 
 schemathesis = pytest.importorskip("schemathesis")
 from schemathesis import GenerationMode  # noqa: E402
-from schemathesis.checks import not_a_server_error  # noqa: E402
+from schemathesis.checks import (  # noqa: E402
+    content_type_conformance,
+    not_a_server_error,
+    response_headers_conformance,
+    response_schema_conformance,
+    status_code_conformance,
+)
+
+#: What every response must satisfy.
+CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance,
+          response_headers_conformance, response_schema_conformance]
 
 # Generated cases per operation, drawn (as schemathesis's own pytest integration draws them) from
 # either generation mode: positive (schema-valid inputs) or negative (schema-invalid ones).
@@ -45,7 +57,7 @@ def _operations(schema):
 
 def _check(case) -> None:
     response = case.call(timeout=30)
-    case.validate_response(response, checks=[not_a_server_error])
+    case.validate_response(response, checks=CHECKS)
     assert response.status_code < 500 or response.status_code == 503, response.text
 
 
@@ -60,7 +72,7 @@ def _run(strategy, max_examples: int) -> None:
     run()
 
 
-def test_no_server_errors(api_schema):
+def test_no_server_errors_and_every_response_as_declared(api_schema):
     operations = _operations(api_schema)
     # Every operation of the schema is driven, none silently dropped.
     assert operations and len(operations) == len(api_schema), [op.label for op in operations]
@@ -90,3 +102,37 @@ def test_no_server_errors(api_schema):
         report = "\n\n".join(f"{label}:\n{''.join(traceback.format_exception_only(exc))}"
                              for label, exc in failures)
         pytest.fail(f"{len(failures)} failing operation run(s):\n\n{report}", pytrace=False)
+
+
+def test_the_conformance_checks_catch_a_drifted_response(http_settings):
+    """The same checks on an app whose health body no longer matches its declared model (a
+    wrapper rewrites it): the drift is caught, so a passing run above means conformance."""
+    import json
+
+    from brdfdiff.http import create_app
+
+    app = create_app(http_settings)
+
+    async def drifted(scope, receive, send):
+        if scope["type"] != "http" or scope["path"] != "/v1/health":
+            return await app(scope, receive, send)
+        body = json.dumps({"status": 5, "version": None}).encode()
+
+        async def rewrite(message):
+            if message["type"] == "http.response.start":
+                headers = [(k, v) for k, v in message["headers"] if k != b"content-length"]
+                message = {**message, "headers": headers + [
+                    (b"content-length", str(len(body)).encode())]}
+            elif message["type"] == "http.response.body":
+                message = {**message, "body": body if not message.get("more_body") else b""}
+            await send(message)
+
+        await app(scope, receive, rewrite)
+
+    schema = schemathesis.openapi.from_asgi("/openapi.json", drifted)
+    [health] = [op for path in schema for op in schema[path].values()
+                if op.label == "GET /v1/health"]
+    case = health.Case()
+    with pytest.raises(BaseException) as info:  # schemathesis's FailureGroup
+        case.validate_response(case.call(timeout=30), checks=CHECKS)
+    assert "schema" in str(info.value).lower() or "status" in str(info.value)
