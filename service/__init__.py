@@ -9,7 +9,7 @@ The public Python API (numpydoc docstrings on each; all are imported on first us
         {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2}},
         {"model": "ggx", "params": {"alpha_x": 0.3, "alpha_y": 0.3}},
         surfaces=["surface2"], resolution=(160, 120))
-    result.metrics("surface2")["delta_e2000"]
+    result.surfaces["surface2"].metrics["delta_e2000"]
     result.to_json()          # the document `brdfdiff compare --json` writes
 
 See :mod:`brdfdiff.api` for ``compare``, ``render``, ``check``, ``rank_surfaces``, ``load_brdf``,

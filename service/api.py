@@ -6,7 +6,7 @@ Everything here is a thin layer over the engine (:mod:`brdfdiff.engine`), the BR
 paths, BRDF objects, plain functions) into what those layers take, and checks every argument
 so that bad input raises an exception that names the argument, never a crash deeper down.
 
-Example (executed by ``tests/service/test_api.py`` as the README's "Python" section)::
+Example (executed by ``tests/service/test_python_api.py`` as the README's "Python" section)::
 
     import numpy as np
     import brdfdiff

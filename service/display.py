@@ -32,7 +32,7 @@ __all__ = [
     "DisplaySettings",
     "to_display",
     "exposure_scale",
-    "luminance",
+    "luma",
     "srgb_encode",
     "srgb_decode",
     "quantize_uint8",
@@ -75,18 +75,21 @@ class DisplaySettings:
         return asdict(self)
 
 
-def luminance(rgb: np.ndarray) -> np.ndarray:
-    """Rec.709 relative luminance.
+def luma(rgb: np.ndarray) -> np.ndarray:
+    """The Rec. 709 weighted sum ``0.2126 R + 0.7152 G + 0.0722 B`` (ITU-R BT.709-6).
+
+    Of linear RGB it is the relative luminance Y; of gamma-encoded (display) RGB it is luma
+    Y' (what the structural metrics compare).  One function for both: the weights are the
+    same, the meaning follows the input.
 
     Parameters
     ----------
     rgb : ndarray, shape (..., 3)
-        Linear RGB (Rec.709 primaries).
+        RGB, Rec. 709 primaries (linear, or display-encoded).
 
     Returns
     -------
     ndarray, shape (...), float32
-        ``Y = 0.2126 R + 0.7152 G + 0.0722 B`` (ITU-R BT.709-6).
     """
     rgb = np.ascontiguousarray(rgb, dtype=np.float32)
     out = np.empty(rgb.shape[:-1], np.float32)
@@ -339,7 +342,8 @@ def _masked_luma(rgb, mask, w, out):
 
 
 def _masked_luminance(rgb: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
-    """``luminance(rgb)[mask]`` (or all pixels), float32, same values as :func:`luminance`."""
+    """``luma(rgb)[mask]`` (or all pixels) of linear RGB, i.e. its relative luminance,
+    float32, the same values as :func:`luma`."""
     a = np.ascontiguousarray(rgb, dtype=np.float32).reshape(-1, 3)
     out = np.empty(a.shape[0], np.float32)
     m = np.zeros(0, np.uint8) if mask is None else \

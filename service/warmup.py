@@ -81,7 +81,10 @@ class WarmupState:
                 setattr(self, k, v)
 
     @property
-    def ready(self) -> bool:
+    def ended(self) -> bool:
+        """True once the warm-up has ended, done (phase ``"ready"``) or not (``"failed"``):
+        the service serves requests from then on (kernels compile on demand after a
+        failure)."""
         return self.phase in ("ready", "failed")
 
     def as_dict(self) -> dict:

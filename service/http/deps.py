@@ -189,7 +189,7 @@ async def require_token(service: Service,
 async def require_ready(service: Service) -> None:
     """Dependency of compare and render: 503 with Retry-After while the warm-up runs."""
     r = service.readiness
-    if not r.ready:
+    if not r.ended:
         p = r.as_dict()
         raise ApiError(503, f"starting: warm-up {p['phase']} {p['done']}/{p['total']} "
                        f"({p['current']}); retry shortly", {"Retry-After": "5"})

@@ -204,7 +204,7 @@ def display_lab(linear: np.ndarray, s: float):
     srgb : ndarray, float32, (H, W, 3)
         Equal to :func:`brdfdiff.display.to_display`'s image for the same scale.
     luma : ndarray, float32, (H, W)
-        ``brdfdiff.display.luminance(srgb)`` (to float32 rounding).
+        ``brdfdiff.display.luma(srgb)`` (to float32 rounding).
     lab : ndarray, float32, (H, W, 3)
         Equal to ``srgb_to_lab(srgb)``.
     """

@@ -20,7 +20,7 @@ from brdfdiff.display import (
     display_info_extra,
     encode_scaled,
     exposure_scale,
-    luminance,
+    luma,
 )
 
 from . import color
@@ -218,7 +218,7 @@ class MetricContext:
     def luma(self):
         """Display luma Y' = 0.2126 R' + 0.7152 G' + 0.0722 B' of both images (H, W)."""
         return self.memo("luma", lambda: (self._prepared.display_lab()[1],
-                                          luminance(self.display[1])))
+                                          luma(self.display[1])))
 
     def select(self, m: np.ndarray) -> np.ndarray:
         """Values of a per-pixel map (H, W[, C]) inside the region, flattened."""

@@ -16,7 +16,7 @@ def test_warm_builds_the_tables_and_reports_progress(tmp_path):
     assert (tmp_path / "sphere@40x30.h5").is_file()
     assert (tmp_path / "surface2-stack2@40x30.h5").is_file()
     doc = state.as_dict()
-    assert doc["phase"] == "ready" and doc["done"] == doc["total"] == 2 and state.ready
+    assert doc["phase"] == "ready" and doc["done"] == doc["total"] == 2 and state.ended
 
 
 def test_warm_failure_is_reported(tmp_path):
@@ -25,7 +25,7 @@ def test_warm_failure_is_reported(tmp_path):
         warm(TableStore(tmp_path), surfaces=["nowhere"], state=state, kernels=False)
     except LookupError:
         pass
-    assert state.phase == "failed" and "nowhere" in state.error and state.ready
+    assert state.phase == "failed" and "nowhere" in state.error and state.ended
 
 
 def test_cli_warmup(tmp_path, capsys):

@@ -37,7 +37,7 @@ async def health(service: Service):
     names = store.names()
     on_disk = [n for n in names if store.path(n, s.default_resolution).is_file()]
     doc = {
-        "status": "ok" if ready.ready else "starting", "version": version(),
+        "status": "ok" if ready.ended else "starting", "version": version(),
         "warmup": ready.as_dict(),
         "tables": {"available": names, "loaded": on_disk, "count": len(on_disk),
                    "directory": str(store.directory)},
@@ -46,6 +46,6 @@ async def health(service: Service):
         "workers": s.workers, "jobs_in_flight": service.pool.pending,
         "results_kept": len(service.results),
     }
-    if not ready.ready:
+    if not ready.ended:
         return JSONResponse(doc, status_code=503, headers={"Retry-After": "5"})
     return doc
