@@ -164,3 +164,9 @@ def atan2_vec(y, x):
     a = 0.5 * math.pi - a if ay > ax else a
     a = math.pi - a if x < 0.0 else a
     return -a if y < 0.0 else a
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

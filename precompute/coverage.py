@@ -230,3 +230,9 @@ def lit_iso_histogram(theta_i, phi_i, theta_v, phi_v, mask) -> np.ndarray:
                     np.ascontiguousarray(theta_v), np.ascontiguousarray(phi_v),
                     np.ascontiguousarray(mask), counts)
     return counts.reshape((N_ISO_BINS,) * 3)
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

@@ -464,7 +464,9 @@ class _SingleView:
         dark = float(res["dark"])
         return {"u": [float(x) for x in u], "surface_params": surface, "scene": scene,
                 "score": float(res["score"]), "coverage": float(res["coverage"]),
-                "coverage_iso": float(res["coverage_iso"]),
+                # an evaluation function of the caller's own may not report it
+                "coverage_iso": (None if res.get("coverage_iso") is None
+                                 else float(res["coverage_iso"])),
                 "dark": dark, "feasible": bool(dark <= self.cfg.max_dark), "violation": dark}
 
     def _keep(self, cand: dict, evaluation: int) -> None:

@@ -239,7 +239,7 @@ class _Stack:
         for u, r in zip(units, results, strict=True):
             surface, scene = self.values(u)
             view = {"u": u, "scene": scene, "bins": r["bins"], "dark": r["dark"],
-                    "coverage": r["coverage"], "coverage_iso": r["coverage_iso"]}
+                    "coverage": r["coverage"], "coverage_iso": r.get("coverage_iso")}
             if self.cfg.per_view_surface:
                 view["surface"] = surface
             if self.cfg.theta_d_span is not None:

@@ -573,3 +573,9 @@ def evaluate_surface(
     _evaluate_many(spec.kind, kernel_params(packed), xa.ravel().copy(), ya.ravel().copy(), out)
     shape = xa.shape
     return out[:, 0].reshape(shape), out[:, 1].reshape(shape), out[:, 2].reshape(shape)
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

@@ -18,10 +18,9 @@ Environment overrides, in order of precedence:
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 
-__all__ = ["cache_root", "tables_dir", "numba_cache_dir", "configure_numba_cache"]
+__all__ = ["cache_root", "tables_dir", "numba_cache_dir"]
 
 
 def cache_root() -> Path:
@@ -43,34 +42,9 @@ def tables_dir() -> Path:
 
 
 def numba_cache_dir() -> Path:
-    """Where the ``brdfdiff`` command has numba write compiled kernels: ``$NUMBA_CACHE_DIR``
-    or ``cache_root()/numba`` (:func:`configure_numba_cache`; a library caller's numba keeps
-    its own choice)."""
+    """Where brdfdiff's compiled kernels go: ``$NUMBA_CACHE_DIR`` or ``cache_root()/numba``
+    (:mod:`brdfdiff.precompute.kernel_cache`, for brdfdiff's own kernels only)."""
     env = os.environ.get("NUMBA_CACHE_DIR")
     if env:
         return Path(env).expanduser()
     return cache_root() / "numba"
-
-
-def configure_numba_cache() -> None:
-    """Point numba's kernel cache at :func:`numba_cache_dir` unless the user chose one.
-
-    Process-wide (numba reads ``NUMBA_CACHE_DIR`` and ``numba.config.CACHE_DIR``; it has no
-    per-function cache directory), so only brdfdiff's own processes call it: the ``brdfdiff``
-    command (every subcommand, ``serve`` included) before any kernel is defined, and through
-    the environment the worker and helper processes it starts.  ``import brdfdiff`` does not:
-    a program that imports the library keeps numba's own choice (``NUMBA_CACHE_DIR`` if set,
-    else ``__pycache__`` beside the sources when writable, else numba's user-wide cache).
-
-    An ``NUMBA_CACHE_DIR`` already in the environment, even empty (numba's default), is the
-    user's or the parent process's choice and is kept.  Works whether or not numba was already
-    imported (the cache locator reads ``numba.config.CACHE_DIR`` when each ``cache=True``
-    function is defined).
-    """
-    if "NUMBA_CACHE_DIR" in os.environ:
-        return
-    path = str(numba_cache_dir())
-    os.environ["NUMBA_CACHE_DIR"] = path
-    config = sys.modules.get("numba.core.config")
-    if config is not None:
-        config.CACHE_DIR = path

@@ -219,8 +219,9 @@ def _store(tables):
     raise TypeError(f"tables: expected a directory or a TableStore, got {type(tables).__name__}")
 
 
-def _surface_error(exc: NotFound) -> NotFound:
-    return NotFound(f"surfaces: {exc}", kind="surface")
+def _surface_error(exc: NotFound, field: str = "surfaces") -> NotFound:
+    text = str(exc)
+    return exc if text.startswith(f"{field}:") else NotFound(f"{field}: {text}", kind="surface")
 
 
 # ------------------------------------------------------------------------------ comparing
@@ -280,14 +281,12 @@ def compare(reference, test, surfaces=None, metrics=None, maps=None, resolution=
 
     ref = _as_brdf(reference, "reference")
     tst = _as_brdf(test, "test")
-    try:
-        return engine.compare(ref, tst, surfaces=_names(surfaces, "surfaces"),
-                              metrics=_names(metrics, "metrics"), maps=_names(maps, "maps"),
-                              resolution=_resolution(resolution), region=region,
-                              store=_store(tables), implementation=implementation,
-                              blind_spot=blind_spot, blind_spot_domain=blind_spot_domain)
-    except NotFound as exc:
-        raise _surface_error(exc) from None
+    # the request is checked once, by engine.compare (brdfdiff.request.CompareRequest)
+    return engine.compare(ref, tst, surfaces=_names(surfaces, "surfaces"),
+                          metrics=_names(metrics, "metrics"), maps=_names(maps, "maps"),
+                          resolution=_resolution(resolution), region=region,
+                          store=_store(tables), implementation=implementation,
+                          blind_spot=blind_spot, blind_spot_domain=blind_spot_domain)
 
 
 def rank_surfaces(reference, test, surfaces=None, resolution=None, *, tables=None,
@@ -404,6 +403,7 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
     from dataclasses import replace
 
     from .blindspot import DOMAIN_CHOICES
+    from .request import IMPLEMENTATION_CHOICES, check_choice
     from .gate.config import GateConfig, Rules, load_config, parse_thresholds, single_pair
     from .gate.executor import make_executor
     from .gate.runner import run_gate
@@ -423,12 +423,11 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
         raise TypeError(f"{field}: expected a dict or 'METRIC=VALUE,...', got "
                         f"{type(value).__name__}")
 
-    if implementation is not None and implementation not in ("fast", "reference"):
-        raise InvalidInput(f"implementation: expected 'fast' or 'reference', got "
-                         f"{implementation!r}")
-    if blind_spot_domain is not None and blind_spot_domain not in DOMAIN_CHOICES:
-        raise InvalidInput(f"blind_spot_domain: expected one of {', '.join(DOMAIN_CHOICES)}, "
-                         f"got {blind_spot_domain!r}")
+    # the request's own checks (brdfdiff.request), the same words as compare gives
+    if implementation is not None:
+        check_choice("implementation", implementation, IMPLEMENTATION_CHOICES)
+    if blind_spot_domain is not None:
+        check_choice("blind_spot_domain", blind_spot_domain, DOMAIN_CHOICES)
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise InvalidInput(f"workers: expected an integer >= 1, got {workers!r}")
     rules = Rules(fail_above=thresholds(fail_above, "fail_above"),

@@ -1034,3 +1034,9 @@ def blindspot_image(report: BlindSpotReport, decades: float = 4.0) -> np.ndarray
     unseen_rgb = np.array([1.0, 0.55, 0.1])
     rgb = np.where(seen[..., None], seen_rgb, unseen_rgb) * v[..., None]
     return np.clip(np.rint(255.0 * rgb), 0, 255).astype(np.uint8)
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

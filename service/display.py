@@ -469,3 +469,8 @@ def quantize_uint8(display: np.ndarray) -> np.ndarray:
     _quantize(x.reshape(-1), out.reshape(-1))
     return out
 
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

@@ -32,15 +32,9 @@ from .display import DisplaySettings
 from .validate import MAX_SIDE
 from .maps import MAP_NAMES, difference_maps
 from .reproducibility import environment
+from .request import DEFAULT_SURFACES, CompareRequest
 from .metrics.domain import DOMAIN_DIFFERENCE_KEY
-from .metrics import (
-    DEFAULT_METRICS,
-    METRICS,
-    MetricContext,
-    PreparedReference,
-    check_implementation,
-    compute_metrics,
-)
+from .metrics import DEFAULT_METRICS, MetricContext, PreparedReference, compute_metrics
 from .reference_cache import ReferenceCache
 from .shading import ShadingTable, shade
 from brdfdiff.errors import InvalidInput, NotFound
@@ -60,12 +54,13 @@ __all__ = [
     "default_reference_cache",
     "DEFAULT_SURFACES",
     "DEFAULT_MAPS",
+    "DEFAULT_METRICS",
     "MAP_NAMES",
     "version",
 ]
 
-#: Surfaces compared when none are named (the paper recommends surface2 for metrics, Sec. 9).
-DEFAULT_SURFACES = ("surface2",)
+#: Maps computed when none are named.  (DEFAULT_SURFACES, the surfaces compared when none
+#: are named, surface2 as the paper recommends for metrics in Sec. 9, is brdfdiff.request's.)
 DEFAULT_MAPS: tuple[str, ...] = ()
 
 
@@ -371,14 +366,6 @@ def render(brdf, surface: str, resolution=None, store: TableStore | None = None,
     return shade(brdf, st, intensity), st
 
 
-def _check_list(kind: str, names, valid) -> list[str]:
-    names = list(names)
-    bad = [n for n in names if n not in valid]
-    if bad:
-        raise InvalidInput(f"unknown {kind} {', '.join(map(repr, bad))}; valid: {', '.join(valid)}")
-    return names
-
-
 def compare(
     reference,
     test,
@@ -396,6 +383,7 @@ def compare(
     implementation: str = "fast",
     blind_spot_domain: str = "auto",
     images_only: bool = False,
+    request: CompareRequest | None = None,
 ) -> CompareResult:
     """Compare two BRDFs on one or more surfaces.
 
@@ -439,6 +427,11 @@ def compare(
         Compute no metric: the renders, display images, maps and blind-spot report only, the
         same arrays a full compare gives (the service re-creates the images of a kept result
         this way).  ``metrics`` are then ignored and every ``SurfaceResult.metrics`` is empty.
+    request : CompareRequest, optional
+        The comparison already checked (:class:`brdfdiff.request.CompareRequest`, as the
+        service and the gate build it); its fields replace ``surfaces`` through
+        ``images_only``.  Otherwise those arguments are checked here, once, by
+        :meth:`CompareRequest.build`.
     implementation : {"fast", "reference"}
         Which implementation computes the metrics and maps: ours (default) or the well-kept
         library's (scikit-image, colour-science, flip-evaluator, numpy; see
@@ -459,16 +452,18 @@ def compare(
     store = store or default_store()
     cache = reference_cache if reference_cache is not None else _DEFAULT_REFERENCE_CACHE
     display = display or DisplaySettings()
-    surfaces = list(surfaces or DEFAULT_SURFACES)
-    for s in surfaces:
-        store.recipe(s)
-    metrics = [] if images_only else _check_list("metric", metrics or DEFAULT_METRICS,
-                                                 list(METRICS))
-    maps = _check_list("map", maps or DEFAULT_MAPS, list(MAP_NAMES))
-    if region not in ("image", "lit"):
-        raise InvalidInput(f"region must be 'image' or 'lit', got {region!r}")
-    check_implementation(implementation)
-    size = tuple(int(v) for v in resolution) if resolution else None
+    if request is None:
+        request = CompareRequest.build(
+            surfaces=surfaces, metrics=metrics, maps=maps, resolution=resolution, region=region,
+            implementation=implementation, blind_spot=blind_spot,
+            blind_spot_measure=blind_spot_measure, blind_spot_samples=blind_spot_samples,
+            blind_spot_domain=blind_spot_domain, images_only=images_only,
+            known_surfaces=store.names)
+    # from here on the request's fields, checked once (brdfdiff.request)
+    surfaces, metrics, maps = list(request.surfaces), list(request.metrics), list(request.maps)
+    size, region, implementation = request.resolution, request.region, request.implementation
+    blind_spot, blind_spot_measure = request.blind_spot, request.blind_spot_measure
+    blind_spot_samples, blind_spot_domain = request.blind_spot_samples, request.blind_spot_domain
     from .blindspot import pair_domain
 
     domain, isotropy = pair_domain(reference, test, blind_spot_domain)

@@ -134,3 +134,9 @@ def _scatter(image, index, f, geometry, intensity):
         image[j, 0] = f[0, k] * s
         image[j, 1] = f[1, k] * s
         image[j, 2] = f[2, k] * s
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

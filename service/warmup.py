@@ -221,17 +221,14 @@ def _marker() -> Path:
 
     import numba
 
-    from .precompute.userdirs import numba_cache_dir
+    from .precompute.kernel_cache import cache_root_for_kernels
 
     try:
         version = metadata.version("brdfdiff")
     except metadata.PackageNotFoundError:
         version = "source"
-    # beside the kernels of the cache this process uses (numba's default has no one
-    # directory: the marker then sits in brdfdiff's, keyed by that choice)
-    where = Path(numba.config.CACHE_DIR) if numba.config.CACHE_DIR else numba_cache_dir()
-    tag = "" if numba.config.CACHE_DIR else "-numba-default-cache"
-    return where / f"brdfdiff-{version}-numba-{numba.__version__}{tag}.warm"
+    # beside brdfdiff's kernels (brdfdiff.precompute.kernel_cache)
+    return Path(cache_root_for_kernels()) / f"brdfdiff-{version}-numba-{numba.__version__}.warm"
 
 
 def is_warm() -> bool:
@@ -265,8 +262,8 @@ def start_kernel_warmup():
 
     import numba
 
-    # the helper compiles into this process's cache, whatever chose it (the command's user
-    # cache directory, the user's NUMBA_CACHE_DIR, or numba's default: an empty value)
+    # the helper compiles into this process's kernel cache (brdfdiff.precompute.kernel_cache:
+    # the user's NUMBA_CACHE_DIR when this process has one, else brdfdiff's directory)
     env = dict(os.environ)
     env["NUMBA_CACHE_DIR"] = str(numba.config.CACHE_DIR or "")
     try:

@@ -578,3 +578,9 @@ class AshikhminShirley(AnalyticBRDF):
 MODELS: dict[str, type[AnalyticBRDF]] = {
     cls.model: cls for cls in (Lambert, Phong, BlinnPhong, Ward, GGX, Beckmann, AshikhminShirley)
 }
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

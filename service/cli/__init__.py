@@ -70,15 +70,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run the ``brdfdiff`` command line; returns the exit code.
 
-    The command owns its process, so it sets what a library import does not: numba's kernel
-    cache in the user cache directory (:func:`brdfdiff.precompute.userdirs.configure_numba_cache`;
-    worker and helper processes inherit it) and glibc's heap thresholds
-    (:func:`brdfdiff.precompute.allocator.tune_allocator`).
+    The command owns its process, so it sets what a library import does not: glibc's heap
+    thresholds (:func:`brdfdiff.precompute.allocator.tune_allocator`).  (brdfdiff's kernels
+    cache in the user cache directory in every process, with no process-wide setting:
+    :mod:`brdfdiff.precompute.kernel_cache`.)
     """
     from brdfdiff.precompute.allocator import tune_allocator
-    from brdfdiff.precompute.userdirs import configure_numba_cache
 
-    configure_numba_cache()  # before any kernel is defined
     tune_allocator()  # before the first large buffer: image buffers stay in the heap
     parser = build_parser()
     interrupted = False

@@ -47,12 +47,12 @@ def register(sub) -> None:
                         "(default rmse,psnr,delta_e2000,ssim,c_ssim)")
     g.add_argument("--resolution", type=resolution, metavar="WxH",
                    help="table size (default: the recipe's, 640x480)")
-    g.add_argument("--region", choices=("image", "lit"), default=None,
+    g.add_argument("--region", metavar="{image,lit}", default=None,
                    help="metrics over the whole image (default) or lit pixels")
-    g.add_argument("--implementation", choices=("fast", "reference"), default=None,
+    g.add_argument("--implementation", metavar="{fast,reference}", default=None,
                    help="metric implementations: ours (fast, default) or the libraries' "
                    "(reference: scikit-image, colour-science, flip-evaluator, numpy)")
-    g.add_argument("--blind-spot-domain", choices=("auto", "4d", "isotropic"), default=None,
+    g.add_argument("--blind-spot-domain", metavar="{auto,4d,isotropic}", default=None,
                    help="cells of the blind-spot report that visible_fraction and seen_error "
                    "count: auto (default: the isotropic domain when both BRDFs are isotropic), "
                    "4d or isotropic (docs/blindspot.md)")

@@ -265,9 +265,9 @@ def register(sub) -> None:
     c.add_argument("--json", metavar="FILE", help="write the result as JSON")
     c.add_argument("--resolution", type=resolution, metavar="WxH",
                    help="table size (default: the recipe's, 640x480)")
-    c.add_argument("--region", choices=("image", "lit"), default="image",
+    c.add_argument("--region", metavar="{image,lit}", default="image",
                    help="metrics over the whole image (default, as the paper) or lit pixels")
-    c.add_argument("--implementation", choices=("fast", "reference"), default="fast",
+    c.add_argument("--implementation", metavar="{fast,reference}", default="fast",
                    help="metric implementations: ours (fast, default) or the libraries' "
                    "(reference: scikit-image, colour-science, flip-evaluator, numpy); the "
                    "JSON record says which ran")
@@ -277,14 +277,14 @@ def register(sub) -> None:
     bs.add_argument("--rank-surfaces", action="store_true",
                     help="rank every shipped table and stack (or those of --surface) by the "
                     "visible fraction of this pair's difference, instead of comparing images")
-    bs.add_argument("--blind-spot-measure", choices=("log_luminance", "luminance"),
+    bs.add_argument("--blind-spot-measure", metavar="{log_luminance,luminance}",
                     default="log_luminance",
                     help="cosine-weighted squared difference of log luminance (default) or of "
                     "luminance")
     bs.add_argument("--blind-spot-samples", type=positive_int, default=1, metavar="N",
                     help="samples per axis and cell, N^4 per onion cell and N^3 per "
                     "isotropic box (default 1: each cell's centre; 2 for very specular pairs)")
-    bs.add_argument("--blind-spot-domain", choices=("auto", "4d", "isotropic"), default="auto",
+    bs.add_argument("--blind-spot-domain", metavar="{auto,4d,isotropic}", default="auto",
                     help="which cells count: auto (default) takes the 1,183 cells of the "
                     "isotropic domain when both BRDFs are isotropic and the 13^4 onion cells "
                     "of the 4D domain otherwise; in --json as blind_spot.domain")

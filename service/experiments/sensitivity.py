@@ -166,10 +166,10 @@ def available_metrics(names=None, size=None) -> tuple[list[str], dict[str, str]]
     """
     from brdfdiff.metrics import METRICS
 
-    names = list(METRICS) if names is None else list(names)
-    bad = [n for n in names if n not in METRICS]
-    if bad:
-        raise InvalidInput(f"unknown metric(s) {', '.join(bad)}; valid: {', '.join(METRICS)}")
+    from brdfdiff.request import check_names
+
+    names = list(METRICS) if names is None else list(check_names("metrics", names,
+                                                                 list(METRICS), "metric"))
     skipped = {}
     for n in names:
         reason = METRICS[n].unavailable_reason()

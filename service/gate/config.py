@@ -34,7 +34,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from brdfdiff.validate import parse_resolution
-from brdfdiff.errors import InvalidInput
+from brdfdiff.errors import InvalidInput, NotFound
+from brdfdiff.request import IMPLEMENTATION_CHOICES, REGIONS
 
 __all__ = [
     "Rules",
@@ -366,20 +367,33 @@ def _str_list(value, where: str, key: str) -> tuple[str, ...]:
 def _check_surfaces(surfaces, where: str) -> None:
     from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
 
+    from brdfdiff.request import check_surfaces
+
     known = [*shipped_recipes(), *shipped_stacks()]  # a view stack gates like a surface
-    bad = [s for s in surfaces if s not in known]
-    if bad:
-        raise InvalidInput(f"{where}: unknown surface {', '.join(map(repr, bad))}; available: "
-                         f"{', '.join(known)}")
+    try:
+        check_surfaces(surfaces, known)
+    except NotFound as exc:  # the request's wording after where it was written: a mistake in
+        raise InvalidInput(f"{where}: {exc}", "surfaces") from None  # the gate's input
+
+
+def _choice(table: dict, key: str, valid, where: str) -> str:
+    """``table[key]`` checked as the request checks it, the message after ``where``."""
+    from brdfdiff.request import check_choice
+
+    try:
+        return check_choice(key, table[key], valid)
+    except InvalidInput as exc:
+        raise InvalidInput(f"{where}: {exc}", key) from None
 
 
 def _check_metrics(metrics, where: str) -> None:
     from brdfdiff.metrics import METRICS
+    from brdfdiff.request import check_names
 
-    bad = [m for m in metrics if m not in METRICS]
-    if bad:
-        raise InvalidInput(f"{where}: unknown metric {', '.join(map(repr, bad))}; valid: "
-                         f"{', '.join(METRICS)}")
+    try:
+        check_names("metrics", metrics, list(METRICS), "metric")
+    except InvalidInput as exc:  # the request's wording, after where it was written
+        raise InvalidInput(f"{where}: {exc}", "metrics") from None
 
 
 def _settings(table: dict, where: str) -> dict:
@@ -391,26 +405,16 @@ def _settings(table: dict, where: str) -> dict:
     if "resolution" in table:
         out["resolution"] = _parse_resolution(table["resolution"], where)
     if "region" in table:
-        if table["region"] not in ("image", "lit"):
-            raise InvalidInput(f"{where}: region must be 'image' or 'lit', got {table['region']!r}")
-        out["region"] = table["region"]
+        out["region"] = _choice(table, "region", REGIONS, where)
     if "metrics" in table:
         out["metrics"] = _str_list(table["metrics"], where, "metrics")
         _check_metrics(out["metrics"], where)
     if "implementation" in table:
-        from brdfdiff.metrics import IMPLEMENTATIONS
-
-        if table["implementation"] not in IMPLEMENTATIONS:
-            raise InvalidInput(f"{where}: implementation must be one of "
-                             f"{', '.join(IMPLEMENTATIONS)}, got {table['implementation']!r}")
-        out["implementation"] = table["implementation"]
+        out["implementation"] = _choice(table, "implementation", IMPLEMENTATION_CHOICES, where)
     if "blind_spot_domain" in table:
         from brdfdiff.blindspot import DOMAIN_CHOICES
 
-        if table["blind_spot_domain"] not in DOMAIN_CHOICES:
-            raise InvalidInput(f"{where}: blind_spot_domain must be one of "
-                             f"{', '.join(DOMAIN_CHOICES)}, got {table['blind_spot_domain']!r}")
-        out["blind_spot_domain"] = table["blind_spot_domain"]
+        out["blind_spot_domain"] = _choice(table, "blind_spot_domain", DOMAIN_CHOICES, where)
     out["rules"] = _rules_from_table(table, where)
     return out
 

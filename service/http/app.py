@@ -200,17 +200,13 @@ def app_from_env() -> FastAPI:
     ``BRDFDIFF_WARMUP=0``.  Give every process the same ``BRDFDIFF_DATA_DIR``.
 
     A process that runs this factory is a brdfdiff service process, so, like the ``brdfdiff``
-    command, it tunes the C heap and keeps numba's kernels in the user cache (set
-    ``NUMBA_CACHE_DIR`` in the environment to have every kernel there: those of the modules
-    imported before this call were defined already).  :func:`create_app` alone, for a program
-    that mounts the app in its own process, changes neither.
+    command, it tunes the C heap.  :func:`create_app` alone, for a program that mounts the
+    app in its own process, does not.
     """
     import os
 
     from brdfdiff.precompute.allocator import tune_allocator
-    from brdfdiff.precompute.userdirs import configure_numba_cache
 
-    configure_numba_cache()
     tune_allocator()
     return create_app(Settings.from_env(),
                       warmup=os.environ.get("BRDFDIFF_WARMUP", "1").strip() != "0")

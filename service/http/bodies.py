@@ -307,13 +307,3 @@ async def load_brdf_part(service: ServiceState, part: str, value):
         return resolve_brdf(service, part, value)  # an analytic spec: no thread hand-off
     return await service.pool.run(resolve_brdf, service, part, value)
 
-
-def unique_names(field: str, names, valid) -> list[str] | None:
-    """``names`` without repeats, each one of ``valid`` (422 naming ``field[i]``)."""
-    if not names:
-        return None
-    for i, n in enumerate(names):
-        if n not in valid:
-            raise ApiError(422, f"{field}[{i}]: unknown {field[:-1]} {n!r}; valid: "
-                           f"{', '.join(valid)}")
-    return list(dict.fromkeys(names))

@@ -19,7 +19,7 @@ from starlette.requests import ClientDisconnect
 
 from .runtime import Saturated
 from .schemas import ErrorBody
-from brdfdiff.errors import InvalidInput
+from brdfdiff.errors import InvalidInput, NotFound, Unavailable
 
 __all__ = ["ApiError", "error_responses", "format_validation", "loads_json",
            "install_handlers"]
@@ -116,6 +116,20 @@ def install_handlers(app: FastAPI) -> None:
     @app.exception_handler(ApiError)
     async def _api_error(_request, exc: ApiError):
         return JSONResponse({"detail": exc.detail}, status_code=exc.status, headers=exc.headers)
+
+    # the taxonomy of brdfdiff.errors, raised outside ServiceState.run (request checks)
+    @app.exception_handler(InvalidInput)
+    async def _invalid(_request, exc: InvalidInput):
+        return JSONResponse({"detail": str(exc)}, status_code=422)
+
+    @app.exception_handler(NotFound)
+    async def _not_found(_request, exc: NotFound):
+        return JSONResponse({"detail": str(exc)}, status_code=404)
+
+    @app.exception_handler(Unavailable)
+    async def _unavailable(_request, exc: Unavailable):
+        return JSONResponse({"detail": str(exc)}, status_code=503,
+                            headers={"Retry-After": str(exc.retry_after)})
 
     @app.exception_handler(Saturated)
     async def _saturated(_request, exc: Saturated):

@@ -31,6 +31,14 @@ EXAMPLE_COMPARE = {
 _Names = list[StrictStr]
 
 
+def _choice(default: str, choices, description: str):
+    """A field whose value is one of ``choices``: documented as an enum in the OpenAPI
+    schema, and checked with the other fields by :meth:`brdfdiff.request.CompareRequest.build`
+    (the same message the Python API and the CLI give), not by pydantic."""
+    return Field(default, description=description,
+                 json_schema_extra={"type": "string", "enum": list(choices)})
+
+
 class CompareOptions(BaseModel):
     """Everything of a compare request except the two BRDFs (the multipart ``options`` part)."""
 
@@ -51,23 +59,27 @@ class CompareOptions(BaseModel):
         None, min_length=2, max_length=2,
         description="Table size [W, H], one of the allowed sizes (GET /v1/health); default the "
         "server's default (640x480).")
-    region: Literal["image", "lit"] = Field(
-        "image", description="Metrics over the whole image (as the paper) or lit pixels only.")
-    implementation: Literal["fast", "reference"] = Field(
-        "fast", description="Metric implementations: ours (fast) or the libraries' (reference: "
+    region: Any = _choice(
+        "image", ("image", "lit"),
+        "Metrics over the whole image (as the paper) or lit pixels only.")
+    implementation: Any = _choice(
+        "fast", ("fast", "reference"),
+        "Metric implementations: ours (fast) or the libraries' (reference: "
         "scikit-image, colour-science, flip-evaluator, numpy); the reproducibility record "
         "says which ran.")
     blind_spot: bool = Field(
         True, description="Report per surface what share of the BRDF difference over the "
         "whole domain of direction pairs the surface sees (surfaces.NAME.blind_spot).")
-    blind_spot_measure: Literal["log_luminance", "luminance"] = Field(
-        "log_luminance", description="Blind-spot measure: cosine-weighted squared difference "
+    blind_spot_measure: Any = _choice(
+        "log_luminance", ("log_luminance", "luminance"),
+        "Blind-spot measure: cosine-weighted squared difference "
         "of log(1e-3 + Y) (default) or of the luminance Y.")
     blind_spot_samples: int = Field(
         1, ge=1, le=3, description="Blind-spot density: samples per axis and cell (n^4 per "
         "onion cell, n^3 per isotropic box).")
-    blind_spot_domain: Literal["auto", "4d", "isotropic"] = Field(
-        "auto", description="Which cells the blind-spot report counts: auto (default) takes "
+    blind_spot_domain: Any = _choice(
+        "auto", ("auto", "4d", "isotropic"), "Which cells the blind-spot report counts: auto "
+        "(default) takes "
         "the 1,183 cells of the isotropic domain when both BRDFs are isotropic and the 13^4 "
         "onion cells of the 4D domain otherwise (surfaces.NAME.blind_spot.domain; "
         "reproducibility.blind_spot.isotropy says how each side was decided).")

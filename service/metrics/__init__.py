@@ -99,13 +99,9 @@ MAPS: dict[str, DifferenceMap] = {
 
 
 def _check_names(metrics) -> list[str]:
-    if isinstance(metrics, str):
-        raise InvalidInput(f"metrics must be a list of names, got the string {metrics!r}")
-    names = list(metrics)
-    bad = [m for m in names if m not in METRICS]
-    if bad:
-        raise InvalidInput(f"unknown metric(s) {bad}; valid metrics: {sorted(METRICS)}")
-    return names
+    from brdfdiff.request import check_names  # the one check of metric names
+
+    return list(check_names("metrics", metrics, list(METRICS), "metric"))
 
 
 def compute_metrics(ctx: MetricContext, metrics: Sequence[str] = DEFAULT_METRICS,

@@ -87,3 +87,9 @@ def mean_squared_difference(a: np.ndarray, b: np.ndarray,
         sel = np.ascontiguousarray(selection, np.bool_).reshape(-1)
     total, count = _sum_sq_diff(fa, fb, sel, channels)
     return float(total / count) if count else float("nan")
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

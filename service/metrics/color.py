@@ -509,3 +509,9 @@ def delta_e_itp_map(
     i1 = _display_to_ictcp(display1, white_cd_m2)
     i2 = _display_to_ictcp(display2, white_cd_m2)
     return np.asarray(colour.difference.delta_E_ITP(i1, i2), dtype=np.float32)
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

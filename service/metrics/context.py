@@ -23,6 +23,8 @@ from brdfdiff.display import (
     luma,
 )
 
+from brdfdiff.request import REGIONS, check_choice
+
 from . import color
 from brdfdiff.errors import InvalidInput
 
@@ -116,8 +118,7 @@ class MetricContext:
 
     def __init__(self, ref_linear, test_linear, mask, region="image",
                  display: DisplaySettings = DEFAULT_DISPLAY):
-        if region not in ("image", "lit"):
-            raise InvalidInput(f"region must be 'image' or 'lit', got {region!r}")
+        check_choice("region", region, REGIONS)  # the one check of a region
         self._setup(PreparedReference(ref_linear, mask, display), test_linear, region)
 
     @classmethod
@@ -140,8 +141,7 @@ class MetricContext:
         return ctx
 
     def _setup(self, prepared: PreparedReference, test_linear, region: str) -> None:
-        if region not in ("image", "lit"):
-            raise InvalidInput(f"region must be 'image' or 'lit', got {region!r}")
+        check_choice("region", region, REGIONS)  # the one check of a region
         ref = prepared.linear
         test = np.asarray(test_linear)
         if test.shape != ref.shape:

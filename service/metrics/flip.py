@@ -385,3 +385,9 @@ def flip_hdr(
         m = _ldr_from(r, t, ppd, srgb=False, scale=2.0**c, tonemap=True)
         out = m if out is None else np.maximum(out, m)
     return out
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

@@ -503,3 +503,9 @@ def _cid_v_row(tmp, k, sel, full, rows, i):
     rows[i, 2] = s2
     rows[i, 3] = s3
     rows[i, 4] = s4
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

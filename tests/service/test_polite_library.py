@@ -61,12 +61,26 @@ def test_import_sets_no_numba_cache_directory():
     assert _run(code, env) == repr((None, ""))
 
 
-def test_the_command_keeps_its_kernels_in_the_user_cache(tmp_path):
-    """brdfdiff's own process sets the cache directory before any kernel exists."""
+def test_brdfdiffs_kernels_cache_in_its_directory_and_nobody_elses(tmp_path):
+    """Without NUMBA_CACHE_DIR, brdfdiff's kernels (and only those) use its user cache
+    directory: no environment variable, no numba setting, nothing beside the sources; another
+    numba function of the same process keeps numba's own cache locators."""
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["BRDFDIFF_CACHE_DIR"] = str(tmp_path / "cache")
-    code = ("import os, numba\nfrom brdfdiff.cli import main\n"
-            "try:\n    main(['--version'])\nexcept SystemExit:\n    pass\n"
-            "print(repr((os.environ.get('NUMBA_CACHE_DIR'), numba.config.CACHE_DIR)))")
-    got = eval(_run(code, env))  # noqa: S307 - our own repr of two strings
-    assert got[0] == got[1] == str(tmp_path / "cache" / "numba")
+    code = ("import os, numba\n"
+            "from brdfdiff import display, blindspot\n"
+            "@numba.njit(cache=True)\n"
+            "def theirs(x):\n    return x\n"
+            "print(repr((os.environ.get('NUMBA_CACHE_DIR'), numba.config.CACHE_DIR, "
+            "display._luma._cache._cache_path, blindspot._difference_kernel._cache._cache_path, "
+            "type(theirs._cache).__name__)))")
+    script = tmp_path / "theirs.py"  # numba caches functions of source files only
+    script.write_text(code)
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    unset, config, ours, also_ours, theirs = eval(r.stdout.strip())  # noqa: S307 - our repr
+    assert unset is None and config == ""
+    root = str(tmp_path / "cache" / "numba")
+    assert ours.startswith(root) and also_ours.startswith(root)
+    assert theirs == "FunctionCache"  # numba's own class, its own locators

@@ -139,7 +139,7 @@ def test_bad_user_brdf_names_the_field(tables, bad, field, pattern):
     ({"resolution": (0, 10)}, ValueError, r"^resolution: 0x10 outside"),
     ({"resolution": "big"}, ValueError, r"^resolution: expected 'WxH'"),
     ({"resolution": (1.5, 2)}, ValueError, r"^resolution: expected two integers"),
-    ({"region": "everywhere"}, ValueError, r"region must be"),
+    ({"region": "everywhere"}, ValueError, r"^region: expected one of image, lit"),
 ])
 def test_bad_arguments_name_the_field(tables, kwargs, exc, pattern):
     args = {"reference": GGX_A, "test": GGX_B, "resolution": SMALL, "tables": tables,

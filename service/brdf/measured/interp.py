@@ -151,3 +151,9 @@ def grid4_kernel(theta_i, phi_i, theta_o, phi_o, table, t0_i, dt_i, p0_i, t0_o, 
             out[0, k] = valid * max(u0 * r0 + u1 * r1 + u2 * r2 + u3 * r3, 0.0)
             out[1, k] = valid * max(u0 * g0 + u1 * g1 + u2 * g2 + u3 * g3, 0.0)
             out[2, k] = valid * max(u0 * b0 + u1 * b1 + u2 * b2 + u3 * b3, 0.0)
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

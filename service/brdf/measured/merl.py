@@ -240,3 +240,9 @@ def write_merl(path, brdf: BRDF, n_phi_d: int = 180) -> None:
     values[below] = -1.0
     header = np.array([N_THETA_H, N_THETA_D, n_phi_d], dtype="<i4").tobytes()
     atomic_write_bytes(path, header + np.ascontiguousarray(values.T).astype("<f8").tobytes())
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

@@ -538,3 +538,9 @@ def tabulate_microfacet_rgl(path, brdf, alpha_x: float, alpha_y: float, n_theta_
         "rgb": rgb.astype(np.float32),
     }
     write_tensor(path, fields)
+
+# every kernel above caches in brdfdiff's directory, not beside this file and without a
+# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
+from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
+
+use_brdfdiff_cache(globals())

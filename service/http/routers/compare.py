@@ -12,10 +12,10 @@ from fastapi.responses import JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 
 from brdfdiff.engine import MAP_NAMES
-from brdfdiff.metrics import METRICS
+from brdfdiff.request import CompareRequest as Comparison
 
 from .. import encode
-from ..bodies import body_doc, load_brdf_part, parse_options, read_body, unique_names
+from ..bodies import body_doc, load_brdf_part, parse_options, read_body
 from ..deps import Service, require_ready, require_token
 from ..errors import ApiError, error_responses
 from ..runtime import StoredResult, StoredSurface
@@ -41,18 +41,27 @@ BATCH_CHUNK = 8
 
 
 def _options(service, opts) -> dict:
-    """The validated options of a compare as a JSON-able record (422 naming the field)."""
+    """The options of a compare, checked once (:meth:`brdfdiff.request.CompareRequest.build`:
+    422 or 404 naming the field, the message the Python API and the CLI give), as the record
+    the result keeps.  The resolution must also be one the service allows (its policy)."""
     size = service.resolution(opts.resolution)
-    names = list(dict.fromkeys(opts.surfaces or ["surface2"]))
-    for i, n in enumerate(names):
-        service.surface_name(n, f"surfaces[{i}]")
-    return {"surfaces": names, "metrics": unique_names("metrics", opts.metrics, list(METRICS)),
-            "maps": unique_names("maps", opts.maps, MAP_NAMES),
-            "resolution": list(size) if size else None, "region": opts.region,
-            "blind_spot": opts.blind_spot, "blind_spot_measure": opts.blind_spot_measure,
-            "blind_spot_samples": opts.blind_spot_samples,
-            "blind_spot_domain": opts.blind_spot_domain,
-            "implementation": opts.implementation}
+    request = Comparison.build(
+        surfaces=opts.surfaces, metrics=opts.metrics, maps=opts.maps, resolution=size,
+        region=opts.region, implementation=opts.implementation, blind_spot=opts.blind_spot,
+        blind_spot_measure=opts.blind_spot_measure,
+        blind_spot_samples=opts.blind_spot_samples,
+        blind_spot_domain=opts.blind_spot_domain, known_surfaces=service.store.names)
+    return request.to_json()
+
+
+def _request(o: dict, images_only: bool = False) -> Comparison:
+    """The request of a kept record (records written before a field existed get the value
+    that was then implied: the 4D blind-spot domain)."""
+    fields = ("surfaces", "metrics", "maps", "resolution", "region", "implementation",
+              "blind_spot", "blind_spot_measure", "blind_spot_samples")
+    return Comparison.build(**{k: o[k] for k in fields if k in o},
+                                blind_spot_domain=o.get("blind_spot_domain", "4d"),
+                                images_only=images_only)
 
 
 def _compute(service, ref, tests: list, o: dict,
@@ -62,16 +71,9 @@ def _compute(service, ref, tests: list, o: dict,
     is then not the result's: a caller keeps its recorded one)."""
     from brdfdiff.engine import compare_many
 
-    results = compare_many(ref, tests, surfaces=o["surfaces"], metrics=o["metrics"],
-                           images_only=images_only,
-                           maps=o["maps"], resolution=o["resolution"], region=o["region"],
-                           store=service.store, reference_cache=service.reference_cache,
-                           blind_spot=o["blind_spot"],
-                           blind_spot_measure=o["blind_spot_measure"],
-                           blind_spot_samples=o["blind_spot_samples"],
-                           # a record kept before the option existed was computed on 4D
-                           blind_spot_domain=o.get("blind_spot_domain", "4d"),
-                           implementation=o.get("implementation", "fast"))
+    results = compare_many(ref, tests, store=service.store,
+                           reference_cache=service.reference_cache,
+                           request=_request(o, images_only))
     out = []
     for result in results:
         # the display images stay float: they are quantised only if their PNG is asked for

@@ -1,0 +1,229 @@
+"""One validated comparison request: every front end builds it, the engine trusts it.
+
+The Python API, the ``brdfdiff`` command, the HTTP service and the gate all describe a
+comparison with the same fields; :meth:`CompareRequest.build` checks each of them once, with
+one wording per mistake (``"metrics: unknown metric 'bogus'; valid: rmse, ..."``), and
+:func:`brdfdiff.engine.compare` takes the result without checking again.  The checks of the
+single fields (:func:`check_names`, :func:`check_choice`, :func:`check_resolution`,
+:func:`check_samples`) are the ones the gate's configuration and the metric functions use too.
+Pure: no I/O (the known surface names are passed in).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass
+
+from brdfdiff.errors import InvalidInput, NotFound
+
+__all__ = ["CompareRequest", "REGIONS", "IMPLEMENTATION_CHOICES", "DEFAULT_SURFACES",
+           "MAX_SIDE", "check_names", "check_surfaces", "check_choice", "check_resolution",
+           "check_samples"]
+
+#: Where the image metrics are computed: the whole image (as the paper) or the lit pixels.
+REGIONS = ("image", "lit")
+#: Which implementation computes the metrics (:mod:`brdfdiff.metrics`).
+IMPLEMENTATION_CHOICES = ("fast", "reference")
+#: The surfaces compared when none are named.
+DEFAULT_SURFACES = ("surface2",)
+#: Largest table side in pixels.
+MAX_SIDE = 4096
+#: Largest blind-spot density (samples per axis and cell).
+MAX_SAMPLES = 16
+
+
+def check_names(field: str, names, valid: Sequence[str], what: str) -> tuple[str, ...]:
+    """``names`` as a tuple without repeats (first occurrence kept), each one of ``valid``.
+
+    Raises
+    ------
+    InvalidInput
+        ``"{field}: unknown {what} 'x'; valid: a, b"`` (the first unknown name), or
+        ``"{field}: expected a list of names, got the string 'x'"``.
+    """
+    if isinstance(names, str):
+        raise InvalidInput(f"{field}: expected a list of names, got the string {names!r}",
+                           field)
+    out = []
+    for name in names:
+        if name not in valid:
+            raise InvalidInput(f"{field}: unknown {what} {name!r}; valid: {', '.join(valid)}",
+                               field)
+        if name not in out:
+            out.append(name)
+    return tuple(out)
+
+
+def check_surfaces(names, known: Iterable[str]) -> None:
+    """Every name of ``names`` is one of ``known``, else ``NotFound`` ``"surfaces: unknown
+    surface 'x'; available: a, b"`` (``kind="surface"``)."""
+    known = list(known)
+    for n in names:
+        if n not in known:
+            raise NotFound(f"surfaces: unknown surface {n!r}; available: {', '.join(known)}",
+                           kind="surface")
+
+
+def check_choice(field: str, value, valid: Sequence[str]) -> str:
+    """``value`` if it is one of ``valid``, else ``InvalidInput`` ``"{field}: expected one of
+    a, b, got 'x'"``."""
+    if not isinstance(value, str) or value not in valid:
+        raise InvalidInput(f"{field}: expected one of {', '.join(valid)}, got {value!r}", field)
+    return value
+
+
+def check_resolution(field: str, value) -> tuple[int, int] | None:
+    """A table size ``(W, H)`` from ``(W, H)``, ``[W, H]`` or ``"WxH"``; None stays None.
+
+    Raises
+    ------
+    InvalidInput
+        ``"{field}: expected WxH or (W, H), got ..."`` or ``"{field}: WxH outside 1..4096"``.
+    """
+    if value is None:
+        return None
+    if isinstance(value, str):
+        parts = value.lower().split("x")
+        if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+            raise InvalidInput(f"{field}: expected WxH or (W, H), got {value!r}", field)
+        value = tuple(int(p) for p in parts)
+    try:
+        w, h = value
+    except (TypeError, ValueError):  # not a pair: the caller's input, said so below
+        raise InvalidInput(f"{field}: expected WxH or (W, H), got {value!r}", field) from None
+    if any(isinstance(v, bool) or not isinstance(v, int) and not _is_integer(v)
+           for v in (w, h)):
+        raise InvalidInput(f"{field}: expected two integers, got {value!r}", field)
+    w, h = int(w), int(h)
+    if not (1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE):
+        raise InvalidInput(f"{field}: {w}x{h} outside 1..{MAX_SIDE}", field)
+    return w, h
+
+
+def _is_integer(v) -> bool:
+    import numpy as np
+
+    return isinstance(v, np.integer)
+
+
+def check_samples(field: str, value) -> int:
+    """A blind-spot density: an integer in 1..16, else ``InvalidInput``."""
+    if isinstance(value, bool) or not (isinstance(value, int) or _is_integer(value)) \
+            or not 1 <= int(value) <= MAX_SAMPLES:
+        raise InvalidInput(f"{field}: expected an integer in 1..{MAX_SAMPLES}, got {value!r}",
+                           field)
+    return int(value)
+
+
+@dataclass(frozen=True)
+class CompareRequest:
+    """A checked comparison: what to compare on, with which metrics, maps and options.
+
+    Build it with :meth:`build`; its fields are then known to be valid.
+
+    Attributes
+    ----------
+    surfaces : tuple of str
+        Table or stack names (default :data:`DEFAULT_SURFACES`).
+    metrics : tuple of str
+        Metric names (default :data:`brdfdiff.metrics.DEFAULT_METRICS`); empty only with
+        ``images_only``.
+    maps : tuple of str
+        Difference maps (:data:`brdfdiff.metrics.MAPS`).
+    resolution : (int, int) or None
+        Table size; None: each recipe's.
+    region : {"image", "lit"}
+    implementation : {"fast", "reference"}
+    blind_spot : bool
+    blind_spot_measure : {"log_luminance", "luminance"}
+    blind_spot_samples : int
+        1..16.
+    blind_spot_domain : {"auto", "4d", "isotropic"}
+    images_only : bool
+        No metric: renders, maps and the blind spot only.
+    """
+
+    surfaces: tuple[str, ...] = DEFAULT_SURFACES
+    metrics: tuple[str, ...] = ()
+    maps: tuple[str, ...] = ()
+    resolution: tuple[int, int] | None = None
+    region: str = "image"
+    implementation: str = "fast"
+    blind_spot: bool = True
+    blind_spot_measure: str = "log_luminance"
+    blind_spot_samples: int = 1
+    blind_spot_domain: str = "auto"
+    images_only: bool = False
+
+    @classmethod
+    def build(cls, *, surfaces=None, metrics=None, maps=None, resolution=None,
+              region: str = "image", implementation: str = "fast", blind_spot: bool = True,
+              blind_spot_measure: str = "log_luminance", blind_spot_samples: int = 1,
+              blind_spot_domain: str = "auto", images_only: bool = False,
+              known_surfaces: Iterable[str] | Callable[[], Iterable[str]] | None = None,
+              ) -> CompareRequest:
+        """Check every field once and return the request.
+
+        Parameters
+        ----------
+        surfaces, metrics, maps : sequence of str, optional
+            None or empty: the defaults (no maps).
+        resolution : (int, int), [int, int] or "WxH", optional
+        region, implementation, blind_spot, blind_spot_measure, blind_spot_samples,
+        blind_spot_domain, images_only
+            See the attributes.
+        known_surfaces : iterable of str, or a function returning one, optional
+            The names a table store knows; None skips the existence check (the engine
+            passes its store's).
+
+        Raises
+        ------
+        InvalidInput
+            A bad field, named first in the message (``field`` set).
+        NotFound
+            A surface the store does not know (``kind="surface"``).
+        """
+        from brdfdiff.blindspot import DOMAIN_CHOICES, MEASURES
+        from brdfdiff.metrics import DEFAULT_METRICS, MAPS, METRICS
+
+        names = check_names("surfaces", surfaces or DEFAULT_SURFACES, _Any(), "surface")
+        if known_surfaces is not None:
+            check_surfaces(names, known_surfaces() if callable(known_surfaces)
+                           else known_surfaces)
+        if not isinstance(blind_spot, bool):
+            raise InvalidInput(f"blind_spot: expected true or false, got {blind_spot!r}",
+                               "blind_spot")
+        return cls(
+            surfaces=names,
+            metrics=() if images_only else check_names("metrics", metrics or DEFAULT_METRICS,
+                                                       list(METRICS), "metric"),
+            maps=check_names("maps", maps or (), list(MAPS), "map"),
+            resolution=check_resolution("resolution", resolution),
+            region=check_choice("region", region, REGIONS),
+            implementation=check_choice("implementation", implementation,
+                                        IMPLEMENTATION_CHOICES),
+            blind_spot=blind_spot,
+            blind_spot_measure=check_choice("blind_spot_measure", blind_spot_measure, MEASURES),
+            blind_spot_samples=check_samples("blind_spot_samples", blind_spot_samples),
+            blind_spot_domain=check_choice("blind_spot_domain", blind_spot_domain,
+                                           DOMAIN_CHOICES),
+            images_only=bool(images_only),
+        )
+
+    def to_json(self) -> dict:
+        """The fields as JSON (lists for tuples): the record the service keeps to recompute."""
+        out = asdict(self)
+        for k in ("surfaces", "metrics", "maps"):
+            out[k] = list(out[k])
+        out["resolution"] = None if self.resolution is None else list(self.resolution)
+        return out
+
+
+class _Any:
+    """Every string is valid (surface names are checked against the store separately)."""
+
+    def __contains__(self, name) -> bool:
+        return isinstance(name, str) and bool(name)
+
+    def __iter__(self):
+        return iter(())
