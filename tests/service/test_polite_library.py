@@ -84,3 +84,32 @@ def test_brdfdiffs_kernels_cache_in_its_directory_and_nobody_elses(tmp_path):
     root = str(tmp_path / "cache" / "numba")
     assert ours.startswith(root) and also_ours.startswith(root)
     assert theirs == "FunctionCache"  # numba's own class, its own locators
+
+
+def test_every_kernel_module_uses_brdfdiffs_cache():
+    """Each module that defines cached kernels hands them brdfdiff's cache (a new kernel
+    module that forgets the line would write beside the installed sources)."""
+    import importlib
+    from pathlib import Path
+
+    from numba.core.dispatcher import Dispatcher
+
+    from brdfdiff.precompute.kernel_cache import _cache_class
+
+    repo = Path(__file__).resolve().parents[2]
+    modules = []
+    for folder, package in (("service", "brdfdiff"), ("precompute", "brdfdiff.precompute")):
+        for path in (repo / folder).rglob("*.py"):
+            text = path.read_text()
+            if "njit(" in text and "cache=True" in text and path.name != "kernel_cache.py":
+                rel = path.relative_to(repo / folder).with_suffix("")
+                modules.append(".".join([package, *rel.parts]))
+    assert len(modules) >= 10
+    for name in modules:
+        module = importlib.import_module(name)
+        kernels = [v for v in vars(module).values() if isinstance(v, Dispatcher)]
+        assert kernels, name
+        wrong = [k.py_func.__name__ for k in kernels
+                 if k._cache is not None and type(k._cache).__name__ not in
+                 ("NullCache", _cache_class().__name__)]
+        assert not wrong, (name, wrong)
