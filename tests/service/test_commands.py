@@ -117,7 +117,9 @@ def test_blind_spot_domain_flag(env, tmp_path):
     assert doc["domain"] == "isotropic" and doc["samples_per_cell"] == 1
     assert {row["domain"] for row in doc["ranking"]} == {"isotropic"}
     bad = run(env, "compare", iso_a, iso_b, "--blind-spot-domain", "3d")
-    assert bad.returncode == 2 and "--blind-spot-domain" in bad.stderr
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == ("brdfdiff: error: blind_spot_domain: expected one of auto, "
+                                  "4d, isotropic, got '3d'")
 
 
 def test_spec_file_argument(env, tmp_path):

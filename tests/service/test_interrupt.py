@@ -27,9 +27,13 @@ def _start(tmp_path: Path, args: list[str], hold: str, env: dict | None = None):
     full = {**os.environ, "BRDFDIFF_TEST_HOLD": hold, "BRDFDIFF_TEST_MARKERS": str(markers),
             "PYTHONPATH": os.pathsep.join([str(HOLD), os.environ.get("PYTHONPATH", "")]),
             **(env or {})}
+    # a terminal's foreground command has SIGINT's default disposition; a test run started
+    # as a background job (``cmd &`` ignores SIGINT in its children) must not pass that on,
+    # or Python never installs its KeyboardInterrupt handler and Ctrl-C is ignored
     proc = subprocess.Popen([sys.executable, "-m", "brdfdiff.cli", *args], env=full,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     return proc, markers
 
 

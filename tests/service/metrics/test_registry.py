@@ -173,7 +173,7 @@ def test_c_ssim_and_ms_ssim_against_independent_implementations(region):
 
 def test_errors():
     img, mask = _scene()
-    with pytest.raises(ValueError, match="valid metrics"):
+    with pytest.raises(ValueError, match="metrics: unknown metric .nope.; valid: rmse"):
         compute_metrics(img, img, mask, ["nope"])
     with pytest.raises(ValueError, match="shape mismatch"):
         compute_metrics(img, img[:-1], mask)
