@@ -52,6 +52,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeat", type=int, default=15)
     args = ap.parse_args()
+    # the heap tuning of the brdfdiff command and service (a library caller opts in; the code
+    # before that change did it inside its first compare), so both measure the service's path
+    from brdfdiff.precompute.allocator import tune_allocator
+
+    tune_allocator()
     store = TableStore()
     st = store.shading("surface2")
     print(f"surface2 {st.shape[1]}x{st.shape[0]}, {st.index.size} lit pixels, "

@@ -55,7 +55,7 @@ from .perceptual import FLIP, FLIP_HDR, VDP
 from .pixelwise import ABS_DIFF, PSNR, RMSE, RMSE_DISPLAY
 from .domain import DOMAIN_ERROR
 from .structural import C_SSIM, MS_SSIM, SSIM
-from brdfdiff.errors import InvalidInput
+
 
 __all__ = [
     "METRICS",
@@ -186,9 +186,18 @@ def difference_maps(ctx: MetricContext, names: Iterable[str] = tuple(MAPS),
     ValueError
         Unknown map or implementation name.
     """
+    from brdfdiff.request import check_names  # the one check of map names
+
     check_implementation(implementation)
-    names = list(names)
-    bad = [n for n in names if n not in MAPS]
-    if bad:
-        raise InvalidInput(f"unknown map(s) {bad}; valid maps: {list(MAPS)}")
+    names = list(check_names("maps", list(names), list(MAPS), "map"))
+    # the fused display/luma/CIELAB pass the metrics of these maps would have primed (when
+    # the metrics ran first it is done already; alone, as for a kept result's images, it
+    # saves a separate conversion per map)
+    needs = set()
+    for n in names:
+        m = METRICS.get(n)
+        if m is not None and m.available():
+            needs |= m.resolve(implementation)[1].needs
+    if "lab" in needs:
+        ctx.prime_lab()
     return {n: MAPS[n].compute(ctx, implementation) for n in names}
