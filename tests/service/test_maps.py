@@ -50,5 +50,5 @@ def test_identical_maps_and_heatmap_errors():
     assert maps["ssim"].min() == pytest.approx(1.0, abs=1e-6)
     with pytest.raises(ValueError):
         heatmap_rgb(np.full((4, 4), np.nan))
-    with pytest.raises(ValueError, match="valid maps"):
+    with pytest.raises(ValueError, match="maps: unknown map .bogus.; valid: delta_e2000"):
         difference_maps(MetricContext(a, a, None), ["bogus"])
