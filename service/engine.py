@@ -31,6 +31,7 @@ from brdfdiff.precompute.tables import LoadedTable, TableError, read_table
 from .display import DisplaySettings
 from .validate import MAX_SIDE
 from .maps import MAP_NAMES, difference_maps
+from .json_safe import json_float, json_safe
 from .reproducibility import environment
 from .request import DEFAULT_SURFACES, CompareRequest
 from .metrics.domain import DOMAIN_DIFFERENCE_KEY
@@ -277,12 +278,12 @@ class SurfaceResult:
 
     def to_json(self) -> dict:
         out = {
-            "metrics": {k: _json_float(v) for k, v in self.metrics.items()},
+            "metrics": {k: json_float(v) for k, v in self.metrics.items()},
             "table": self.table,
             "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
         }
         if self.views:
-            out["views"] = [{k: _json_float(v) for k, v in m.items()} for m in self.views]
+            out["views"] = [{k: json_float(v) for k, v in m.items()} for m in self.views]
         if self.blind_spot is not None:
             out["blind_spot"] = self.blind_spot.to_json()
         return out
@@ -303,7 +304,7 @@ class CompareResult:
         Non-finite numbers (e.g. PSNR of identical images, open metric ranges) become the
         strings ``"inf"``, ``"-inf"``, ``"nan"`` so the document is strict JSON.
         """
-        return _json_safe({
+        return json_safe({
             "reference": self.reference,
             "test": self.test,
             "surfaces": {n: s.to_json() for n, s in self.surfaces.items()},
@@ -311,24 +312,6 @@ class CompareResult:
         })
 
 
-def _json_safe(obj):
-    """Recursively replace non-finite floats by strings and numpy scalars by Python ones."""
-    if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, float | np.floating):
-        return _json_float(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
-
-
-def _json_float(v):
-    v = float(v)
-    if np.isfinite(v):
-        return v
-    return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
 
 
 _DEFAULT_STORE: TableStore | None = None

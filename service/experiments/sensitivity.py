@@ -42,6 +42,7 @@ import numpy as np
 
 from brdfdiff.precompute.atomic import atomic_path
 from brdfdiff.errors import InvalidInput
+from brdfdiff.json_safe import json_safe
 
 __all__ = [
     "MATERIALS",
@@ -642,7 +643,7 @@ def write_summary(out_dir, result: dict, summary: dict, command: str = "") -> tu
         "visible_fraction": visible_fraction_medians(result["rows"], surfaces),
     }
     jpath = out_dir / "summary.json"
-    jpath.write_text(json.dumps(_json_safe(doc), indent=2, allow_nan=False) + "\n")
+    jpath.write_text(json.dumps(json_safe(doc), indent=2, allow_nan=False) + "\n")
     md = [f"# Sensitivity ratios to the {BASELINE_SURFACE}", ""]
     if command:
         md += [f"Command: `{command}`", ""]
@@ -675,11 +676,4 @@ def write_summary(out_dir, result: dict, summary: dict, command: str = "") -> tu
     return jpath, mpath
 
 
-def _json_safe(obj):
-    if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    return obj
+

@@ -89,16 +89,9 @@ def format_text(report) -> str:
 
 # --------------------------------------------------------------------------------------- JSON
 def _safe(obj):
-    if isinstance(obj, dict):
-        return {str(k): _safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_safe(v) for v in obj]
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else ("inf" if obj > 0 else "-inf" if obj < 0
-                                               else "nan")
-    if hasattr(obj, "item") and not isinstance(obj, str):  # numpy scalar
-        return _safe(obj.item())
-    return obj
+    from brdfdiff.json_safe import json_safe  # the one convention (strings for inf, nan)
+
+    return json_safe(obj)
 
 
 def report_json(report) -> dict:
