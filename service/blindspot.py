@@ -102,6 +102,7 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
+from brdfdiff.brdf.base import planar_values
 from brdfdiff.display import REC709_LUMA
 from brdfdiff.precompute.coverage import N_ISO_BINS, N_NODES
 from brdfdiff.precompute.plot import unfold_iso, unfold_onion
@@ -527,27 +528,7 @@ def _as_seen(seen, domain: str = "4d") -> np.ndarray:
 def _planar(brdf, s: DomainSamples, field_name: str) -> np.ndarray:
     """(3, N) float32 BRDF values of ``brdf`` at the samples (as :func:`brdfdiff.shading.shade`
     calls it: ``evaluate_planar`` if present, else ``evaluate``, else a plain function)."""
-    args = (s.theta_i, s.phi_i, s.theta_o, s.phi_o)
-    n = s.size
-    fn = getattr(brdf, "evaluate_planar", None)
-    if fn is not None:
-        f = np.asarray(fn(*args), np.float32)
-        if f.shape != (3, n):
-            raise InvalidInput(f"{field_name}: evaluate_planar returned shape {f.shape}, "
-                             f"expected (3, {n})")
-    else:
-        fn = getattr(brdf, "evaluate", None)
-        if fn is None:
-            if not callable(brdf):
-                raise TypeError(f"{field_name}: expected a BRDF, an object with evaluate() or "
-                                f"a function, got {type(brdf).__name__}")
-            fn = brdf
-        f = np.asarray(fn(*args), np.float32)
-        if f.shape != (n, 3):
-            raise InvalidInput(f"{field_name}: evaluate returned shape {f.shape}, "
-                             f"expected ({n}, 3)")
-        f = f.T
-    return f
+    return planar_values(brdf, s.theta_i, s.phi_i, s.theta_o, s.phi_o, field_name)
 
 
 def _luminance(brdf, s: DomainSamples, measure: str, field_name: str):

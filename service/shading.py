@@ -19,8 +19,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from brdfdiff.brdf.base import BRDF
-from brdfdiff.errors import InvalidInput
+from brdfdiff.brdf.base import planar_values
 
 __all__ = ["ShadingTable", "shade"]
 
@@ -111,16 +110,7 @@ def shade(brdf, table: ShadingTable, intensity: float = 1.0) -> np.ndarray:
     h, w = table.shape
     image = np.zeros((h * w, 3), np.float32)
     if table.index.size:
-        planar = getattr(brdf, "evaluate_planar", None)
-        if planar is not None:
-            f = np.ascontiguousarray(
-                planar(table.theta_i, table.phi_i, table.theta_v, table.phi_v), np.float32)
-        else:  # any object with evaluate() -> (N, 3)
-            f = BRDF._planar_from_evaluate(brdf, table.theta_i, table.phi_i, table.theta_v,
-                                           table.phi_v)
-        if f.shape != (3, table.index.size):
-            raise InvalidInput(f"{getattr(brdf, 'name', 'brdf')}: evaluate returned shape "
-                             f"{f.shape[::-1]}, expected ({table.index.size}, 3)")
+        f = planar_values(brdf, table.theta_i, table.phi_i, table.theta_v, table.phi_v)
         _scatter(image, table.index, f, table.geometry, np.float32(intensity))
     return image.reshape(h, w, 3)
 
