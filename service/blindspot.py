@@ -370,10 +370,9 @@ def _build_iso_samples(n: int, theta_i_bins) -> DomainSamples:
 
 
 def _check_domain(domain) -> str:
-    if domain not in DOMAINS:
-        raise InvalidInput(f"blind_spot_domain: expected one of {', '.join(DOMAINS)}, got "
-                         f"{domain!r}")
-    return domain
+    from brdfdiff.request import check_choice  # the one check of a choice
+
+    return check_choice("domain", domain, DOMAINS)
 
 
 def _check_n(samples_per_axis) -> int:
@@ -468,9 +467,9 @@ def pair_domain(reference, test, requested: str = "auto") -> tuple[str, dict]:
         "basis"}, "test": {...}}``; ``pair_isotropic`` is True when both sides are isotropic,
         False when one is not, None when neither is known to be anisotropic and one is unknown.
     """
-    if requested not in DOMAIN_CHOICES:
-        raise InvalidInput(f"blind_spot_domain: expected one of {', '.join(DOMAIN_CHOICES)}, "
-                         f"got {requested!r}")
+    from brdfdiff.request import check_choice  # the one check of a choice
+
+    check_choice("blind_spot_domain", requested, DOMAIN_CHOICES)
     sides = {"reference": _isotropy_of(reference), "test": _isotropy_of(test)}
     flags = [v["isotropic"] for v in sides.values()]
     pair = False if False in flags else (None if None in flags else True)

@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 
 from brdfdiff.errors import InvalidInput, NotFound
+from brdfdiff.validate import MAX_SIDE, parse_resolution
 
 __all__ = ["CompareRequest", "REGIONS", "IMPLEMENTATION_CHOICES", "DEFAULT_SURFACES",
            "MAX_SIDE", "check_names", "check_surfaces", "check_choice", "check_resolution",
@@ -26,8 +27,6 @@ REGIONS = ("image", "lit")
 IMPLEMENTATION_CHOICES = ("fast", "reference")
 #: The surfaces compared when none are named.
 DEFAULT_SURFACES = ("surface2",)
-#: Largest table side in pixels.
-MAX_SIDE = 4096
 #: Largest blind-spot density (samples per axis and cell).
 MAX_SAMPLES = 16
 
@@ -73,31 +72,10 @@ def check_choice(field: str, value, valid: Sequence[str]) -> str:
 
 
 def check_resolution(field: str, value) -> tuple[int, int] | None:
-    """A table size ``(W, H)`` from ``(W, H)``, ``[W, H]`` or ``"WxH"``; None stays None.
-
-    Raises
-    ------
-    InvalidInput
-        ``"{field}: expected WxH or (W, H), got ..."`` or ``"{field}: WxH outside 1..4096"``.
-    """
-    if value is None:
-        return None
-    if isinstance(value, str):
-        parts = value.lower().split("x")
-        if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
-            raise InvalidInput(f"{field}: expected WxH or (W, H), got {value!r}", field)
-        value = tuple(int(p) for p in parts)
-    try:
-        w, h = value
-    except (TypeError, ValueError):  # not a pair: the caller's input, said so below
-        raise InvalidInput(f"{field}: expected WxH or (W, H), got {value!r}", field) from None
-    if any(isinstance(v, bool) or not isinstance(v, int) and not _is_integer(v)
-           for v in (w, h)):
-        raise InvalidInput(f"{field}: expected two integers, got {value!r}", field)
-    w, h = int(w), int(h)
-    if not (1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE):
-        raise InvalidInput(f"{field}: {w}x{h} outside 1..{MAX_SIDE}", field)
-    return w, h
+    """A table size ``(W, H)`` from ``(W, H)``, ``[W, H]`` or ``"WxH"`` (each side in
+    1..4096: :func:`brdfdiff.validate.parse_resolution`, the one check of a size); None stays
+    None."""
+    return None if value is None else parse_resolution(value, field)
 
 
 def _is_integer(v) -> bool:
