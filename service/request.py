@@ -164,7 +164,7 @@ class CompareRequest:
         from brdfdiff.blindspot import DOMAIN_CHOICES, MEASURES
         from brdfdiff.metrics import DEFAULT_METRICS, MAPS, METRICS
 
-        names = check_names("surfaces", surfaces or DEFAULT_SURFACES, _Any(), "surface")
+        names = _surface_names(surfaces or DEFAULT_SURFACES)
         if known_surfaces is not None:
             check_surfaces(names, known_surfaces() if callable(known_surfaces)
                            else known_surfaces)
@@ -197,11 +197,13 @@ class CompareRequest:
         return out
 
 
-class _Any:
-    """Every string is valid (surface names are checked against the store separately)."""
-
-    def __contains__(self, name) -> bool:
-        return isinstance(name, str) and bool(name)
-
-    def __iter__(self):
-        return iter(())
+def _surface_names(names) -> tuple[str, ...]:
+    """Surface names without repeats (their existence is the store's: :func:`check_surfaces`)."""
+    if isinstance(names, str):
+        raise InvalidInput(f"surfaces: expected a list of names, got the string {names!r}",
+                           "surfaces")
+    out = tuple(dict.fromkeys(names))
+    for n in out:
+        if not isinstance(n, str) or not n:
+            raise InvalidInput(f"surfaces: expected names (str), got {n!r}", "surfaces")
+    return out
