@@ -128,9 +128,10 @@ def table_statistics(image: DirectionImage):
     domain's histogram and coverage_iso, over the lit pixels of ``image``.
 
     The onion and theta_h/theta_d counts use the per-pixel bins from the renderer when present
-    (same rule as :mod:`brdfdiff.precompute.coverage`, which is the reference and is used
-    otherwise); the isotropic cells are always binned from the stored float32 angles, so a
-    reader recomputing them gets the same histogram.
+    (binned by :func:`brdfdiff.precompute.coverage.onion_index`, the one rule, which the
+    array path of :mod:`brdfdiff.precompute.coverage`, used otherwise, applies too); the
+    isotropic cells are always binned from the stored float32 angles, so a reader recomputing
+    them gets the same histogram.
 
     Returns
     -------

@@ -3,7 +3,8 @@
 Onion-slice parameterization (Havran, Filip, Myszkowski 2010; HFM16 Section 4): for a local
 unit vector (x, y, z), ``beta = asin(x)`` and ``alpha = atan2(y, z)``, both in [-90, 90] degrees
 on the upper hemisphere.  Each angle falls in one of 13 bins centred on the nodes -90, -75, ...,
-90 degrees: ``bin = round((angle + 90) / 15)``.  The 4D histogram over (beta_i, alpha_i, beta_v,
+90 degrees: ``bin = floor((angle + 90) / 15 + 1/2)``, the nearest node with a tie going up
+(:func:`onion_index`, the one rule).  The 4D histogram over (beta_i, alpha_i, beta_v,
 alpha_v) has 13^4 = 28,561 bins; ``coverage_4d`` is the fraction of occupied bins over the lit
 pixels (HFM16 Section 4, "proportion of non-empty histogram bins").
 
@@ -25,13 +26,18 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .frames import angles_to_local
+import math
+
+from ._fastmath import atan2_fast
+from .frames import angles_to_local, half_diff_angles
 
 __all__ = [
     "N_NODES",
     "to_onion",
     "from_onion",
     "onion_bins",
+    "onion_index",
+    "onion_bins_xyz",
     "onion_histogram",
     "coverage_4d",
     "dark_fraction",
@@ -75,10 +81,36 @@ def from_onion(alpha: np.ndarray, beta: np.ndarray) -> tuple[np.ndarray, np.ndar
     return theta, phi
 
 
+@numba.njit(cache=True, inline="always")
+def onion_index(degrees):
+    """Bin index 0..12 of an onion angle in degrees: the nearest node of -90, -75, ..., 90,
+    ``floor((deg + 90) / 15 + 1/2)`` (a tie goes to the upper node), clipped.  The one binning
+    rule of the renderer's per-pixel bins and of :func:`onion_bins`."""
+    return min(max(int(math.floor((degrees + 90.0) / STEP_DEG + 0.5)), 0), N_NODES - 1)
+
+
+@numba.njit(cache=True, inline="always")
+def onion_bins_xyz(x, y, z):
+    """Onion-slice bins (beta, alpha) of a local unit vector (x, y, z): ``beta = asin(x)``,
+    ``alpha = atan2(y, z)``, each by :func:`onion_index`."""
+    beta = math.degrees(atan2_fast(x, math.sqrt(y * y + z * z)))  # = asin(x), unit vector
+    alpha = math.degrees(atan2_fast(y, z))
+    return onion_index(beta), onion_index(alpha)
+
+
+@numba.njit(cache=True)
+def _onion_index_loop(degrees, out):
+    for k in range(degrees.shape[0]):
+        out[k] = onion_index(degrees[k])
+
+
 def onion_bins(angle: np.ndarray) -> np.ndarray:
-    """Bin index 0..12 of an onion angle in radians: ``round((deg + 90) / 15)``, clipped."""
-    k = np.rint((np.degrees(angle) + 90.0) / STEP_DEG)
-    return np.clip(k, 0, N_NODES - 1).astype(np.int64)
+    """Bin index 0..12 (int64, the shape of ``angle``) of onion angles in radians, by
+    :func:`onion_index`."""
+    deg = np.ascontiguousarray(np.degrees(np.asarray(angle, np.float64)))
+    out = np.empty(deg.size, np.int64)
+    _onion_index_loop(deg.reshape(-1), out)
+    return out.reshape(deg.shape)
 
 
 def _flat_bins(theta_i, phi_i, theta_v, phi_v):
@@ -119,17 +151,6 @@ def dark_fraction(mask: np.ndarray) -> float:
     if surface == 0:
         return 1.0
     return float(np.count_nonzero(mask >= 2)) / surface
-
-
-def half_diff_angles(theta_i, phi_i, theta_v, phi_v) -> tuple[np.ndarray, np.ndarray]:
-    """theta_h and theta_d in radians (Rusinkiewicz 1998): half vector and its angle to wi."""
-    wi = angles_to_local(theta_i, phi_i)
-    wo = angles_to_local(theta_v, phi_v)
-    h = wi + wo
-    h /= np.linalg.norm(h, axis=-1, keepdims=True)
-    theta_h = np.arccos(np.clip(h[..., 2], -1.0, 1.0))
-    theta_d = np.arccos(np.clip(np.sum(wi * h, -1), -1.0, 1.0))
-    return theta_h, theta_d
 
 
 def half_diff_histogram(theta_i, phi_i, theta_v, phi_v, bins: int = 90) -> np.ndarray:

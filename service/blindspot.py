@@ -105,6 +105,7 @@ import numpy as np
 from brdfdiff.brdf.base import planar_values
 from brdfdiff.display import REC709_LUMA
 from brdfdiff.precompute.coverage import N_ISO_BINS, N_NODES
+from brdfdiff.precompute.frames import half_diff_angles
 from brdfdiff.precompute.plot import unfold_iso, unfold_onion
 from brdfdiff.errors import InvalidInput
 
@@ -273,7 +274,6 @@ def _build_samples(n: int, beta_i_bins) -> DomainSamples:
     theta = np.arccos(np.clip(z, -1.0, 1.0))
     phi = np.mod(np.arctan2(y, x), 2.0 * np.pi)
     wdir = wb[:, None, :, None] * wa[None, :, None, :]  # (13, 13, n, n), sums to pi
-    vec = np.stack([x, y, z], axis=-1)
 
     bins = tuple(int(k) for k in beta_i_bins)
     sel = np.asarray(bins)
@@ -291,7 +291,7 @@ def _build_samples(n: int, beta_i_bins) -> DomainSamples:
     ti = inc(theta)
     to = out(theta)
     weight = inc(wdir) * out(wdir)
-    band = _band(ti, to, inc(vec) + out(vec))
+    band = _band(ti, inc(phi), to, out(phi))
     cell_weight = np.zeros((N_NODES,) * 4)
     cw = (wdir.sum(axis=(2, 3)))  # (13, 13) per direction cell
     cell_weight[sel] = (cw[sel][:, :, None, None] * cw[None, None, :, :])
@@ -304,11 +304,11 @@ def _build_samples(n: int, beta_i_bins) -> DomainSamples:
     )
 
 
-def _band(theta_i, theta_o, half) -> np.ndarray:
-    """``unseen_regions`` band ``t * 7 + h`` of max(theta_i, theta_o) and of theta_h, the
-    angle of the (unnormalised) half vector ``half`` (last axis xyz) to the normal."""
-    hz = half[..., 2] / np.linalg.norm(half, axis=-1)
-    theta_h = np.arccos(np.clip(hz, -1.0, 1.0))
+def _band(theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+    """``unseen_regions`` band ``t * 7 + h`` of max(theta_i, theta_o) and of theta_h
+    (:func:`brdfdiff.precompute.frames.half_diff_angles`) of broadcastable angle arrays
+    (radians)."""
+    theta_h, _ = half_diff_angles(theta_i, phi_i, theta_o, phi_o)
     tmax = np.maximum(theta_i, theta_o)
     tb = np.clip(np.searchsorted(np.radians(THETA_BANDS_DEG), tmax, side="right") - 1,
                  0, len(THETA_BANDS_DEG) - 2)
@@ -348,11 +348,8 @@ def _build_iso_samples(n: int, theta_i_bins) -> DomainSamples:
     dp = dphi[None, None, :, None, None, :]
     weight = (wt[sel][:, None, None, :, None, None] * wt[None, :, None, None, :, None]
               * wd[None, None, :, None, None, :])
-    # incident at phi_i = 0, outgoing at phi_o = delta phi; the half vector for the bands
-    half = np.stack(np.broadcast_arrays(
-        np.sin(ti) + np.sin(to) * np.cos(dp), np.sin(to) * np.sin(dp), np.cos(ti) + np.cos(to)),
-        axis=-1)
-    band = _band(ti, to, half)
+    # incident at phi_i = 0, outgoing at phi_o = delta phi
+    band = _band(ti, 0.0, to, dp)
 
     def flat(arr, dtype):
         return np.ascontiguousarray(np.broadcast_to(arr, shape), dtype=dtype).reshape(-1)

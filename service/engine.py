@@ -5,42 +5,30 @@ direction table (:mod:`brdfdiff.shading`), applies the display transform
 (:mod:`brdfdiff.display`), computes the metrics (:mod:`brdfdiff.metrics`) and the difference maps
 (:mod:`brdfdiff.maps`), and returns a typed :class:`CompareResult` with a reproducibility record.
 
-Tables come from a :class:`TableStore`: the shipped recipes, built on first use and cached in
-memory.
+Tables come from a :class:`~brdfdiff.table_store.TableStore` (:mod:`brdfdiff.table_store`):
+the shipped recipes, built on first use and cached in memory.  The result types are
+:mod:`brdfdiff.results`'s; both are re-exported here.
 """
 
 from __future__ import annotations
 
 import functools
-import logging
 import platform
-import threading
 import time
-from dataclasses import dataclass, field
 from importlib import metadata
-from pathlib import Path
 
 import numpy as np
 
-from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks, tables_dir
-from brdfdiff.precompute.render import RENDERER_VERSION
-from brdfdiff.precompute.stackfile import StackTable, build_to_file, read_stack_table
-from brdfdiff.precompute.tablefiles import mismatch, table_file_name
-from brdfdiff.precompute.tables import LoadedTable, TableError, read_table
-
 from .display import DisplaySettings
-from .validate import MAX_SIDE
 from .maps import MAP_NAMES, difference_maps
-from .json_safe import json_float, json_safe
+from .metrics import DEFAULT_METRICS, MetricContext, PreparedReference, compute_metrics
+from .metrics.domain import DOMAIN_DIFFERENCE_KEY
+from .reference_cache import ReferenceCache
 from .reproducibility import environment
 from .request import DEFAULT_SURFACES, CompareRequest
-from .metrics.domain import DOMAIN_DIFFERENCE_KEY
-from .metrics import DEFAULT_METRICS, MetricContext, PreparedReference, compute_metrics
-from .reference_cache import ReferenceCache
+from .results import CompareResult, SurfaceResult
 from .shading import ShadingTable, shade
-from brdfdiff.errors import InvalidInput, NotFound
-
-_log = logging.getLogger("brdfdiff.tables")
+from .table_store import StackTable, TableStore, default_store
 
 __all__ = [
     "TableStore",
@@ -58,6 +46,7 @@ __all__ = [
     "DEFAULT_METRICS",
     "MAP_NAMES",
     "version",
+    "default_store",
 ]
 
 #: Maps computed when none are named.  (DEFAULT_SURFACES, the surfaces compared when none
@@ -72,258 +61,6 @@ def version() -> str:
         return metadata.version("brdfdiff")
     except metadata.PackageNotFoundError:  # running from a source tree
         return "0+source"
-
-
-class TableStore:
-    """Direction tables by name and size, built from the recipes when missing.
-
-    Parameters
-    ----------
-    directory : path, optional
-        Where built tables live (default :func:`brdfdiff.precompute.userdirs.tables_dir`: the
-        user cache or ``$BRDFDIFF_TABLES``).  The table ``NAME`` at ``W`` x ``H`` is the file
-        ``NAME@WxH.h5`` (:mod:`brdfdiff.precompute.tablefiles`).
-    build_missing : bool
-        Build (and write) a table that is not on disk, or whose file does not match (another
-        size, renderer version or recipe: reported with a warning, then replaced); otherwise
-        raise ``LookupError`` saying why.
-    log : callable, optional
-        Called with a progress line when a table is built.
-    """
-
-    def __init__(self, directory=None, build_missing: bool = True, log=None):
-        self.directory = Path(directory) if directory else tables_dir()
-        self.build_missing = build_missing
-        self.log = log
-        self._recipes = shipped_recipes()
-        self._stacks = shipped_stacks()
-        self._lock = threading.Lock()
-        self._building: dict[tuple[str, int, int], threading.Lock] = {}  # one per table
-        self._tables: dict[tuple[str, int, int], LoadedTable | StackTable] = {}
-        self._shading: dict[tuple[str, int, int], ShadingTable] = {}
-        self._view_shading: dict[tuple[str, int, int], list[ShadingTable]] = {}
-
-    def names(self) -> list[str]:
-        """Names of every table the store can provide: one per recipe, then the stacks."""
-        return list(self._recipes) + list(self._stacks)
-
-    def is_stack(self, name: str) -> bool:
-        return name in self._stacks
-
-    def recipe(self, name: str):
-        """The :class:`~brdfdiff.precompute.build.Recipe` (or :class:`StackRecipe`) ``name``."""
-        if name in self._recipes:
-            return self._recipes[name]
-        if name in self._stacks:
-            return self._stacks[name]
-        raise NotFound(f"unknown surface {name!r}; available: {', '.join(self.names())}",
-                       kind="surface")
-
-    def default_size(self, name: str) -> tuple[int, int]:
-        r = self.recipe(name)
-        return r.width, r.height
-
-    def path(self, name: str, size: tuple[int, int] | None = None) -> Path:
-        """File of the table ``name`` at ``size`` (W, H; default the recipe's):
-        ``NAME@WxH.h5`` (:func:`brdfdiff.precompute.tablefiles.table_file_name`, the one
-        naming rule); names come only from the recipes."""
-        r = self.recipe(name)
-        w, h = size or (r.width, r.height)
-        return self.directory / table_file_name(r.name, w, h)
-
-    def add(self, name: str, table, size: tuple[int, int] | None = None) -> None:
-        """Serve ``table`` (a :class:`~brdfdiff.precompute.tables.LoadedTable`, in memory) as
-        ``name`` at ``size`` (default: the table's own), instead of reading or building it.
-        For tests and the warm-up's synthetic table; ``name`` must be a known recipe."""
-        key = self._key(name, size or (table.width, table.height))
-        with self._lock:
-            self._tables[key] = table
-            self._shading.pop(key, None)
-            self._view_shading.pop(key, None)
-
-    def _key(self, name, size):
-        r = self.recipe(name)
-        w, h = size or (r.width, r.height)
-        if not (0 < w <= MAX_SIDE and 0 < h <= MAX_SIDE):
-            raise InvalidInput(f"resolution {w}x{h} outside 1..{MAX_SIDE}")
-        return (r.name, int(w), int(h))
-
-    def get(self, name: str, size: tuple[int, int] | None = None, stop=None) -> LoadedTable:
-        """The table ``name`` at ``size``, reading or building it once.
-
-        A build holds only that table's lock: lookups of other tables (and the service's
-        requests on them) go on while a stack is built in the background.  ``stop`` (a
-        :class:`threading.Event`) is checked between the views of a stack build: once set,
-        :class:`brdfdiff.precompute.stackfile.BuildStopped` is raised and nothing is written.
-        """
-        key = self._key(name, size)
-        with self._lock:
-            table = self._tables.get(key)
-            if table is not None:
-                return table
-            build_lock = self._building.setdefault(key, threading.Lock())
-        with build_lock:
-            with self._lock:
-                table = self._tables.get(key)
-            if table is None:
-                table = self._load_or_build(*key, stop=stop)
-                with self._lock:
-                    self._tables[key] = table
-            return table
-
-    def shading(self, name: str, size: tuple[int, int] | None = None) -> ShadingTable:
-        """Lit pixels of the table, ready to shade (a stack: its views stacked vertically)."""
-        key = self._key(name, size)
-        table = self.get(name, size)
-        with self._lock:
-            st = self._shading.get(key)
-            if st is None:
-                st = ShadingTable.from_arrays(table.data, name=table.name, digest=table.digest)
-                self._shading[key] = st
-            return st
-
-    def view_shadings(self, name: str, size: tuple[int, int] | None = None) -> list[ShadingTable]:
-        """One :class:`ShadingTable` per view: ``[shading(name)]`` for a single table."""
-        if not self.is_stack(name):
-            return [self.shading(name, size)]
-        key = self._key(name, size)
-        table = self.get(name, size)
-        with self._lock:
-            views = self._view_shading.get(key)
-            if views is None:
-                views = [ShadingTable.from_table(v) for v in table.views]
-                self._view_shading[key] = views
-            return views
-
-    def check_file(self, name: str, size: tuple[int, int] | None = None):
-        """Read the file of ``name`` at ``size`` and say whether it may serve.
-
-        Returns
-        -------
-        (table, reasons) : (LoadedTable or StackTable or None, list of str)
-            ``table`` is None when there is no file or it cannot be read (``reasons`` then
-            says why, or is empty for no file).  A table read with reasons does not serve:
-            another size, renderer version or recipe (:func:`~brdfdiff.precompute.tablefiles.
-            mismatch`).  A store that may not build accepts a table of another renderer
-            version (it has nothing better).
-        """
-        w, h = size or self.default_size(name)
-        path = self.path(name, (w, h))
-        if not path.is_file():
-            return None, []
-        try:
-            table = self._read(name, path)
-        except (TableError, KeyError, OSError) as exc:
-            return None, [f"it cannot be read ({exc})"]
-        current = RENDERER_VERSION if self.build_missing else None
-        return table, mismatch(table, self.recipe(name).with_size(w, h), current)
-
-    def _load_or_build(self, name: str, w: int, h: int, stop=None) -> LoadedTable | StackTable:
-        path = self.path(name, (w, h))
-        table, reasons = self.check_file(name, (w, h))
-        if table is not None and not reasons:
-            return table
-        what = "stack" if self.is_stack(name) else "table"
-        if reasons:
-            note = f"{path}: not used, {'; '.join(reasons)}"
-            if not self.build_missing:
-                raise NotFound(f"{what} {name} {w}x{h}: {note}")
-            _log.warning("%s; rebuilding it (the file is replaced)", note)
-            if self.log:
-                self.log(f"replacing {path}: {'; '.join(reasons)}")
-        elif not self.build_missing:
-            raise NotFound(f"{what} {name} {w}x{h} is not built ({path})")
-        recipe = self.recipe(name).with_size(w, h)
-        t0 = time.perf_counter()
-        self.directory.mkdir(parents=True, exist_ok=True)
-        done = build_to_file(recipe, path, stop=stop)
-        if self.log:
-            views = f" ({done['views']} views)" if self.is_stack(name) else ""
-            self.log(f"built {what} {name}{views} {w}x{h} in "
-                     f"{time.perf_counter() - t0:.2f} s -> {path}")
-        return self._read(name, path)
-
-    def _read(self, name: str, path: Path) -> LoadedTable | StackTable:
-        return read_stack_table(path, name) if self.is_stack(name) else read_table(path)
-
-    def ensure_all(self) -> None:
-        """Load or build every shipped table at its recipe size."""
-        for name in self._recipes:
-            self.get(name)
-
-
-@dataclass
-class SurfaceResult:
-    """Everything computed for one surface (for a view stack: metrics are the mean over the
-    views, ``views`` holds each view's values, and images and maps are the views stacked
-    vertically).
-
-    ``reference_linear`` and ``reference_display`` of a single-view surface may be the
-    read-only arrays of the reference cache, shared with other results: copy them before
-    modifying them.
-    """
-
-    name: str
-    metrics: dict[str, float]
-    metric_info: dict
-    maps: dict[str, np.ndarray]
-    reference_linear: np.ndarray
-    test_linear: np.ndarray
-    reference_display: np.ndarray
-    test_display: np.ndarray
-    timings_ms: dict[str, float]
-    table: dict
-    views: list[dict] = field(default_factory=list)
-    blind_spot: object = None  # brdfdiff.blindspot.BlindSpotReport, or None when off
-
-    def to_json(self) -> dict:
-        out = {
-            "metrics": {k: json_float(v) for k, v in self.metrics.items()},
-            "table": self.table,
-            "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
-        }
-        if self.views:
-            out["views"] = [{k: json_float(v) for k, v in m.items()} for m in self.views]
-        if self.blind_spot is not None:
-            out["blind_spot"] = self.blind_spot.to_json()
-        return out
-
-
-@dataclass
-class CompareResult:
-    """The result of :func:`compare`: per-surface results plus a reproducibility record."""
-
-    reference: dict
-    test: dict
-    surfaces: dict[str, SurfaceResult]
-    reproducibility: dict
-
-    def to_json(self) -> dict:
-        """The JSON shape shared by ``brdfdiff compare --json``, ``check`` and the HTTP API.
-
-        Non-finite numbers (e.g. PSNR of identical images, open metric ranges) become the
-        strings ``"inf"``, ``"-inf"``, ``"nan"`` so the document is strict JSON.
-        """
-        return json_safe({
-            "reference": self.reference,
-            "test": self.test,
-            "surfaces": {n: s.to_json() for n, s in self.surfaces.items()},
-            "reproducibility": self.reproducibility,
-        })
-
-
-
-
-_DEFAULT_STORE: TableStore | None = None
-_STORE_LOCK = threading.Lock()
-
-
-def default_store() -> TableStore:
-    global _DEFAULT_STORE
-    with _STORE_LOCK:
-        if _DEFAULT_STORE is None:
-            _DEFAULT_STORE = TableStore()
-        return _DEFAULT_STORE
 
 
 _DEFAULT_REFERENCE_CACHE = ReferenceCache()

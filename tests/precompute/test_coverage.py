@@ -6,7 +6,8 @@ from brdfdiff.precompute.coverage import (
     N_NODES, coverage_4d, dark_fraction, from_onion, half_diff_histogram, onion_bins,
     onion_histogram, to_onion,
 )
-from brdfdiff.precompute.frames import angles_to_local
+from brdfdiff.precompute.coverage import onion_bins_xyz, onion_index
+from brdfdiff.precompute.frames import angles_to_local, half_diff_angles
 
 
 def test_onion_round_trip():
@@ -34,6 +35,39 @@ def test_bins_are_centred_on_15_degree_nodes():
     deg = np.array([-90, -82.6, -82.4, -7.4, 0, 7.4, 7.6, 82.6, 90])
     assert onion_bins(np.radians(deg)).tolist() == [0, 0, 1, 6, 6, 6, 7, 12, 12]
     assert N_NODES == 13
+
+
+def test_ties_follow_one_rule_in_the_renderer_and_the_reference():
+    # every bin edge (-82.5, -67.5, ..., 82.5 degrees) is a tie; the rule sends it up
+    edges = -82.5 + 15.0 * np.arange(12)
+    assert [onion_index(e) for e in edges] == list(range(1, 13))
+    # the array path (coverage.onion_bins) on radians that are exactly those degrees, the
+    # renderer's path (onion_bins_xyz) on unit vectors: both by onion_index
+    exact = [e for e in edges if np.degrees(np.radians(e)) == e]
+    assert len(exact) >= 6
+    assert onion_bins(np.radians(exact)).tolist() == [onion_index(e) for e in exact]
+    for k, edge in enumerate(edges):  # either side of each edge, on both axes
+        for deg, want in ((edge - 1e-7, k), (edge + 1e-7, k + 1)):
+            x, z = np.sin(np.radians(deg)), np.cos(np.radians(deg))
+            assert onion_bins_xyz(x, 0.0, z) == (want, 6)
+            assert onion_bins_xyz(0.0, x, z) == (6, want)
+            assert onion_bins(np.radians([deg])).tolist() == [want]
+
+
+def test_half_diff_angles_match_the_arccos_definition():
+    # independent numpy form: theta_h = acos(h_z), theta_d = acos(w_i . h), h normalised
+    rng = np.random.default_rng(3)
+    ti, to = (np.arccos(rng.uniform(0.01, 1, 5000)) for _ in range(2))
+    pi_, po = (rng.uniform(0, 2 * np.pi, 5000) for _ in range(2))
+    wi, wo = angles_to_local(ti, pi_), angles_to_local(to, po)
+    h = wi + wo
+    h /= np.linalg.norm(h, axis=-1, keepdims=True)
+    th, td = half_diff_angles(ti, pi_, to, po)
+    assert np.max(np.abs(th - np.arccos(np.clip(h[:, 2], -1, 1)))) < 1e-6
+    assert np.max(np.abs(td - np.arccos(np.clip(np.sum(wi * h, -1), -1, 1)))) < 1e-6
+    # mirror pair: theta_h = 0, theta_d = theta_i; broadcasting keeps the shape
+    th, td = half_diff_angles(np.radians([[30.0]]), 0.0, np.radians(30.0), np.pi)
+    assert th.shape == (1, 1) and abs(th[0, 0]) < 1e-6 and td[0, 0] == pytest.approx(np.pi / 6)
 
 
 def test_coverage_counts_distinct_bins():
