@@ -103,7 +103,7 @@ import numba as nb
 import numpy as np
 
 from brdfdiff.brdf.base import planar_values
-from brdfdiff.display import REC709_LUMA
+from brdfdiff.display import REC709_LUMA, quantize_uint8
 from brdfdiff.precompute.coverage import N_ISO_BINS, N_NODES
 from brdfdiff.precompute.frames import half_diff_angles
 from brdfdiff.precompute.plot import unfold_iso, unfold_onion
@@ -1010,7 +1010,7 @@ def blindspot_image(report: BlindSpotReport, decades: float = 4.0) -> np.ndarray
     seen_rgb = np.array([0.25, 0.6, 1.0])
     unseen_rgb = np.array([1.0, 0.55, 0.1])
     rgb = np.where(seen[..., None], seen_rgb, unseen_rgb) * v[..., None]
-    return np.clip(np.rint(255.0 * rgb), 0, 255).astype(np.uint8)
+    return quantize_uint8(rgb)
 
 # every kernel above caches in brdfdiff's directory, not beside this file and without a
 # process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)

@@ -27,6 +27,7 @@ from dataclasses import asdict, dataclass
 import numba as nb
 import numpy as np
 from brdfdiff.errors import InvalidInput
+from brdfdiff.lut import cbrt_unit
 
 __all__ = [
     "DisplaySettings",
@@ -123,11 +124,6 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     return flat.reshape(np.shape(linear))
 
 
-#: Cube-root table on [0, 1] (the start of one Newton step in :func:`_srgb_enc1`).
-_LUT_N = 4096
-_CBRT_LUT = np.cbrt(np.linspace(0.0, 1.0, _LUT_N + 1)).astype(np.float32)
-
-
 @nb.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
 def _srgb_enc1(x):
     """sRGB encoding of one clipped linear value x in [0, 1] (float32).
@@ -136,11 +132,7 @@ def _srgb_enc1(x):
     relative error ~ 1e-7), so the loop vectorises (sqrt instead of powf; the
     table is a global constant, so the gathers cannot alias the output).
     """
-    t = x * np.float32(_LUT_N)
-    i = min(int(t), _LUT_N - 1)
-    f = t - np.float32(i)
-    y = _CBRT_LUT[i] + (_CBRT_LUT[i + 1] - _CBRT_LUT[i]) * f
-    y = y - (y * y * y - x) / (np.float32(3.0) * y * y + np.float32(1e-30))
+    y = cbrt_unit(x)  # brdfdiff.lut
     v = np.float32(1.055) * (y * np.sqrt(np.sqrt(y))) - np.float32(0.055)
     return v if x > np.float32(0.0031308) else x * np.float32(12.92)
 
@@ -444,29 +436,38 @@ def percentile_exact(vals: np.ndarray, q: float, dtype=None):
 
 
 @nb.njit(parallel=True, cache=True)
-def _quantize(x, out):
+def _quantize(x, lo, hi, scale, out):
+    # lo, hi, scale have x's dtype: float32 input is clipped and scaled in float32, float64
+    # in float64, as numpy's expression does
     for k in nb.prange(x.shape[0]):
-        v = min(max(x[k], np.float32(0.0)), np.float32(1.0)) * np.float32(255.0)
-        out[k] = np.uint8(np.rint(v))
+        out[k] = np.uint8(np.rint(min(max(x[k], lo), hi) * scale))
 
 
 def quantize_uint8(display: np.ndarray) -> np.ndarray:
-    """8-bit code values of a display image: ``rint(clip(x, 0, 1) * 255)`` in float32.
+    """8-bit code values of a display image: ``rint(clip(x, 0, 1) * 255)``.
 
-    Equal to the numpy expression (round half to even), in one pass without temporaries.
+    The one quantisation of every PNG brdfdiff writes (renders, maps, the blind-spot picture,
+    the gate's images).  Equal to the numpy expression (round half to even, in the input's
+    float precision: float32 stays float32, float64 stays float64), in one pass without
+    temporaries.
 
     Parameters
     ----------
     display : ndarray, any shape
-        Display values (nominally [0, 1]; clipped).
+        Display values (nominally [0, 1]; clipped), float32 or float64 (another dtype is
+        read as float32).
 
     Returns
     -------
     ndarray of uint8, same shape
     """
-    x = np.ascontiguousarray(display, np.float32)
+    x = np.asarray(display)
+    if x.dtype != np.float64:
+        x = x.astype(np.float32, copy=False)
+    x = np.ascontiguousarray(x)
+    t = x.dtype.type
     out = np.empty(x.shape, np.uint8)
-    _quantize(x.reshape(-1), out.reshape(-1))
+    _quantize(x.reshape(-1), t(0.0), t(1.0), t(255.0), out.reshape(-1))
     return out
 
 # every kernel above caches in brdfdiff's directory, not beside this file and without a

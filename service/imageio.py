@@ -172,8 +172,7 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
     elif np.issubdtype(arr.dtype, np.floating):
         if not np.all(np.isfinite(arr)):
             raise InvalidInput("write_png: image contains NaN or Inf")
-        u8 = (quantize_uint8(arr) if arr.dtype == np.float32
-              else np.rint(np.clip(arr, 0.0, 1.0) * 255.0).astype(np.uint8))
+        u8 = quantize_uint8(arr)
     else:
         raise InvalidInput(f"write_png: expected uint8 or float in [0,1], got dtype {arr.dtype}")
     data = encode_png(u8)

@@ -304,7 +304,7 @@ def _baseline_checks(task: PairTask, surface: str, values: dict) -> list:
 
 
 def _images(s, lit, pair: PairSpec, all_maps: bool) -> dict:
-    from brdfdiff.display import DisplaySettings
+    from brdfdiff.display import DisplaySettings, quantize_uint8
     from brdfdiff.maps import MAP_NAMES, difference_maps
     from brdfdiff.metrics import MetricContext
 
@@ -316,7 +316,7 @@ def _images(s, lit, pair: PairSpec, all_maps: bool) -> dict:
         maps.update(difference_maps(ctx, missing))
 
     def u8(img):
-        return np.rint(np.clip(np.asarray(img, np.float32), 0, 1) * 255).astype(np.uint8)
+        return quantize_uint8(np.asarray(img, np.float32))
 
     return {
         "reference_display": u8(s.reference_display),

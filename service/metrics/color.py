@@ -35,6 +35,7 @@ import numpy as np
 from brdfdiff.precompute._fastmath import atan2_vec as _atan2
 from brdfdiff.display import REC709_LUMA, _clip01, _srgb_enc1
 from brdfdiff.errors import InvalidInput
+from brdfdiff.lut import cbrt_unit, srgb_decode_unit
 
 __all__ = [
     "M_SRGB_TO_XYZ",
@@ -60,20 +61,6 @@ DISPLAY_WHITE_CD_M2 = 100.0
 
 _EPS_LAB = (6.0 / 29.0) ** 3
 _KAPPA_LAB = 1.0 / (3.0 * (6.0 / 29.0) ** 2)
-_LUT_N = 4096
-
-
-def _make_luts() -> tuple[np.ndarray, np.ndarray]:
-    v = np.linspace(0.0, 1.0, _LUT_N + 1)
-    dec = np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
-    return dec.astype(np.float32), np.cbrt(v).astype(np.float32)
-
-
-# sRGB decode table (linear interpolation error < 3e-8) and a cube-root
-# table used as the start of one Newton step (final relative error < 1e-7).
-_DEC_LUT, _CBRT_LUT = _make_luts()
-
-
 _M32 = M_SRGB_TO_XYZ.astype(np.float32)
 _INV_WHITE32 = (1.0 / WHITE_D65).astype(np.float32)
 # matrix rows pre-divided by the white point (float32 constants of the kernels)
@@ -85,24 +72,10 @@ _MZ0, _MZ1, _MZ2 = _MW[2]
 _W_R, _W_G, _W_B = (float(v) for v in REC709_LUMA)
 
 
-# The tables are read as global constants inside the kernels (not passed as arguments):
-# LLVM then knows the gathers cannot alias the output arrays and vectorises the loops.
-@nb.njit(cache=True, inline="always", fastmath=True)
-def _lut_dec(v):
-    x = min(max(v, np.float32(0.0)), np.float32(1.0)) * np.float32(_LUT_N)
-    i = min(int(x), _LUT_N - 1)
-    f = x - np.float32(i)
-    return _DEC_LUT[i] + (_DEC_LUT[i + 1] - _DEC_LUT[i]) * f
-
-
 @nb.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
 def _flab(t):
     # CIE 15:2004 eq. 8.3: f(t) = t^(1/3) if t > (6/29)^3 else t/(3 (6/29)^2) + 4/29
-    u = min(max(t, np.float32(0.0)), np.float32(1.0)) * np.float32(_LUT_N)
-    i = min(int(u), _LUT_N - 1)
-    f = u - np.float32(i)
-    x = _CBRT_LUT[i] + (_CBRT_LUT[i + 1] - _CBRT_LUT[i]) * f
-    x = x - (x * x * x - t) / (np.float32(3.0) * x * x + np.float32(1e-30))  # Newton step
+    x = cbrt_unit(t)
     lin = t * np.float32(_KAPPA_LAB) + np.float32(4.0 / 29.0)
     return x if t > np.float32(_EPS_LAB) else lin
 
@@ -111,9 +84,9 @@ def _flab(t):
 def _lab_px(r, g, b):
     # sRGB-encoded (r, g, b) -> (L*, a*, b*); shared by every CIELAB kernel so that
     # the fused display pass and srgb_to_lab give identical values
-    r = _lut_dec(r)
-    g = _lut_dec(g)
-    b = _lut_dec(b)
+    r = srgb_decode_unit(r)
+    g = srgb_decode_unit(g)
+    b = srgb_decode_unit(b)
     fx = _flab(np.float32(_MX0) * r + np.float32(_MX1) * g + np.float32(_MX2) * b)
     fy = _flab(np.float32(_MY0) * r + np.float32(_MY1) * g + np.float32(_MY2) * b)
     fz = _flab(np.float32(_MZ0) * r + np.float32(_MZ1) * g + np.float32(_MZ2) * b)

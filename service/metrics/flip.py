@@ -47,7 +47,7 @@ import numpy as np
 from ._filters import NEAREST, hpass, sep_filter, vpass
 from brdfdiff.display import check_images
 from .color import _flab as _flab_lut
-from .color import _lut_dec
+from brdfdiff.lut import srgb_decode_unit
 from brdfdiff.errors import InvalidInput
 
 __all__ = ["flip_ldr", "flip_hdr", "auto_exposures", "num_exposures", "DEFAULT_PPD"]
@@ -150,9 +150,9 @@ def _to_ycxcz(img, srgb, exposure_scale, tonemap, m, white_inv, out):
                 g = min(max((k0 * g * g + k1 * g) / (k3 * g * g + k4 * g + k5), 0.0), 1.0)
                 b = min(max((k0 * b * b + k1 * b) / (k3 * b * b + k4 * b + k5), 0.0), 1.0)
             if srgb:  # sRGB decode from a table (interpolation error < 3e-8, see .color)
-                r = _lut_dec(np.float32(r))
-                g = _lut_dec(np.float32(g))
-                b = _lut_dec(np.float32(b))
+                r = srgb_decode_unit(np.float32(r))
+                g = srgb_decode_unit(np.float32(g))
+                b = srgb_decode_unit(np.float32(b))
             x = (m[0, 0] * r + m[0, 1] * g + m[0, 2] * b) * white_inv[0]
             y = (m[1, 0] * r + m[1, 1] * g + m[1, 2] * b) * white_inv[1]
             z = (m[2, 0] * r + m[2, 1] * g + m[2, 2] * b) * white_inv[2]

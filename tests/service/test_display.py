@@ -67,8 +67,9 @@ def test_quantize_uint8_equals_the_numpy_expression():
     rng = np.random.default_rng(5)
     x = rng.uniform(-0.2, 1.2, (37, 41, 3)).astype(np.float32)
     halves = ((np.arange(256, dtype=np.float32) + 0.5) / 255.0).astype(np.float32)  # ties
-    for a in (x, halves, np.float32([0.0, 1.0, -0.0, 2.0])):
-        expected = np.rint(np.clip(a, 0.0, 1.0) * 255.0).astype(np.uint8)
+    for a in (x, halves, np.float32([0.0, 1.0, -0.0, 2.0]), x.astype(np.float64),
+              halves.astype(np.float64)):
+        expected = np.rint(np.clip(a, 0.0, 1.0) * 255.0).astype(np.uint8)  # in a's precision
         np.testing.assert_array_equal(quantize_uint8(a), expected)
     assert quantize_uint8(x).shape == x.shape and quantize_uint8(x).dtype == np.uint8
 
