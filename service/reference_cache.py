@@ -14,9 +14,9 @@ the table's content digest and view index, the display settings and the light in
 from __future__ import annotations
 
 import threading
-from collections import OrderedDict
 from collections.abc import Callable, Hashable
-from brdfdiff.errors import InvalidInput
+
+from .lru import ByteLRU
 
 __all__ = ["ReferenceCache", "DEFAULT_REFERENCE_CACHE_BYTES"]
 
@@ -41,13 +41,9 @@ class ReferenceCache:
     """
 
     def __init__(self, max_bytes: int = DEFAULT_REFERENCE_CACHE_BYTES):
-        if max_bytes < 0:
-            raise InvalidInput(f"max_bytes must be >= 0, got {max_bytes}")
-        self.max_bytes = int(max_bytes)
-        self._items: OrderedDict[Hashable, object] = OrderedDict()
-        self._sizes: dict[Hashable, int] = {}
-        self._bytes = 0
-        self._lock = threading.Lock()
+        self._lru = ByteLRU(max_bytes)  # brdfdiff.lru: raises on a negative budget
+        self.max_bytes = self._lru.max_bytes
+        self._lock = threading.Lock()  # the counters
         self.hits = 0
         self.misses = 0
 
@@ -58,44 +54,24 @@ class ReferenceCache:
         """
         if key is None or self.max_bytes == 0:
             return factory()
+        value = self._lru.get(key)
         with self._lock:
-            value = self._items.get(key)
             if value is not None:
-                self._items.move_to_end(key)
                 self.hits += 1
                 return value
             self.misses += 1
         value = factory()
-        self._put(key, value)
+        self._lru.put(key, value, value.nbytes())
         return value
-
-    def _put(self, key, value) -> None:
-        size = int(value.nbytes())
-        if size > self.max_bytes:
-            return
-        with self._lock:
-            if key in self._items:
-                return
-            self._items[key] = value
-            self._sizes[key] = size
-            self._bytes += size
-            while self._bytes > self.max_bytes:
-                old, _ = self._items.popitem(last=False)
-                self._bytes -= self._sizes.pop(old)
 
     def clear(self) -> None:
         """Drop every entry."""
-        with self._lock:
-            self._items.clear()
-            self._sizes.clear()
-            self._bytes = 0
+        self._lru.clear()
 
     @property
     def nbytes(self) -> int:
         """Bytes currently held."""
-        with self._lock:
-            return self._bytes
+        return self._lru.nbytes
 
     def __len__(self) -> int:
-        with self._lock:
-            return len(self._items)
+        return len(self._lru)

@@ -20,15 +20,14 @@ import json
 import os
 import re
 import shutil
-import threading
 import time
-from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
 
 from brdfdiff.precompute.atomic import write_bytes_atomic
 from brdfdiff.errors import InvalidInput
+from brdfdiff.lru import ByteLRU
 
 __all__ = ["BRDF_ID", "BrdfStore", "ResultDisk", "parse_brdf_id", "evicted_message"]
 
@@ -79,33 +78,17 @@ class BrdfStore:
         self.directory.mkdir(parents=True, exist_ok=True)
         self.memory_bytes = int(memory_bytes)
         self.disk_bytes = int(disk_bytes)
-        self._memory: OrderedDict[str, tuple[object, int]] = OrderedDict()
-        self._held = 0
-        self._lock = threading.Lock()
+        self._memory = ByteLRU(self.memory_bytes)  # parsed BRDFs by hex digest
 
     def _paths(self, hexdigest: str) -> tuple[Path, Path]:
         return self.directory / f"{hexdigest}.bin", self.directory / f"{hexdigest}.json"
 
     # ------------------------------------------------------------------ memory
     def _remember(self, hexdigest: str, brdf) -> None:
-        size = _nbytes(brdf)
-        if size > self.memory_bytes:
-            return
-        with self._lock:
-            if hexdigest in self._memory:
-                self._memory.move_to_end(hexdigest)
-                return
-            self._memory[hexdigest] = (brdf, size)
-            self._held += size
-            while self._held > self.memory_bytes:
-                _, (_, old) = self._memory.popitem(last=False)
-                self._held -= old
+        self._memory.put(hexdigest, brdf, _nbytes(brdf))
 
     def _forget(self, hexdigest: str) -> None:
-        with self._lock:
-            item = self._memory.pop(hexdigest, None)
-            if item is not None:
-                self._held -= item[1]
+        self._memory.pop(hexdigest)
 
     # ------------------------------------------------------------------ public
     def put(self, data: bytes, filename: str):
@@ -164,16 +147,13 @@ class BrdfStore:
     def cached(self, hexdigest: str):
         """The parsed BRDF from this process's memory when its file is still stored, else
         None (cheap: no parsing)."""
-        with self._lock:
-            item = self._memory.get(hexdigest)
-            if item is not None:
-                self._memory.move_to_end(hexdigest)
-        if item is None:
+        brdf = self._memory.get(hexdigest)
+        if brdf is None:
             return None
         if not self._paths(hexdigest)[0].is_file():  # evicted by another process
             self._forget(hexdigest)
             return None
-        return item[0]
+        return brdf
 
     def get(self, hexdigest: str):
         """The parsed BRDF ``hexdigest`` (from memory, else parsed from its file), or None."""
