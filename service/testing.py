@@ -1,0 +1,407 @@
+"""Assertions for tests of BRDF code: :func:`assert_brdf_close`, the gate of ``brdfdiff check``
+on one pair as an ``assert``.
+
+A test of a compression codec, a fit or a renderer's BRDF states how close two BRDFs must look
+on the optimized test surfaces (HFM16), and gets, when they are not, an :class:`AssertionError`
+whose message is a table of every rule: surface, metric, value, limit, and the share of the
+BRDF difference the surface sees (the blind-spot report, :mod:`brdfdiff.blindspot`)::
+
+    from brdfdiff.brdf.models import GGX
+    from brdfdiff.testing import assert_brdf_close
+
+    def test_fit_is_close(brdfdiff_tables):           # the pytest plugin's session store
+        reference = GGX(alpha_x=0.2, alpha_y=0.2)    # a BRDF, a file path or a spec dict
+        fitted = {"model": "ggx", "params": {"alpha_x": 0.21, "alpha_y": 0.21}}
+        assert_brdf_close(reference, fitted, fail_above={"delta_e2000": 1.0},
+                          fail_below="ssim=0.98", resolution=(160, 120),
+                          store=brdfdiff_tables)
+
+Here surface2 sees a little under half of this pair's BRDF difference, so the assertion passes
+with a :class:`BrdfCloseWarning` (the gate's blind-spot warning: ``brdfdiff check`` would
+report ``WARN``); ``warn_below={"visible_fraction": 0}`` turns it off.
+
+The rules are the gate's own (:mod:`brdfdiff.gate.rules`, evaluated by
+:func:`brdfdiff.gate.runner.run_pair`), so a limit means here what it means in a
+``brdfdiff.toml``; the difference maps of a failing case are the files ``brdfdiff check --maps``
+writes (:func:`brdfdiff.gate.reports.write_failing_maps`).
+
+pytest plugin
+-------------
+Installing brdfdiff registers :mod:`brdfdiff.pytest_plugin` (entry point ``pytest11``):
+
+* ``--brdfdiff-maps DIR`` keeps the maps of every failing :func:`assert_brdf_close` (called
+  without ``maps_dir``) under ``DIR/<test id>/``;
+* ``--brdfdiff-tables DIR`` is where the ``brdfdiff_tables`` fixture keeps its tables
+  (default ``$BRDFDIFF_TABLES``, else the user cache);
+* the session-scoped fixture ``brdfdiff_tables`` is one :class:`~brdfdiff.engine.TableStore`
+  for the whole run: pass it as ``store=`` and every table is read or built once per run.
+
+Importing this module is cheap: brdfdiff's engine is imported on the first assertion.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import threading
+import uuid
+import warnings
+import weakref
+from collections.abc import Mapping
+from pathlib import Path
+
+__all__ = ["assert_brdf_close", "BrdfCloseWarning", "DEFAULT_FAIL_ABOVE"]
+
+#: The rule applied when none of ``fail_above``, ``fail_below`` and the pixel rules is given:
+#: mean CIEDE2000 of the display images at most 1 (about one just-noticeable difference; the
+#: first limit of the gate's example in ``docs/ci.md``).  The gate itself has no default
+#: failing rule, but an assertion that cannot fail would be no test.
+DEFAULT_FAIL_ABOVE: dict[str, float] = {"delta_e2000": 1.0}
+
+
+class BrdfCloseWarning(UserWarning):
+    """A passing :func:`assert_brdf_close` with a warning of the gate: a ``warn_above`` /
+    ``warn_below`` limit was crossed, or the surface sees less than half of the BRDF
+    difference (the blind-spot warning, ``visible_fraction < 0.5``)."""
+
+
+class _PluginState:
+    """What :mod:`brdfdiff.pytest_plugin` sets for the run (and restores at its end)."""
+
+    def __init__(self):
+        self.maps_root: Path | None = None  # --brdfdiff-maps DIR
+        self.test_id: str | None = None     # node id of the running test
+        self.counts: dict = {}              # maps directory -> failing calls that wrote there
+
+
+_PLUGIN = _PluginState()
+_LOCK = threading.Lock()
+#: store -> (token, tables) so that successive assertions on one store share the gate's
+#: per-process shipped store (its shading of each table is then made once).
+_SHARED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_DIR_STORES: dict = {}
+
+
+# ------------------------------------------------------------------------------- arguments
+def _limits(value, field: str) -> dict[str, float]:
+    """``{"metric": limit}`` or ``"metric=limit,..."`` -> dict, checked as the gate checks."""
+    from brdfdiff.gate.config import parse_thresholds
+
+    if value is None:
+        return {}
+    if isinstance(value, str):
+        return parse_thresholds([value], field)
+    if isinstance(value, Mapping):
+        out: dict[str, float] = {}
+        for k, v in value.items():
+            if not isinstance(k, str):
+                raise TypeError(f"{field}: metric names must be str, got {k!r}")
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise TypeError(f"{field}.{k}: expected a number, got {v!r}")
+            out.update(parse_thresholds([f"{k}={float(v)!r}"], field))
+        return out
+    raise TypeError(f"{field}: expected a dict of metric -> limit or 'METRIC=VALUE,...', got "
+                    f"{type(value).__name__}")
+
+
+def _pixel_limit(value, field: str, top: float | None = None) -> float | None:
+    from brdfdiff.errors import InvalidInput
+
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise TypeError(f"{field}: expected a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or v < 0 or (top is not None and v > top):
+        rng = f"0..{top:g}" if top is not None else ">= 0"
+        raise InvalidInput(f"{field}: expected a finite number {rng}, got {value!r}", field)
+    return v
+
+
+def _rules(fail_above, fail_below, warn_above, warn_below, pixel_fail, pixel_fail_percent,
+           pixel_hardfail):
+    from brdfdiff.errors import InvalidInput
+    from brdfdiff.gate.config import Rules
+
+    if pixel_fail_percent is not None and pixel_fail is None:
+        raise InvalidInput("pixel_fail_percent: needs pixel_fail", "pixel_fail_percent")
+    rules = Rules(fail_above=_limits(fail_above, "fail_above"),
+                  fail_below=_limits(fail_below, "fail_below"),
+                  warn_above=_limits(warn_above, "warn_above"),
+                  warn_below=_limits(warn_below, "warn_below"),
+                  pixel_fail=_pixel_limit(pixel_fail, "pixel_fail"),
+                  pixel_fail_percent=_pixel_limit(pixel_fail_percent, "pixel_fail_percent",
+                                                  100.0),
+                  pixel_hardfail=_pixel_limit(pixel_hardfail, "pixel_hardfail"))
+    if not (rules.fail_above or rules.fail_below or rules.has_pixel_rules):
+        rules = Rules(fail_above=dict(DEFAULT_FAIL_ABOVE)).merged(rules)
+    return rules
+
+
+def _label(source, brdf) -> str:
+    """How a side is named in the message: its path, ``spec:DIGEST`` or the BRDF's name."""
+    if isinstance(source, os.PathLike) or (isinstance(source, str)
+                                           and not source.lstrip().startswith("{")):
+        return os.fspath(source)
+    desc = brdf.describe()
+    params = desc.get("params") if isinstance(desc, dict) else None
+    name = getattr(brdf, "name", None) or type(brdf).__name__
+    if isinstance(params, dict) and params:
+        shown = [f"{k}={v:g}" for k, v in params.items()
+                 if isinstance(v, int | float) and not isinstance(v, bool)]
+        if not shown:  # colours only (lambert): show them
+            shown = [f"{k}=({', '.join(f'{x:g}' for x in v)})" for k, v in params.items()
+                     if isinstance(v, list | tuple)
+                     and all(isinstance(x, int | float) for x in v)]
+        if shown:
+            return f"{name}({', '.join(shown)})"
+    return str(name)
+
+
+def _store(store):
+    from brdfdiff.engine import TableStore, default_store
+
+    if store is None:
+        return default_store()  # the process-wide store (brdfdiff.compare's default)
+    if isinstance(store, TableStore):
+        return store
+    if isinstance(store, str | os.PathLike):
+        key = str(Path(store).resolve())
+        with _LOCK:
+            if key not in _DIR_STORES:
+                _DIR_STORES[key] = TableStore(store)
+            return _DIR_STORES[key]
+    raise TypeError(f"store: expected a TableStore or a directory, got {type(store).__name__}")
+
+
+def _shared_tables(store, surfaces, resolution) -> tuple[str, dict]:
+    """The token and the table dict of ``store`` for :class:`~brdfdiff.gate.runner.GateShared`,
+    holding every table of ``surfaces`` at ``resolution`` (read or built once by the store)."""
+    with _LOCK:
+        entry = _SHARED.get(store)
+        if entry is None:
+            entry = _SHARED[store] = (uuid.uuid4().hex, {})
+    token, tables = entry
+    for s in surfaces:
+        w, h = resolution or store.default_size(s)
+        key = (store.recipe(s).name, int(w), int(h))
+        if key not in tables:
+            tables[key] = store.get(s, resolution)
+    return token, tables
+
+
+def _maps_dir(maps_dir) -> Path | None:
+    if maps_dir is not None:
+        return Path(maps_dir)
+    root, test_id = _PLUGIN.maps_root, _PLUGIN.test_id
+    if root is None:
+        return None
+    sub = re.sub(r"[^A-Za-z0-9._-]+", "_", test_id or "outside-tests").strip("._")[:120]
+    return root / (sub or "test")
+
+
+# --------------------------------------------------------------------------------- message
+def _fmt(v) -> str:
+    v = float(v)
+    return f"{v:.4g}" if math.isfinite(v) else str(v)
+
+
+def _rows(outcome) -> list[tuple[str, ...]]:
+    rows = []
+    for s in outcome.surfaces:
+        for c in s.checks:
+            kind = c.rule
+            if kind.endswith("above"):
+                limit = f"<= {_fmt(c.threshold)}"
+            elif kind.endswith("below"):
+                limit = f">= {_fmt(c.threshold)}"
+            elif kind == "pixel_fail":
+                limit = f"<= {_fmt(c.threshold)} %"
+            else:
+                limit = f"<= {_fmt(c.threshold)}"
+            metric = c.metric
+            value = _fmt(c.value)
+            if kind == "pixel_fail":
+                metric = f"% lit px ΔE2000 > {_fmt(s.pixel.get('pixel_fail', float('nan')))}"
+                value += " %"
+            elif kind == "pixel_hardfail":
+                metric = "max lit px ΔE2000"
+            verdict = "ok" if c.passed else ("FAIL" if c.severity == "fail" else "warn")
+            rows.append((s.surface, metric, value, limit, kind, verdict))
+    return rows
+
+
+def _table(rows) -> list[str]:
+    head = ("surface", "metric", "value", "limit", "rule", "result")
+    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
+    return ["  " + "  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip()
+            for r in [head, *rows]]
+
+
+def _blind_spot_lines(outcome) -> list[str]:
+    lines = []
+    for s in outcome.surfaces:
+        vf = s.metrics.get("visible_fraction")
+        if vf is None:
+            continue
+        line = f"  blind spot: {s.surface} sees {100 * float(vf):.3g} % of the BRDF difference"
+        if "domain_error" in s.metrics:
+            line += f" (domain_error {_fmt(s.metrics['domain_error'])})"
+        lines.append(line)
+    return lines
+
+
+def _message(outcome, status: str, maps: list | None, where: Path | None) -> str:
+    pair = outcome.pair
+    bad = [s for s in outcome.surfaces if s.status == status]
+    head = (f"{pair.name}: {len(bad)} of {len(outcome.surfaces)} surface(s) "
+            f"{'failed' if status == 'fail' else 'warned'}")
+    lines = [head, *_table(_rows(outcome)), *_blind_spot_lines(outcome)]
+    for s in outcome.surfaces:
+        lines += [f"  warning: {s.surface}: {c.message}" for c in s.warnings]
+        if any(c.metric == "visible_fraction" for c in s.warnings):
+            lines.append(f"        ({s.surface} cannot show most of this difference: a pass "
+                         "there proves little; see docs/blindspot.md)")
+    if maps:
+        lines.append(f"  maps: {len(maps)} file(s) in {where}")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------- assertion
+def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_below=None,
+                      warn_above=None, warn_below=None, pixel_fail=None,
+                      pixel_fail_percent=None, pixel_hardfail=None, resolution=None,
+                      region: str = "image", maps_dir=None, store=None, name=None):
+    """Assert that two BRDFs look alike on the test surfaces, by the gate's rules.
+
+    Shades both BRDFs on each surface, computes the metrics and applies the thresholds exactly
+    as ``brdfdiff check REF TEST`` does (:func:`brdfdiff.gate.runner.run_pair`), and raises
+    when any ``fail_*`` or pixel rule fails.
+
+    Parameters
+    ----------
+    reference, test
+        Each one of: a :class:`~brdfdiff.brdf.BRDF` (``brdfdiff.brdf.models.GGX(...)``, a
+        loaded measured BRDF); a path (str or :class:`os.PathLike`) to a measured file (MERL
+        ``.binary``, UTIA ``.bin``, RGL ``.bsdf``, brdfdiff ``.h5``) or a ``.json`` spec; an
+        analytic spec dict or its JSON text; a user BRDF: a function
+        ``f(theta_i, phi_i, theta_o, phi_o) -> (N, 3)`` (radians in, linear RGB in 1/sr out)
+        or an object with such an ``evaluate`` -- whatever :func:`brdfdiff.compare` takes.
+    surfaces : str or list of str, optional
+        Table or stack names (default ``["surface2"]``, the gate's).
+    fail_above, fail_below : dict of str -> float, or str, optional
+        Metric value name -> limit (``{"delta_e2000": 1.0}``, or the CLI's
+        ``"delta_e2000=1,ssim=0.98"``): fail when the value is above / below the limit (NaN
+        always fails).  Names: the metrics of :data:`brdfdiff.metrics.METRICS`
+        (``delta_e2000``, ``ssim``, ``flip``, ...; ΔE in CIEDE2000 units, FLIP in [0, 1]),
+        their statistics (``delta_e2000_p95``, ``delta_e2000_max``) and the blind-spot values
+        ``visible_fraction`` (a share in [0, 1]), ``domain_error``, ``seen_error``.
+        When neither these nor a pixel rule is given: :data:`DEFAULT_FAIL_ABOVE`
+        (``delta_e2000 <= 1``).
+    warn_above, warn_below : dict or str, optional
+        As ``fail_*``, but only warn (:class:`BrdfCloseWarning` on a pass, listed in the
+        message on a failure).  Unless a rule names ``visible_fraction``, the gate warns when
+        a surface sees less than half of the BRDF difference.
+    pixel_fail : float, optional
+        Per-pixel ΔE2000 limit (idiff ``-fail``): fail when more than ``pixel_fail_percent``
+        percent (default 0) of lit pixels exceed it.
+    pixel_fail_percent : float, optional
+        Percentage in [0, 100]; needs ``pixel_fail``.
+    pixel_hardfail : float, optional
+        Fail when any lit pixel's ΔE2000 exceeds this (idiff ``-hardfail``).
+    resolution : (int, int) or "WxH", optional
+        Table size (W, H) in pixels (default each recipe's, 640x480); small sizes such as
+        ``(160, 120)`` keep tests fast.
+    region : {"image", "lit"}
+        Metrics over the whole image or over lit pixels only.
+    maps_dir : path, optional
+        When the assertion fails, write the difference maps and both renders there (EXR +
+        PNG, the files of ``brdfdiff check --maps``: ``NNN-PAIR-SURFACE_{ref,test,
+        delta_e2000,ssim,flip,abs_diff}.{exr,png}``; ``NNN`` counts the failing calls that
+        wrote to that directory).  Default: ``DIR/<test id>`` when pytest runs with
+        ``--brdfdiff-maps DIR``, else nothing is written.
+    store : TableStore or path, optional
+        Where tables are read and built: the ``brdfdiff_tables`` fixture, a
+        :class:`~brdfdiff.engine.TableStore` or a directory (default: the process-wide store,
+        ``$BRDFDIFF_TABLES`` or the user cache).
+    name : str, optional
+        The pair's name in the message (default ``"REF vs TEST"``).
+
+    Returns
+    -------
+    GateReport
+        The gate's report of this one pair (:class:`brdfdiff.gate.runner.GateReport`):
+        ``report.pairs[0].surfaces[i].metrics`` holds every value, ``report.status`` is
+        ``"pass"`` or ``"warn"``.
+
+    Raises
+    ------
+    AssertionError
+        A rule failed.  The message has one row per rule (surface, metric, value, limit,
+        rule, result), the share of the BRDF difference each surface sees with the gate's
+        blind-spot warning, the gate's messages and where the maps went.
+    brdfdiff.errors.InvalidInput, brdfdiff.errors.NotFound, TypeError
+        Bad input (unreadable BRDF, unknown metric or surface, bad limit or resolution):
+        an error of the test, not a failed assertion.
+
+    Warns
+    -----
+    BrdfCloseWarning
+        The assertion passed with a warning of the gate.
+    """
+    from dataclasses import replace
+
+    from brdfdiff import validate
+    from brdfdiff.api import _as_brdf
+    from brdfdiff.engine import DEFAULT_METRICS
+    from brdfdiff.errors import InvalidInput, NotFound
+    from brdfdiff.gate.config import GateConfig, single_pair
+    from brdfdiff.gate.reports import write_failing_maps
+    from brdfdiff.gate.runner import GateReport, GateShared, PairTask, run_pair
+
+    rules = _rules(fail_above, fail_below, warn_above, warn_below, pixel_fail,
+                   pixel_fail_percent, pixel_hardfail)
+    names = tuple(validate.names(surfaces, "surfaces") or ())
+    res = None if resolution is None else validate.parse_resolution(resolution, "resolution")
+    if name is not None and (not isinstance(name, str) or not name.strip()):
+        raise InvalidInput("name: expected a non-empty string", "name")
+    ts = _store(store)
+    for s in names:
+        try:
+            ts.recipe(s)
+        except NotFound as exc:
+            raise NotFound(f"surfaces: {exc.args[0] if exc.args else exc}",
+                           kind="surface") from None
+    ref, tst = _as_brdf(reference, "reference"), _as_brdf(test, "test")
+    overrides = {"surfaces": names, "resolution": res, "region": region, "rules": rules}
+    pair = single_pair(_label(reference, ref), _label(test, tst), name, overrides)
+    pair = replace(pair, reference="<reference>", test="<test>")  # keys of shared.brdfs
+    token, tables = _shared_tables(ts, pair.surfaces, pair.resolution)
+    shared = GateShared(token, str(ts.directory), tables, {"<reference>": ref, "<test>": tst})
+    where = _maps_dir(maps_dir)
+    metrics = list(DEFAULT_METRICS) + [m for m in rules.metrics_needed()
+                                       if m not in DEFAULT_METRICS]
+    with _LOCK:
+        index = _PLUGIN.counts.get(str(where), 0) if where is not None else 0
+    task = PairTask(index, pair, tuple(metrics), ("delta_e2000",) if rules.has_pixel_rules else
+                    (), None, None, where is not None, where is not None, str(ts.directory))
+    try:
+        outcome = run_pair(task, shared)
+    finally:
+        shared.brdfs.clear()  # the gate's store may keep `shared`: keep no BRDF alive
+    if outcome.error:
+        raise InvalidInput(outcome.error)
+    report = GateReport(GateConfig(pairs=(pair,), source="assert_brdf_close"), [outcome],
+                        outcome.seconds)
+    status = outcome.status
+    if status == "fail":
+        written = None
+        if where is not None:
+            with _LOCK:
+                _PLUGIN.counts[str(where)] = index + 1
+            written = write_failing_maps(where, report)
+        raise AssertionError(_message(outcome, "fail", written, where))
+    if status == "warn":
+        warnings.warn(_message(outcome, "warn", None, None), BrdfCloseWarning, stacklevel=2)
+    return report

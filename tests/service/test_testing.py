@@ -1,0 +1,251 @@
+"""``brdfdiff.testing.assert_brdf_close`` and the pytest plugin (``--brdfdiff-maps``, the
+``brdfdiff_tables`` fixture), the plugin run in pytest sessions of their own (``pytester``,
+in-process).  Tables are 64 x 48, built once for the module."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import warnings
+
+import pytest
+from PIL import Image
+
+import brdfdiff
+from brdfdiff import testing
+from brdfdiff.brdf.models import GGX
+from brdfdiff.engine import TableStore
+from brdfdiff.errors import InvalidInput, NotFound
+from brdfdiff.testing import BrdfCloseWarning, assert_brdf_close
+
+pytest_plugins = ["pytester"]
+
+RES = (64, 48)
+GGX_02 = {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2}}
+GGX_04 = {"model": "ggx", "params": {"alpha_x": 0.4, "alpha_y": 0.4}}
+
+
+@pytest.fixture(scope="module")
+def tables_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("testing-tables")
+
+
+@pytest.fixture(scope="module")
+def store(tables_dir):
+    return TableStore(tables_dir)
+
+
+@pytest.fixture(scope="module")
+def rough_delta_e(store):
+    """ΔE2000 of GGX alpha 0.2 against 0.4 on surface2 at 64 x 48, from brdfdiff.compare."""
+    r = brdfdiff.compare(GGX_02, GGX_04, resolution=RES, tables=store)
+    return r.surfaces["surface2"].metrics["delta_e2000"]
+
+
+def _plugin_args(request) -> list[str]:
+    """``-p`` for the plugin when pytest does not auto-load entry points here."""
+    if request.config.pluginmanager.has_plugin("brdfdiff"):
+        return []
+    return ["-p", "brdfdiff.pytest_plugin"]
+
+
+# ------------------------------------------------------------------------------ the function
+def test_same_brdf_passes_and_returns_the_gate_report(store):
+    report = assert_brdf_close(GGX(alpha_x=0.2, alpha_y=0.2), GGX_02, resolution=RES,
+                               store=store, fail_above={"delta_e2000": 0.01})
+    (pair,) = report.pairs
+    (surface,) = pair.surfaces
+    assert report.status == "pass" and surface.surface == "surface2"
+    assert surface.metrics["delta_e2000"] < 1e-6 and surface.metrics["visible_fraction"] == 1
+
+
+def test_failure_names_surface_metric_value_limit_and_blind_spot(store, rough_delta_e):
+    with pytest.raises(AssertionError) as info:
+        assert_brdf_close(GGX_02, GGX(alpha_x=0.4, alpha_y=0.4), resolution=RES, store=store,
+                          fail_above="delta_e2000=1.0", fail_below={"ssim": 0.5})
+    text = str(info.value)
+    lines = text.splitlines()
+    row = next(ln for ln in lines if "delta_e2000" in ln and "fail_above" in ln).split()
+    assert row == ["surface2", "delta_e2000", f"{rough_delta_e:.4g}", "<=", "1", "fail_above",
+                   "FAIL"]
+    row = next(ln for ln in lines if "ssim" in ln).split()
+    assert row[:2] == ["surface2", "ssim"] and row[3:] == [">=", "0.5", "fail_below", "ok"]
+    assert "ggx(alpha_x=0.2, alpha_y=0.2) vs ggx(alpha_x=0.4, alpha_y=0.4)" in lines[0]
+    assert "blind spot: surface2 sees" in text and "visible_fraction" in text
+
+
+def test_without_rules_the_default_limit_applies(store, rough_delta_e):
+    assert rough_delta_e > testing.DEFAULT_FAIL_ABOVE["delta_e2000"]
+    with pytest.raises(AssertionError, match=r"delta_e2000 .*<= 1 .*fail_above"):
+        assert_brdf_close(GGX_02, GGX_04, resolution=RES, store=store)
+    # only a warning rule: the default failing rule still applies
+    with pytest.raises(AssertionError, match="fail_above"):
+        assert_brdf_close(GGX_02, GGX_04, resolution=RES, store=store,
+                          warn_above={"delta_e2000": 0.5})
+
+
+def test_a_pass_with_a_gate_warning_warns(store):
+    with pytest.warns(BrdfCloseWarning, match=r"delta_e2000 .*<= 0.5 .*warn_above +warn"):
+        report = assert_brdf_close(GGX_02, GGX_04, resolution=RES, store=store,
+                                   fail_above={"delta_e2000": 50}, warn_above="delta_e2000=0.5")
+    assert report.status == "warn"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no warning: the same BRDF, visible_fraction 1
+        assert_brdf_close(GGX_02, GGX_02, resolution=RES, store=store)
+
+
+def test_files_specs_and_user_brdfs(store, tmp_path):
+    spec = tmp_path / "ggx.json"
+    spec.write_text(json.dumps(GGX_02))
+    ggx = GGX(alpha_x=0.2, alpha_y=0.2)
+
+    def user(theta_i, phi_i, theta_o, phi_o):  # a user BRDF: the same GGX
+        return ggx.evaluate(theta_i, phi_i, theta_o, phi_o)
+
+    assert_brdf_close(spec, user, resolution=RES, store=str(store.directory),
+                      fail_above={"delta_e2000": 1e-3})
+    assert_brdf_close(str(spec), json.dumps(GGX_02), resolution=RES, store=store,
+                      fail_above={"delta_e2000": 1e-3})
+    with pytest.raises(AssertionError, match=f"{spec} vs "):
+        assert_brdf_close(spec, GGX_04, resolution=RES, store=store)
+
+
+def test_explicit_maps_dir(store, tmp_path):
+    out = tmp_path / "maps"
+    assert_brdf_close(GGX_02, GGX_02, resolution=RES, store=store, maps_dir=out)
+    assert not out.exists()  # a pass writes nothing
+    with pytest.raises(AssertionError, match="maps: 12 file"):
+        assert_brdf_close(GGX_02, GGX_04, resolution=RES, store=store, maps_dir=out,
+                          name="rough")
+    names = sorted(p.name for p in out.iterdir())
+    assert "001-rough-surface2_delta_e2000.png" in names
+    assert "001-rough-surface2_ref.exr" in names and len(names) == 12
+
+
+@pytest.mark.parametrize("kw, error, match", [
+    ({"fail_above": {"delta_e": 1}}, InvalidInput, "unknown metric 'delta_e'"),
+    ({"fail_above": "delta_e2000"}, InvalidInput, "fail_above: expected METRIC=VALUE"),
+    ({"fail_below": {"ssim": "high"}}, TypeError, "fail_below.ssim: expected a number"),
+    ({"fail_above": 1.0}, TypeError, "fail_above: expected a dict"),
+    ({"pixel_fail_percent": 2}, InvalidInput, "needs pixel_fail"),
+    ({"pixel_fail": -1}, InvalidInput, "pixel_fail: expected a finite number"),
+    ({"surfaces": ["teapot"]}, NotFound, "surfaces: unknown surface 'teapot'"),
+    ({"resolution": (0, 10)}, InvalidInput, "resolution: 0x10 outside"),
+    ({"store": 3}, TypeError, "store: expected a TableStore"),
+])
+def test_bad_input_is_an_error_not_a_failed_assertion(store, kw, error, match):
+    kw = {"store": store, "resolution": RES, **kw}
+    with pytest.raises(error, match=match):
+        assert_brdf_close(GGX_02, GGX_04, **kw)
+
+
+def test_pixel_rules_are_the_gates(store):
+    with pytest.raises(AssertionError, match=r"pixel_hardfail +FAIL"):
+        assert_brdf_close(GGX_02, GGX_04, resolution=RES, store=store, pixel_hardfail=5.0)
+    assert_brdf_close(GGX_02, GGX_02, resolution=RES, store=store, pixel_fail=1.0,
+                      pixel_fail_percent=0.0)
+
+
+# -------------------------------------------------------------------------------- the plugin
+INNER = """
+from brdfdiff.brdf.models import GGX
+from brdfdiff.testing import assert_brdf_close
+
+RES = (64, 48)
+STORES = []
+
+
+def test_same(brdfdiff_tables):
+    STORES.append(brdfdiff_tables)
+    assert_brdf_close(GGX(alpha_x=0.2, alpha_y=0.2), GGX(alpha_x=0.2, alpha_y=0.2),
+                      resolution=RES, store=brdfdiff_tables)
+
+
+def test_rougher(brdfdiff_tables):
+    STORES.append(brdfdiff_tables)
+    assert_brdf_close(GGX(alpha_x=0.2, alpha_y=0.2), GGX(alpha_x=0.4, alpha_y=0.4),
+                      fail_above={"delta_e2000": 1.0}, resolution=RES, store=brdfdiff_tables)
+
+
+def test_one_store_per_run(brdfdiff_tables):
+    assert len(STORES) == 2 and all(s is brdfdiff_tables for s in STORES)
+    assert str(brdfdiff_tables.directory) == TABLES
+"""
+
+
+def _inner(pytester, tables_dir):
+    pytester.makepyfile(test_inner_brdf=INNER + f"\nTABLES = {str(tables_dir)!r}\n")
+
+
+def test_plugin_is_registered_by_the_entry_point():
+    from importlib.metadata import entry_points
+
+    (ep,) = [e for e in entry_points(group="pytest11") if e.name == "brdfdiff"]
+    assert ep.value == "brdfdiff.pytest_plugin"
+
+
+def test_plugin_pass_and_fail(pytester, request, tables_dir, rough_delta_e, monkeypatch,
+                              tmp_path):
+    _inner(pytester, tables_dir)
+    outer = tmp_path / "outer-maps"  # as if this run had --brdfdiff-maps: not the inner run's
+    monkeypatch.setattr(testing._PLUGIN, "maps_root", outer)
+    result = pytester.runpytest(*_plugin_args(request), "--brdfdiff-tables", str(tables_dir),
+                                "-p", "no:cacheprovider")
+    result.assert_outcomes(passed=2, failed=1)
+    out = result.stdout.str()
+    assert "test_inner_brdf.py::test_rougher" in out
+    row = [ln for ln in result.stdout.lines if ln.startswith("E ") and ln.endswith("FAIL")]
+    assert row and row[0].split()[1:] == ["surface2", "delta_e2000", f"{rough_delta_e:.4g}",
+                                          "<=", "1", "fail_above", "FAIL"]
+    assert "blind spot: surface2 sees" in out
+    assert "maps:" not in out  # no --brdfdiff-maps: nothing kept
+    assert not (pytester.path / "maps").exists() and not outer.exists()
+    assert testing._PLUGIN.maps_root == outer  # restored
+
+
+def test_plugin_keeps_the_maps_of_failing_assertions(pytester, request, tables_dir):
+    _inner(pytester, tables_dir)
+    before = (testing._PLUGIN.maps_root, testing._PLUGIN.test_id)
+    result = pytester.runpytest(*_plugin_args(request), "--brdfdiff-tables", str(tables_dir),
+                                "--brdfdiff-maps", "maps", "-p", "no:cacheprovider")
+    result.assert_outcomes(passed=2, failed=1)
+    root = pytester.path / "maps"
+    (sub,) = list(root.iterdir())  # only the failing test's directory
+    assert sub.name.endswith("test_inner_brdf.py_test_rougher")  # the node id
+    pngs = sorted(sub.glob("*.png"))
+    assert {p.name.rsplit("_", 1)[-1] for p in pngs} >= {"ref.png", "test.png"}
+    assert any(p.name.endswith("-surface2_delta_e2000.png") for p in pngs)
+    assert all(p.name.startswith("001-") for p in sub.iterdir())
+    assert len(pngs) == 6 and len(list(sub.glob("*.exr"))) == 6
+    for p in pngs:
+        with Image.open(p) as im:
+            im.load()  # decodes
+            assert im.format == "PNG" and im.width >= RES[0] and im.height >= RES[1]
+    (ref,) = sub.glob("*-surface2_ref.png")
+    with Image.open(ref) as im:
+        assert im.size == RES  # the render itself
+    assert f"maps: 12 file(s) in {sub}" in result.stdout.str()
+    # the run's settings are restored when it ends
+    assert (testing._PLUGIN.maps_root, testing._PLUGIN.test_id) == before
+
+
+def test_plugin_changes_nothing_in_the_process(pytester, request, tables_dir):
+    """Loading the plugin sets no environment variable and imports no engine (nor numba)."""
+    pytester.makepyfile(test_inner_polite="""
+def test_plugin_loaded(pytestconfig):
+    assert pytestconfig.pluginmanager.has_plugin("brdfdiff")
+""")
+    def env():  # but pytest's own PYTEST_CURRENT_TEST
+        return {k: v for k, v in os.environ.items() if k != "PYTEST_CURRENT_TEST"}
+
+    before = env()
+    result = pytester.runpytest(*_plugin_args(request), "-p", "no:cacheprovider",
+                                "--brdfdiff-maps", "maps")
+    result.assert_outcomes(passed=1)
+    assert env() == before
+    code = ("import os, sys; env = dict(os.environ); import pytest, brdfdiff.pytest_plugin; "
+            "assert os.environ == env; bad = [m for m in sys.modules if m == 'numba' or "
+            "m.startswith(('brdfdiff.engine', 'brdfdiff.gate', 'numpy'))]; print(bad)")
+    r = pytester.run(sys.executable, "-c", code)
+    assert r.ret == 0 and r.outlines[-1] == "[]", r.errlines
