@@ -3,9 +3,13 @@
 Modules
 -------
 config
-    :class:`Rules`, :class:`PairSpec`, the ``brdfdiff.toml`` format and glob pairing.
+    Loading a ``brdfdiff.toml`` into a :class:`GateConfig` (re-exports the two below).
+thresholds
+    :class:`Rules`, the value names a rule may use, the ``metric=value`` syntax.
+pairing
+    :class:`PairSpec`, a pair's settings, glob pairing and :func:`single_pair`.
 rules
-    Threshold, per-pixel (idiff-style) and baseline checks.
+    Threshold, per-pixel (idiff-style) and baseline checks (the evaluation of :class:`Rules`).
 baseline
     Baseline JSON files.
 executor

@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .config import RULE_KINDS, Rules, base_metric
+from .thresholds import RULE_KINDS, Rules, base_metric
 
 __all__ = [
     "Check",
@@ -68,7 +68,7 @@ def direction(key: str) -> str:
     """
     from brdfdiff.metrics import METRICS
 
-    from .config import BLIND_SPOT_KEYS
+    from .thresholds import BLIND_SPOT_KEYS
 
     base = base_metric(key)
     return BLIND_SPOT_KEYS[base] if base in BLIND_SPOT_KEYS else METRICS[base].direction

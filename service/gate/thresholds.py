@@ -1,0 +1,228 @@
+"""The rules a gate pair is held to: :class:`Rules` (per-metric limits, per-pixel rules),
+the value names a rule may use, and the limits' syntax in ``brdfdiff.toml`` and on the command
+line (``metric=value,...``).  Their evaluation is :mod:`brdfdiff.gate.rules`'.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from brdfdiff.errors import InvalidInput
+
+__all__ = ["Rules", "RULE_KINDS", "BLIND_SPOT_KEYS", "DEFAULT_WARN_VISIBLE_FRACTION",
+           "metric_keys", "base_metric", "parse_threshold", "parse_thresholds"]
+
+#: Per-metric threshold tables, in report order.
+RULE_KINDS = ("fail_above", "fail_below", "warn_above", "warn_below")
+PIXEL_KEYS = ("pixel_fail", "pixel_fail_percent", "pixel_hardfail")
+
+
+# ------------------------------------------------------------------------------------ metrics
+#: Values of the blind-spot report a rule may use, and which way is better
+#: (:mod:`brdfdiff.blindspot`; a pair whose BRDFs do not differ has visible_fraction 1).
+BLIND_SPOT_KEYS = {"visible_fraction": "higher", "domain_error": "lower",
+                   "seen_error": "lower"}
+#: Every pair warns when the surface sees less than this share of the difference, unless a
+#: rule on visible_fraction is given.
+DEFAULT_WARN_VISIBLE_FRACTION = 0.5
+
+
+def metric_keys() -> list[str]:
+    """Every metric value name a rule may use: registry names plus their stats.
+
+    Returns
+    -------
+    list of str
+        E.g. ``["rmse", ..., "delta_e2000", "delta_e2000_p95", "delta_e2000_max", ...]``.
+    """
+    from brdfdiff.metrics import METRICS
+
+    keys = []
+    for name, spec in METRICS.items():
+        keys.append(name)
+        keys.extend(f"{name}_{s}" for s in spec.stats)
+    return keys + list(BLIND_SPOT_KEYS)
+
+
+def base_metric(key: str) -> str:
+    """The registry metric a value name belongs to (``delta_e2000_p95`` -> ``delta_e2000``).
+
+    Parameters
+    ----------
+    key : str
+        A name from :func:`metric_keys`.
+
+    Returns
+    -------
+    str
+        Key of :data:`brdfdiff.metrics.METRICS`.
+
+    Raises
+    ------
+    ValueError
+        Unknown metric (the message lists the valid names).
+    """
+    from brdfdiff.metrics import METRICS
+
+    if key in METRICS or key in BLIND_SPOT_KEYS:
+        return key
+    for name, spec in METRICS.items():
+        for s in spec.stats:
+            if key == f"{name}_{s}":
+                return name
+    raise InvalidInput(f"unknown metric {key!r}; valid: {', '.join(metric_keys())}")
+
+
+def check_number(value, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InvalidInput(f"{what}: expected a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise InvalidInput(f"{what}: expected a finite number, got {value!r}")
+    return v
+
+
+# -------------------------------------------------------------------------------------- rules
+@dataclass(frozen=True)
+class Rules:
+    """Thresholds applied to one pair.
+
+    Attributes
+    ----------
+    fail_above, fail_below, warn_above, warn_below : dict of str -> float
+        Metric value name -> limit.  ``fail_above`` fails when the value is above the limit (or
+        NaN); ``fail_below`` when it is below; the ``warn_*`` tables only warn.
+    pixel_fail : float, optional
+        Per-pixel ΔE2000 limit of the percentage rule (idiff ``-fail``).
+    pixel_fail_percent : float, optional
+        Fail when more than this percentage of lit pixels exceed ``pixel_fail`` (idiff
+        ``-failpercent``; 0 when unset, i.e. any pixel).
+    pixel_hardfail : float, optional
+        Fail when any lit pixel's ΔE2000 exceeds this (idiff ``-hardfail``).
+    """
+
+    fail_above: dict = field(default_factory=dict)
+    fail_below: dict = field(default_factory=dict)
+    warn_above: dict = field(default_factory=dict)
+    warn_below: dict = field(default_factory=dict)
+    pixel_fail: float | None = None
+    pixel_fail_percent: float | None = None
+    pixel_hardfail: float | None = None
+
+    def merged(self, other: Rules) -> Rules:
+        """These rules overridden by ``other`` (per metric; pixel limits when set)."""
+        kw = {k: {**getattr(self, k), **getattr(other, k)} for k in RULE_KINDS}
+        for k in PIXEL_KEYS:
+            v = getattr(other, k)
+            kw[k] = v if v is not None else getattr(self, k)
+        return Rules(**kw)
+
+    @property
+    def has_pixel_rules(self) -> bool:
+        """Whether a per-pixel rule is set (then the ΔE2000 map is computed)."""
+        return self.pixel_fail is not None or self.pixel_hardfail is not None
+
+    def metrics_needed(self) -> list[str]:
+        """Registry metrics the rules read, in first-use order."""
+        out: list[str] = []
+        for k in RULE_KINDS:
+            for key in getattr(self, k):
+                b = base_metric(key)
+                if b not in out and b not in BLIND_SPOT_KEYS:
+                    out.append(b)
+        return out
+
+    def with_default_blind_spot_warning(self) -> Rules:
+        """These rules plus ``warn_below visible_fraction = 0.5`` unless a rule already names
+        visible_fraction (:data:`DEFAULT_WARN_VISIBLE_FRACTION`)."""
+        if any("visible_fraction" in getattr(self, k) for k in RULE_KINDS):
+            return self
+        return replace(self, warn_below={**self.warn_below,
+                                         "visible_fraction": DEFAULT_WARN_VISIBLE_FRACTION})
+
+    def is_empty(self) -> bool:
+        """True when no threshold of any kind is set."""
+        return not any(getattr(self, k) for k in RULE_KINDS) and not self.has_pixel_rules
+
+    def as_dict(self) -> dict:
+        """Plain-dict form (for the JSON report)."""
+        d = {k: dict(getattr(self, k)) for k in RULE_KINDS if getattr(self, k)}
+        for k in PIXEL_KEYS:
+            if getattr(self, k) is not None:
+                d[k] = getattr(self, k)
+        return d
+
+
+def rules_from_table(table: dict, where: str) -> Rules:
+    kw = {}
+    for kind in RULE_KINDS:
+        if kind not in table:
+            continue
+        t = table[kind]
+        if not isinstance(t, dict):
+            raise InvalidInput(f"{where}: {kind} must be a table of METRIC = VALUE")
+        limits = {}
+        for key, value in t.items():
+            base_metric(key)
+            limits[key] = check_number(value, f"{where}: {kind}.{key}")
+        kw[kind] = limits
+    for k in PIXEL_KEYS:
+        if k in table:
+            v = check_number(table[k], f"{where}: {k}")
+            if v < 0 or (k == "pixel_fail_percent" and v > 100):
+                raise InvalidInput(f"{where}: {k} out of range: {v:g}")
+            kw[k] = v
+    return Rules(**kw)
+
+
+def parse_threshold(text: str, option: str = "threshold") -> dict[str, float]:
+    """Parse ``"METRIC=VALUE[,METRIC=VALUE...]"`` (the CLI threshold syntax).
+
+    Parameters
+    ----------
+    text : str
+        E.g. ``"delta_e2000=1.0"`` or ``"delta_e2000=1,delta_e2000_p95=3"``.
+    option : str
+        Option name for messages (``--fail-above``).
+
+    Returns
+    -------
+    dict of str -> float
+
+    Raises
+    ------
+    ValueError
+        Bad syntax, a non-numeric or non-finite value, or an unknown metric.
+    """
+    out = {}
+    for item in text.split(","):
+        item = item.strip()
+        name, sep, value = item.partition("=")
+        name, value = name.strip(), value.strip()
+        if not sep or not name or not value:
+            raise InvalidInput(f"{option}: expected METRIC=VALUE (e.g. delta_e2000=1.0), "
+                             f"got {text!r}")
+        try:
+            v = float(value)
+        except ValueError:
+            raise InvalidInput(f"{option}: {name}: expected a number, got {value!r}") from None
+        if not math.isfinite(v):
+            raise InvalidInput(f"{option}: {name}: expected a finite number, got {value!r}")
+        try:
+            base_metric(name)
+        except InvalidInput as exc:
+            raise InvalidInput(f"{option}: {exc}") from None
+        out[name] = v
+    return out
+
+
+def parse_thresholds(items, option: str) -> dict[str, float]:
+    """Merge repeated CLI threshold options (later ones win)."""
+    out: dict[str, float] = {}
+    for text in items or []:
+        out.update(parse_threshold(text, option))
+    return out
+
+
+# -------------------------------------------------------------------------------------- pairs
