@@ -30,7 +30,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["AnnealConfig", "Problem", "Annealer"]
+__all__ = ["AnnealConfig", "Problem", "Annealer", "drive"]
 
 
 @dataclass(kw_only=True)
@@ -193,3 +193,70 @@ class Annealer:
             if hi != lo:
                 self.chains[lo] = copy.copy(self.chains[hi])
 
+
+
+def drive(run, executor, *, total: int, desc: str, postfix=None, checkpoint=None,
+          checkpoint_every: int = 50, stop_after: int | None = None,
+          progress: bool = True) -> None:
+    """The search driver both searches share: step ``run.annealer`` round by round until its
+    budget is spent, timing, progress and checkpoints around each round.
+
+    Parameters
+    ----------
+    run
+        The search's resumable state: ``annealer`` (an :class:`Annealer`), ``elapsed``
+        (seconds before this call, updated), ``timeline`` (``[evaluations, elapsed_s]`` per
+        round, appended) and ``state()`` (the checkpoint document).
+    executor : Executor
+        Evaluation seam of :meth:`Annealer.step`.
+    total : int
+        Evaluation budget (the progress bar's total).
+    desc : str
+        Progress bar label.
+    postfix : callable, optional
+        ``postfix(annealer) -> str`` shown after the bar once a best state exists.
+    checkpoint : pathlib.Path, optional
+        Rewritten atomically (:func:`brdfdiff.precompute.atomic.write_json_atomic`, NaN
+        allowed) at the end
+        of the round that crosses a multiple of ``checkpoint_every`` evaluations, and at the
+        end.
+    stop_after : int, optional
+        Stop (after writing the checkpoint) once this many evaluations are done (tests).
+    progress : bool
+        A tqdm bar on stderr.
+    """
+    import sys
+    import time
+
+    from .atomic import write_json_atomic
+
+    an = run.annealer
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, initial=an.evaluations, file=sys.stderr, unit="eval",
+                   dynamic_ncols=True, desc=desc)
+    t_start = time.perf_counter()
+    elapsed0 = run.elapsed
+    last_ckpt = an.evaluations
+    try:
+        while not an.done:
+            before = an.evaluations
+            an.step(executor)
+            run.elapsed = elapsed0 + time.perf_counter() - t_start
+            run.timeline.append([an.evaluations, round(run.elapsed, 3)])
+            if bar is not None:
+                bar.update(an.evaluations - before)
+                if an.best and postfix is not None:
+                    bar.set_postfix_str(postfix(an), refresh=False)
+            if checkpoint is not None and (
+                an.done or an.evaluations // checkpoint_every > last_ckpt // checkpoint_every
+            ):
+                write_json_atomic(checkpoint, run.state(), allow_nan=True)
+                last_ckpt = an.evaluations
+            if stop_after is not None and an.evaluations >= stop_after:
+                break
+    finally:
+        if bar is not None:
+            bar.close()

@@ -36,7 +36,6 @@ import functools
 import json
 import math
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,7 +45,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from . import atomic
-from .anneal import AnnealConfig, Annealer
+from .anneal import AnnealConfig, Annealer, drive
 from .build import Recipe, build_table
 from .coverage import N_ISO_CELLS, N_NODES
 from .scene import SCENE_RANGES, Scene
@@ -589,39 +588,15 @@ def optimize(
         resumed = True
     own = executor is None
     executor = executor or SerialExecutor()
-    bar = None
-    if progress:
-        from tqdm import tqdm
 
-        bar = tqdm(total=cfg.evaluations, initial=run.evaluations, file=sys.stderr,
-                   unit="eval", dynamic_ncols=True, desc=f"optimize {cfg.family}")
-    t_start = time.perf_counter()
-    elapsed0 = run.elapsed
-    last_ckpt = run.evaluations
+    def postfix(an) -> str:
+        return f"best {100 * an.best['coverage']:.2f} % dark {an.best['dark']:.3f}"
+
     try:
-        while not run.annealer.done:
-            before = run.evaluations
-            run.step(executor)
-            run.elapsed = elapsed0 + time.perf_counter() - t_start
-            run.timeline.append([run.evaluations, round(run.elapsed, 3)])
-            if bar is not None:
-                bar.update(run.evaluations - before)
-                if run.best:
-                    bar.set_postfix_str(
-                        f"best {100 * run.best['coverage']:.2f} % dark {run.best['dark']:.3f}",
-                        refresh=False,
-                    )
-            done = run.annealer.done
-            if ckpt is not None and (
-                done or run.evaluations // checkpoint_every > last_ckpt // checkpoint_every
-            ):
-                write_json_atomic(ckpt, run.state())
-                last_ckpt = run.evaluations
-            if stop_after is not None and run.evaluations >= stop_after:
-                break
+        drive(run, executor, total=cfg.evaluations, desc=f"optimize {cfg.family}",
+              postfix=postfix, checkpoint=ckpt, checkpoint_every=checkpoint_every,
+              stop_after=stop_after, progress=progress)
     finally:
-        if bar is not None:
-            bar.close()
         if own:
             executor.close()
     return OptimizeResult(cfg, run.best, run.evaluations, run.annealer.log, run.elapsed,

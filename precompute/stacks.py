@@ -18,14 +18,12 @@ import dataclasses
 import json
 import math
 import os
-import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .anneal import AnnealConfig, Annealer
+from .anneal import AnnealConfig, Annealer, drive
 from .build import Recipe
 from .coverage import N_ISO_CELLS
 from .optimize import (
@@ -353,35 +351,9 @@ def optimize_stack(cfg: StackConfig, executor=None, progress: bool = True,
     state = read_checkpoint(ckpt)
     if state is not None:
         run.restore(state)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=cfg.evaluations, initial=an.evaluations, file=sys.stderr,
-                   unit="eval", dynamic_ncols=True, desc=f"stack K={cfg.views}")
-    t0 = time.perf_counter()
-    elapsed0 = run.elapsed
-    last_ckpt = an.evaluations
-    try:
-        while not an.done:
-            an.step(executor)
-            run.elapsed = elapsed0 + time.perf_counter() - t0
-            run.timeline.append([an.evaluations, round(run.elapsed, 3)])
-            if bar is not None:
-                bar.n = an.evaluations
-                if an.best:
-                    bar.set_postfix_str(f"best union {100 * an.best[0]:.2f} %", refresh=False)
-                bar.refresh()
-            if ckpt is not None and (
-                an.done or an.evaluations // checkpoint_every > last_ckpt // checkpoint_every
-            ):
-                write_json_atomic(ckpt, run.state())
-                last_ckpt = an.evaluations
-            if stop_after is not None and an.evaluations >= stop_after:
-                break
-    finally:
-        if bar is not None:
-            bar.close()
+    drive(run, executor, total=cfg.evaluations, desc=f"stack K={cfg.views}",
+          postfix=lambda a: f"best union {100 * a.best[0]:.2f} %", checkpoint=ckpt,
+          checkpoint_every=checkpoint_every, stop_after=stop_after, progress=progress)
     if an.best is None:
         span = "" if cfg.theta_d_span is None else (
             f" and theta_d spanning {cfg.theta_d_span[0]:g}-{cfg.theta_d_span[1]:g} deg")
