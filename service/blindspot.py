@@ -373,11 +373,10 @@ def _check_domain(domain) -> str:
 
 
 def _check_n(samples_per_axis) -> int:
-    if isinstance(samples_per_axis, bool) or not isinstance(samples_per_axis, int | np.integer) \
-            or not 1 <= int(samples_per_axis) <= 16:
-        raise InvalidInput(f"samples_per_axis: expected an integer in 1..16, got "
-                         f"{samples_per_axis!r}")
-    return int(samples_per_axis)
+    """The request's check of a blind-spot density (:func:`brdfdiff.request.check_samples`)."""
+    from brdfdiff.request import check_samples
+
+    return check_samples("samples_per_axis", samples_per_axis)
 
 
 @functools.lru_cache(maxsize=6)

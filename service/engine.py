@@ -136,8 +136,8 @@ def compare(
     blind_spot_measure : {"log_luminance", "luminance"}
         Its measure (:data:`brdfdiff.blindspot.MEASURES`).
     blind_spot_samples : int
-        Its density: samples per axis and cell (n^4 samples per onion cell, n^3 per box of
-        the isotropic domain).
+        Its density, the report's ``samples_per_axis``: sub-intervals per axis and cell (n^4
+        samples per onion cell, n^3 per box of the isotropic domain).
     blind_spot_domain : {"auto", "4d", "isotropic"}
         Its cells (:func:`brdfdiff.blindspot.pair_domain`): ``"auto"`` counts the 1,183 cells
         of the isotropic domain when both BRDFs are isotropic and the 13^4 onion cells
@@ -178,7 +178,7 @@ def compare(
             implementation=implementation, blind_spot=blind_spot,
             blind_spot_measure=blind_spot_measure, blind_spot_samples=blind_spot_samples,
             blind_spot_domain=blind_spot_domain, images_only=images_only,
-            known_surfaces=store.names)
+            known_surfaces=store.servable_names)
     # from here on the request's fields, checked once (brdfdiff.request)
     surfaces, metrics, maps = list(request.surfaces), list(request.metrics), list(request.maps)
     size, region, implementation = request.resolution, request.region, request.implementation
@@ -309,7 +309,7 @@ _DOMAIN_SEEN = {"4d": "onion_histogram > 0 (a stack: any view)",
 
 def rank_surfaces(reference, test, surfaces=None, resolution=None,
                   store: TableStore | None = None, measure: str = "log_luminance",
-                  samples: int = 1, reference_cache: ReferenceCache | None = None,
+                  samples_per_axis: int = 1, reference_cache: ReferenceCache | None = None,
                   domain: str = "auto") -> list[dict]:
     """Every table and stack ranked by how much of this pair's difference it sees.
 
@@ -324,8 +324,9 @@ def rank_surfaces(reference, test, surfaces=None, resolution=None,
     resolution : (W, H), optional
     store, reference_cache
         As for :func:`compare`.
-    measure, samples
-        The blind-spot measure and density.
+    measure, samples_per_axis
+        The blind-spot measure and density (as ``blind_spot_measure`` and
+        ``blind_spot_samples`` of :func:`compare`).
     domain : {"auto", "4d", "isotropic"}
         The blind-spot domain (as ``blind_spot_domain`` of :func:`compare`).
 
@@ -346,7 +347,7 @@ def rank_surfaces(reference, test, surfaces=None, resolution=None,
     from .blindspot import pair_domain
 
     domain, _ = pair_domain(reference, test, domain)
-    difference = _domain_difference(reference, test, measure, samples, cache, domain)
+    difference = _domain_difference(reference, test, measure, samples_per_axis, cache, domain)
     coverage_key = "coverage_4d" if domain == "4d" else "coverage_iso"
     rows = []
     for name in names:
@@ -373,14 +374,16 @@ def _histograms(table, domain: str = "4d"):
     return table.data[key]
 
 
-def _domain_difference(reference, test, measure: str, samples: int, cache: ReferenceCache,
-                       domain: str = "4d"):
+def _domain_difference(reference, test, measure: str, samples_per_axis: int,
+                       cache: ReferenceCache, domain: str = "4d"):
     """The blind-spot domain difference, with the reference side from the reference cache."""
     from .blindspot import DomainReference, domain_difference
 
-    side = cache.get(DomainReference.key_for(reference, samples, measure, domain),
-                     lambda: DomainReference.from_brdf(reference, samples, measure, domain))
-    return domain_difference(None, test, samples, measure, reference_side=side, domain=domain)
+    side = cache.get(DomainReference.key_for(reference, samples_per_axis, measure, domain),
+                     lambda: DomainReference.from_brdf(reference, samples_per_axis, measure,
+                                                       domain))
+    return domain_difference(None, test, samples_per_axis, measure, reference_side=side,
+                             domain=domain)
 
 
 def _stack_rows(images: list) -> np.ndarray:

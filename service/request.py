@@ -27,7 +27,8 @@ REGIONS = ("image", "lit")
 IMPLEMENTATION_CHOICES = ("fast", "reference")
 #: The surfaces compared when none are named.
 DEFAULT_SURFACES = ("surface2",)
-#: Largest blind-spot density (samples per axis and cell).
+#: Largest blind-spot density: ``samples_per_axis`` of :mod:`brdfdiff.blindspot` (sub-intervals
+#: per axis and cell), the option ``blind_spot_samples`` of every front end.
 MAX_SAMPLES = 16
 
 
@@ -85,7 +86,7 @@ def _is_integer(v) -> bool:
 
 
 def check_samples(field: str, value) -> int:
-    """A blind-spot density: an integer in 1..16, else ``InvalidInput``."""
+    """A blind-spot density (``samples_per_axis``): an integer in 1..16, else ``InvalidInput``."""
     if isinstance(value, bool) or not (isinstance(value, int) or _is_integer(value)) \
             or not 1 <= int(value) <= MAX_SAMPLES:
         raise InvalidInput(f"{field}: expected an integer in 1..{MAX_SAMPLES}, got {value!r}",

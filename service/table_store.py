@@ -56,10 +56,16 @@ class TableStore:
         self._tables: dict[tuple[str, int, int], LoadedTable | StackTable] = {}
         self._shading: dict[tuple[str, int, int], ShadingTable] = {}
         self._view_shading: dict[tuple[str, int, int], list[ShadingTable]] = {}
+        self._in_memory: dict[str, tuple[int, int]] = {}  # added tables without a recipe
 
     def names(self) -> list[str]:
-        """Names of every table the store can provide: one per recipe, then the stacks."""
+        """Names of every table the store can provide from recipes: one per recipe, then the
+        stacks."""
         return list(self._recipes) + list(self._stacks)
+
+    def servable_names(self) -> list[str]:
+        """:meth:`names` and the tables :meth:`add`-ed under a name of their own."""
+        return self.names() + [n for n in self._in_memory if n not in self._recipes]
 
     def is_stack(self, name: str) -> bool:
         return name in self._stacks
@@ -74,6 +80,8 @@ class TableStore:
                        kind="surface")
 
     def default_size(self, name: str) -> tuple[int, int]:
+        if name in self._in_memory and name not in self._recipes:
+            return self._in_memory[name]
         r = self.recipe(name)
         return r.width, r.height
 
@@ -88,14 +96,27 @@ class TableStore:
     def add(self, name: str, table, size: tuple[int, int] | None = None) -> None:
         """Serve ``table`` (a :class:`~brdfdiff.precompute.tables.LoadedTable`, in memory) as
         ``name`` at ``size`` (default: the table's own), instead of reading or building it.
-        For tests and the warm-up's synthetic table; ``name`` must be a known recipe."""
-        key = self._key(name, size or (table.width, table.height))
+
+        ``name`` may be a recipe's (the table then stands in for that recipe's at that size:
+        tests) or a name of its own, served at that one size and never read or built (the
+        warm-up's ``"synthetic"`` table); :meth:`servable_names` lists both.
+        """
+        size = size or (table.width, table.height)
+        if name not in self._recipes and name not in self._stacks:
+            self._in_memory[name] = (int(size[0]), int(size[1]))
+        key = self._key(name, size)
         with self._lock:
             self._tables[key] = table
             self._shading.pop(key, None)
             self._view_shading.pop(key, None)
 
     def _key(self, name, size):
+        if name in self._in_memory and name not in self._recipes and name not in self._stacks:
+            own = self._in_memory[name]
+            if size is not None and tuple(size) != own:
+                raise NotFound(f"table {name} is held at {own[0]}x{own[1]} only, not "
+                               f"{size[0]}x{size[1]}", kind="surface")
+            return (name, *own)
         r = self.recipe(name)
         w, h = size or (r.width, r.height)
         if not (0 < w <= MAX_SIDE and 0 < h <= MAX_SIDE):

@@ -156,7 +156,7 @@ def synthetic_table(size=KERNEL_TABLE_SIZE, seed: int = 0):
     data["onion_histogram"] = hist.astype(np.uint32)
     iso = lit_iso_histogram(data["theta_i"], data["phi_i"], data["theta_v"], data["phi_v"], mask)
     data["iso_histogram"] = iso.astype(np.uint32)
-    attrs = {"name": "sphere", "width": w, "height": h,
+    attrs = {"name": "synthetic", "width": w, "height": h,
              "coverage_4d": float(np.count_nonzero(hist)) / hist.size,
              "coverage_iso": float(np.count_nonzero(iso)) / N_ISO_CELLS,
              "dark_fraction": 0.0, "surface": "synthetic", "surface_params": {}}
@@ -196,7 +196,7 @@ def warm_kernels(log=None, on_step=None, stop=None) -> int:
     with tempfile.TemporaryDirectory(prefix="brdfdiff-warmup-") as d:
         tmp = Path(d)
         store = TableStore(tmp, build_missing=False)
-        store.add("sphere", synthetic_table())
+        store.add("synthetic", synthetic_table())
         n = 0
         for label, ref, test in _kernel_pairs(tmp):
             _check(stop)
@@ -204,14 +204,14 @@ def warm_kernels(log=None, on_step=None, stop=None) -> int:
             if on_step:
                 on_step(label)
             t0 = time.perf_counter()
-            result = compare(ref, test, surfaces=["sphere"], metrics=metrics,
+            result = compare(ref, test, surfaces=["synthetic"], metrics=metrics,
                              maps=list(MAP_NAMES), resolution=KERNEL_TABLE_SIZE, store=store,
                              reference_cache=ReferenceCache(0))
             if log:
                 log(f"warmup: {label} in {time.perf_counter() - t0:.2f} s")
         if on_step:
             on_step("image encoders")
-        _warm_encoders(result.surfaces["sphere"])
+        _warm_encoders(result.surfaces["synthetic"])
     mark_warm()
     return n
 

@@ -156,7 +156,7 @@ def _cmd_compare(args) -> int:
                 print(f"== TEST {k + 1}: {tests[k]}")
             rows = rank_surfaces(ref, test, surfaces=args.surface, resolution=args.resolution,
                                  store=store, measure=args.blind_spot_measure,
-                                 samples=args.blind_spot_samples,
+                                 samples_per_axis=args.blind_spot_samples,
                                  domain=args.blind_spot_domain)
             _print_ranking(rows)
             rankings.append(rows)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from brdfdiff.cli import main
 from brdfdiff.engine import TableStore
 from brdfdiff.warmup import WarmupState, warm
@@ -60,9 +62,16 @@ def test_synthetic_table_has_a_real_tables_layout(tmp_path):
         assert fake.data[key].dtype == real.data[key].dtype, key
         assert fake.data[key].shape == real.data[key].shape, key
     assert set(real.attrs) >= set(fake.attrs) >= {"coverage_4d", "coverage_iso"}
+    # served under its own name, at its one size, beside (not instead of) the recipes
     store = TableStore(tmp_path / "none", build_missing=False)
-    store.add("sphere", fake)
-    assert store.shading("sphere", (48, 36)).index.size == (48 - 8) * (36 - 8)
+    store.add("synthetic", fake)
+    assert fake.attrs["name"] == "synthetic"
+    assert store.shading("synthetic").index.size == (48 - 8) * (36 - 8)
+    assert "synthetic" in store.servable_names() and "synthetic" not in store.names()
+    with pytest.raises(LookupError, match="48x36 only"):
+        store.shading("synthetic", (64, 48))
+    with pytest.raises(LookupError, match="not built"):
+        store.get("sphere", (48, 36))  # the sphere recipe is untouched
 
 
 def test_kernels_only_and_the_warm_marker(tmp_path, monkeypatch, capsys):
