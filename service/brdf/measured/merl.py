@@ -53,6 +53,11 @@ BLOCK = 1024
 def _merl_bins(theta_i, phi_i, theta_o, phi_o, start, stop, n_phi_d, bins):
     """Table row of each direction pair in ``[start, stop)`` (-1 below the horizon).
 
+    The half/difference angles here are the reader's own (MERL's rotation convention for
+    phi_d, with the vectorisable ``atan2_vec``/``sincos_vec``), not
+    :func:`brdfdiff.precompute.frames.half_diff_xyz`: the bins must follow the published
+    reader's arithmetic, and that one has no phi_d.
+
     Kept free of memory gathers so that LLVM vectorises it (measured: 5x faster than a loop
     that also gathers the table values).
     """
