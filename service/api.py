@@ -404,24 +404,12 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
 
     from .blindspot import DOMAIN_CHOICES
     from .request import IMPLEMENTATION_CHOICES, check_choice
-    from .gate.config import GateConfig, Rules, load_config, parse_thresholds, single_pair
+    from .gate.config import GateConfig, Rules, load_config, single_pair
+    from .gate.thresholds import limits_from
     from .gate.executor import make_executor
     from .gate.runner import run_gate
 
-    def thresholds(value, field):
-        if value is None:
-            return {}
-        if isinstance(value, str):
-            return parse_thresholds([value], field)
-        if isinstance(value, Mapping):
-            out = {}
-            for k, v in value.items():
-                if isinstance(v, bool) or not isinstance(v, int | float):
-                    raise TypeError(f"{field}.{k}: expected a number, got {v!r}")
-                out.update(parse_thresholds([f"{k}={float(v)!r}"], field))
-            return out
-        raise TypeError(f"{field}: expected a dict or 'METRIC=VALUE,...', got "
-                        f"{type(value).__name__}")
+    thresholds = limits_from  # None, "metric=value,..." or {metric: number}
 
     # the request's own checks (brdfdiff.request), the same words as compare gives
     if implementation is not None:

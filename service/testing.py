@@ -48,7 +48,6 @@ import threading
 import uuid
 import warnings
 import weakref
-from collections.abc import Mapping
 from pathlib import Path
 
 __all__ = ["assert_brdf_close", "BrdfCloseWarning", "DEFAULT_FAIL_ABOVE"]
@@ -86,23 +85,9 @@ _DIR_STORES: dict = {}
 # ------------------------------------------------------------------------------- arguments
 def _limits(value, field: str) -> dict[str, float]:
     """``{"metric": limit}`` or ``"metric=limit,..."`` -> dict, checked as the gate checks."""
-    from brdfdiff.gate.config import parse_thresholds
+    from brdfdiff.gate.thresholds import limits_from
 
-    if value is None:
-        return {}
-    if isinstance(value, str):
-        return parse_thresholds([value], field)
-    if isinstance(value, Mapping):
-        out: dict[str, float] = {}
-        for k, v in value.items():
-            if not isinstance(k, str):
-                raise TypeError(f"{field}: metric names must be str, got {k!r}")
-            if isinstance(v, bool) or not isinstance(v, int | float):
-                raise TypeError(f"{field}.{k}: expected a number, got {v!r}")
-            out.update(parse_thresholds([f"{k}={float(v)!r}"], field))
-        return out
-    raise TypeError(f"{field}: expected a dict of metric -> limit or 'METRIC=VALUE,...', got "
-                    f"{type(value).__name__}")
+    return limits_from(value, field)
 
 
 def _pixel_limit(value, field: str, top: float | None = None) -> float | None:

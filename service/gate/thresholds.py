@@ -11,7 +11,7 @@ from dataclasses import dataclass, field, replace
 from brdfdiff.errors import InvalidInput
 
 __all__ = ["Rules", "RULE_KINDS", "BLIND_SPOT_KEYS", "DEFAULT_WARN_VISIBLE_FRACTION",
-           "metric_keys", "base_metric", "parse_threshold", "parse_thresholds"]
+           "metric_keys", "base_metric", "parse_threshold", "parse_thresholds", "limits_from"]
 
 #: Per-metric threshold tables, in report order.
 RULE_KINDS = ("fail_above", "fail_below", "warn_above", "warn_below")
@@ -226,3 +226,35 @@ def parse_thresholds(items, option: str) -> dict[str, float]:
 
 
 # -------------------------------------------------------------------------------------- pairs
+
+
+def limits_from(value, field: str) -> dict[str, float]:
+    """Limits given to the Python API (:func:`brdfdiff.check`,
+    :func:`brdfdiff.testing.assert_brdf_close`): None, the command line's
+    ``"metric=value,..."`` text, or a mapping ``{metric: number}``, each checked as
+    :func:`parse_thresholds` checks the command line's.
+
+    Raises
+    ------
+    TypeError
+        ``value`` of another type, a key that is not a str, a value that is not a number.
+    brdfdiff.errors.InvalidInput
+        An unknown metric or a limit that is not finite (the gate's wording).
+    """
+    from collections.abc import Mapping
+
+    if value is None:
+        return {}
+    if isinstance(value, str):
+        return parse_thresholds([value], field)
+    if isinstance(value, Mapping):
+        out: dict[str, float] = {}
+        for k, v in value.items():
+            if not isinstance(k, str):
+                raise TypeError(f"{field}: metric names must be str, got {k!r}")
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise TypeError(f"{field}.{k}: expected a number, got {v!r}")
+            out.update(parse_thresholds([f"{k}={float(v)!r}"], field))
+        return out
+    raise TypeError(f"{field}: expected a dict of metric -> limit or 'METRIC=VALUE,...', got "
+                    f"{type(value).__name__}")
