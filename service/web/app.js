@@ -225,6 +225,7 @@ function showResults(doc) {
     images.append(block);
   }
   $("#results").hidden = false;
+  if (window.brdfViewer) window.brdfViewer.show(doc);
 }
 
 async function submit(ev) {

@@ -173,10 +173,14 @@ async def compare_batch(request: Request, service: Service, body: BatchRequest):
                          "timings_ms": {"total": round(1e3 * (time.perf_counter() - t0), 3)}})
 
 
-def _rebuild(service, rid: str, record: dict, created: float | None = None) -> StoredResult:
+def rebuild(service, rid: str, record: dict, created: float | None = None) -> dict:
     """Worker job: recompute the images of a result from its recipe (kept by another process,
     evicted from this one's memory, or past its image window) and keep it in memory;
-    ``created`` (monotonic seconds) keeps the lifetime of a result this process holds."""
+    ``created`` (monotonic seconds) keeps the lifetime of a result this process holds.
+
+    Returns the recomputed surfaces (name -> StoredSurface) as computed: the store may
+    release them at once (``result_images=0``), so a caller uses these, not the stored ones.
+    """
     from ..bodies import resolve_brdf
 
     recipe = record["recipe"]
@@ -191,7 +195,7 @@ def _rebuild(service, rid: str, record: dict, created: float | None = None) -> S
     if created is not None:
         item.created = created
     service.results.put(item)
-    return item
+    return kept
 
 
 async def _document(service, result_id: str) -> dict:
@@ -250,26 +254,29 @@ async def result_image(
     item = service.results.get(result_id)
     key = (sname, image)
     data = None
+    surfaces = None
     if item is not None:
         with item.lock:
             data = item.encoded.get(key)
+            surfaces = item.surfaces  # read once: the store may release it
     # disk reads and writes on a thread: the event loop never waits on the disk
     if data is None:
         data = await run_in_threadpool(service.result_disk.get_image, result_id, sname, image)
         if data is not None:
             return Response(data, media_type=media, headers=headers)
     if data is None:
-        if item is None or item.surfaces is None:  # kept elsewhere, or its images released
+        if surfaces is None:  # kept elsewhere, or its images released
             record = ({"document": item.document, "recipe": item.recipe} if item is not None
                       else await run_in_threadpool(service.result_disk.get, result_id))
             if record is None:
                 raise ApiError(404, f"result {result_id!r}: unknown or expired")
-            item = await service.run(_rebuild, service, result_id, record,
-                                     item.created if item is not None else None)
-        s = item.surfaces[sname]
-        data = await service.pool.run(_encode, stem, ext, s, sname)
-        with item.lock:
-            item.encoded[key] = data
+            surfaces = await service.run(rebuild, service, result_id, record,
+                                         item.created if item is not None else None)
+            item = service.results.get(result_id)
+        data = await service.pool.run(_encode, stem, ext, surfaces[sname], sname)
+        if item is not None:
+            with item.lock:
+                item.encoded[key] = data
         await run_in_threadpool(service.result_disk.put_image, result_id, sname, image, data)
     return Response(data, media_type=media, headers=headers)
 

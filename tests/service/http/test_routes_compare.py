@@ -474,3 +474,17 @@ def test_a_slow_disk_never_stalls_the_event_loop(http_settings, tmp_path, monkey
     assert got.status_code == 200
     # the reads took 0.4 s; on the loop they stalled it 0.2 s per read (measured before)
     assert len(gaps) > 100 and max(gaps) <= 0.010, max(gaps)
+
+
+def test_images_download_when_no_result_keeps_its_images(http_settings):
+    # result_images=0: every image is recomputed from the recipe, and the store lets the
+    # recomputed arrays go at once; the download must use what was computed (it was a 500)
+    with make_client(http_settings) as c:
+        held = _compare(c, maps=["delta_e2000"]).json()["surfaces"]["surface2"]
+        want = [c.get(held["renders"]["reference"]).content,
+                c.get(held["maps"]["delta_e2000"]).content]
+    with make_client(http_settings, result_images=0) as c:
+        s = _compare(c, maps=["delta_e2000"]).json()["surfaces"]["surface2"]
+        got = [c.get(s["renders"]["reference"]), c.get(s["maps"]["delta_e2000"])]
+        assert [r.status_code for r in got] == [200, 200]
+        assert [r.content for r in got] == want
