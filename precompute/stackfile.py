@@ -255,6 +255,12 @@ class StackTable:
     def __getitem__(self, key: str) -> np.ndarray:
         return self.data[key]
 
+    def _repr_html_(self) -> str:
+        """Jupyter's rich display (:func:`brdfdiff.notebook.table_html`)."""
+        from brdfdiff.notebook import table_html
+
+        return table_html(self)
+
 
 def read_stack_table(path: str | os.PathLike, name: str | None = None,
                      load_geometry: bool = True) -> StackTable:

@@ -74,6 +74,12 @@ class LoadedTable:
     def __getitem__(self, key: str) -> np.ndarray:
         return self.data[key]
 
+    def _repr_html_(self) -> str:
+        """Jupyter's rich display (:func:`brdfdiff.notebook.table_html`)."""
+        from brdfdiff.notebook import table_html
+
+        return table_html(self)
+
 
 def _lit_iso_histogram(data: dict) -> np.ndarray:
     """The (13, 13, 13) isotropic-domain histogram of the lit pixels of table arrays."""

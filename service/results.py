@@ -49,6 +49,12 @@ class SurfaceResult:
             out["blind_spot"] = self.blind_spot.to_json()
         return out
 
+    def _repr_html_(self) -> str:
+        """Jupyter's rich display (:func:`brdfdiff.notebook.surface_html`)."""
+        from .notebook import surface_html
+
+        return surface_html(self)
+
 
 @dataclass
 class CompareResult:
@@ -71,3 +77,9 @@ class CompareResult:
             "surfaces": {n: s.to_json() for n, s in self.surfaces.items()},
             "reproducibility": self.reproducibility,
         })
+
+    def _repr_html_(self) -> str:
+        """Jupyter's rich display (:func:`brdfdiff.notebook.compare_html`)."""
+        from .notebook import compare_html
+
+        return compare_html(self)

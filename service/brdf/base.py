@@ -165,6 +165,12 @@ class BRDF:
     def __repr__(self) -> str:  # pragma: no cover - debugging aid
         return f"<{type(self).__name__} {self.name!r}>"
 
+    def _repr_html_(self) -> str:
+        """Jupyter's rich display (:func:`brdfdiff.notebook.brdf_html`)."""
+        from brdfdiff.notebook import brdf_html
+
+        return brdf_html(self)
+
 
 def _native_planar(cls):
     """The nearest evaluate_planar in ``cls``'s MRO that is a real implementation (not the

@@ -153,6 +153,12 @@ class GateReport:
         """0 pass (warnings allowed) or ``--no-fail``; 1 a threshold or baseline failed."""
         return 1 if self.status == "fail" and not self.no_fail else 0
 
+    def _repr_html_(self) -> str:
+        """Jupyter's rich display (:func:`brdfdiff.notebook.gate_html`)."""
+        from brdfdiff.notebook import gate_html
+
+        return gate_html(self)
+
 
 @dataclass
 class GateShared:
