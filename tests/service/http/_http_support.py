@@ -57,3 +57,55 @@ def error_detail(resp, status: int) -> str:
     detail = resp.json()["detail"]
     assert isinstance(detail, str) and detail
     return detail
+
+
+# ------------------------------------------------------------------- browser tests (Chromium)
+def _find_chromium():
+    import os
+    import shutil
+
+    return shutil.which("chromium") or (
+        "/usr/bin/chromium" if os.path.exists("/usr/bin/chromium") else None)
+
+
+#: Debian's chromium, which .ci/run installs; None when missing (the browser tests skip).
+CHROMIUM = _find_chromium()
+#: Chromium's flags for the browser tests: headless, no sandbox (root in CI), no network of
+#: its own.
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu",
+                 "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync", "--no-first-run"]
+NO_CHROMIUM = ("chromium is not installed (CI installs it via .ci/run: "
+               "apt-get install -y chromium)")
+
+
+class _InThread:
+    @staticmethod
+    def poll():  # the server runs in this process: it is alive while the thread is
+        return None
+
+
+def serve_in_thread(app):
+    """A context manager: ``app`` served by a real uvicorn on a free loopback port, in a
+    thread; yields its base URL once /v1/health answers, stops it on exit."""
+    import contextlib
+    import threading
+
+    import uvicorn
+
+    @contextlib.contextmanager
+    def running():
+        port = free_port()
+        server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port,
+                                               log_level="warning"))
+        thread = threading.Thread(target=server.run, daemon=True)
+        thread.start()
+        base = f"http://127.0.0.1:{port}"
+        try:
+            wait_ready(base, _InThread())
+            yield base
+        finally:
+            server.should_exit = True
+            thread.join(timeout=15)
+
+    return running()

@@ -13,31 +13,19 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import threading
 from pathlib import Path
 
 import httpx
 import numpy as np
 import pytest
-from _http_support import SMALL, free_port, wait_ready
+from _http_support import CHROMIUM, CHROMIUM_ARGS, NO_CHROMIUM, SMALL, serve_in_thread
 
-CHROMIUM = shutil.which("chromium") or (
-    "/usr/bin/chromium" if os.path.exists("/usr/bin/chromium") else None)
-pytestmark = pytest.mark.skipif(
-    CHROMIUM is None,
-    reason="chromium is not installed (CI installs it via .ci/run: apt-get install -y chromium)")
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run"]
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
+ARGS = CHROMIUM_ARGS
 BIG = (1280, 960)
 REPO = Path(__file__).resolve().parents[3]
 #: Readout keys and the table dataset each shows.
 ANGLES = {"theta_i": "theta_i", "phi_i": "phi_i", "theta_o": "theta_v", "phi_o": "phi_v"}
-
-
-class _Alive:
-    @staticmethod
-    def poll():
-        return None
 
 
 @pytest.fixture(scope="module")
@@ -54,23 +42,10 @@ def store(http_tables, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def server_url(http_settings, store):
-    import uvicorn
-
     from brdfdiff.http import create_app
 
-    port = free_port()
-    config = uvicorn.Config(create_app(http_settings, store=store), host="127.0.0.1",
-                            port=port, log_level="warning")
-    server = uvicorn.Server(config)
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    base = f"http://127.0.0.1:{port}"
-    try:
-        wait_ready(base, _Alive())
+    with serve_in_thread(create_app(http_settings, store=store)) as base:
         yield base
-    finally:
-        server.should_exit = True
-        thread.join(timeout=15)
 
 
 @pytest.fixture(scope="module")
