@@ -109,8 +109,9 @@ class SerialExecutor(_Base):
 _WORKER_SHARED = None
 
 
-def _init_worker(threads: int, shared) -> None:
-    """Process-pool initializer: numba threads, and the run's shared object (sent once).
+def _init_worker(threads: int, shared, preload: Sequence[str] = ()) -> None:
+    """Process-pool initializer: numba threads, the run's shared object (sent once) and the
+    modules to import before the first task.
 
     A worker ignores SIGINT: Ctrl-C in a terminal reaches every process of the foreground
     group, and only the parent should react (it terminates its workers, see
@@ -123,6 +124,10 @@ def _init_worker(threads: int, shared) -> None:
     signal.signal(signal.SIGTERM, _leave_on_sigterm)
     _set_numba_threads(threads)
     _WORKER_SHARED = shared
+    import importlib
+
+    for module in preload:
+        importlib.import_module(module)
 
 
 def _leave_on_sigterm(signum, _frame) -> None:
@@ -153,9 +158,11 @@ class ProcessExecutor(_Base):
         Worker processes.
     start_method : str, optional
         ``multiprocessing`` start method; default ``"forkserver"`` on POSIX (workers fork from a
-        clean server that preloads ``preload``) and ``"spawn"`` elsewhere.
+        clean server, not from this process and its threads) and ``"spawn"`` elsewhere.
     preload : sequence of str
-        Modules the fork server imports once (``forkserver`` only).
+        Modules each worker imports when it starts, before its first task.  (Not the fork
+        server's preload list: that is one setting of the whole calling process, which a
+        library does not change.)
     threads_per_worker : int, optional
         numba threads per worker (default: usable cores // workers).
     """
@@ -169,8 +176,7 @@ class ProcessExecutor(_Base):
         if start_method is None:
             start_method = "forkserver" if sys.platform != "win32" else "spawn"
         self._ctx = multiprocessing.get_context(start_method)
-        if start_method == "forkserver":
-            self._ctx.set_forkserver_preload(list(preload))
+        self._preload = tuple(preload)
         self._threads = threads_per_worker or max(1, default_workers() // self.workers)
         self._pool: ProcessPoolExecutor | None = None
         self._shared = None  # held, so that ``is`` below can never match a recycled object
@@ -181,7 +187,7 @@ class ProcessExecutor(_Base):
         if self._pool is None:
             self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx,
                                              initializer=_init_worker,
-                                             initargs=(self._threads, shared))
+                                             initargs=(self._threads, shared, self._preload))
             self._shared = shared
         return self._pool
 
@@ -359,7 +365,7 @@ def make_executor(workers: int | None = None, n_tasks: int | None = None,
     scheduler : str, optional
         Dask scheduler address (``tcp://HOST:PORT``): run on that cluster.
     preload : sequence of str
-        Modules the local fork server imports once.
+        Modules each local worker imports when it starts.
     retries : int
         Dask: reruns of a task that raised.
     """

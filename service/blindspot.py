@@ -304,16 +304,24 @@ def _build_samples(n: int, beta_i_bins) -> DomainSamples:
     )
 
 
+#: A theta_h within this (radians) of a band edge is on it, and an edge belongs to the band
+#: above it: the 4D samples that lie on a theta_h edge exactly (symmetric sub-box centres on
+#: the 30, 45 and 60 degree edges; 1.5 % of the weight at n = 1, 0.1 % at n = 2) then fall one
+#: way whatever the last bits of their angles.  (max(theta_i, theta_o) is a sample's own
+#: theta: no arithmetic moves it across an edge.)
+_BAND_EDGE_TOLERANCE = 1e-9
+
+
 def _band(theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
     """``unseen_regions`` band ``t * 7 + h`` of max(theta_i, theta_o) and of theta_h
     (:func:`brdfdiff.precompute.frames.half_diff_angles`) of broadcastable angle arrays
-    (radians)."""
+    (radians); a theta_h edge belongs to the band above it (:data:`_BAND_EDGE_TOLERANCE`)."""
     theta_h, _ = half_diff_angles(theta_i, phi_i, theta_o, phi_o)
     tmax = np.maximum(theta_i, theta_o)
     tb = np.clip(np.searchsorted(np.radians(THETA_BANDS_DEG), tmax, side="right") - 1,
                  0, len(THETA_BANDS_DEG) - 2)
-    hb = np.clip(np.searchsorted(np.radians(THETA_H_BANDS_DEG), theta_h, side="right") - 1,
-                 0, _N_HB - 1)
+    hb = np.clip(np.searchsorted(np.radians(THETA_H_BANDS_DEG), theta_h + _BAND_EDGE_TOLERANCE,
+                                 side="right") - 1, 0, _N_HB - 1)
     return tb * _N_HB + hb
 
 

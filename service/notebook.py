@@ -318,9 +318,15 @@ class _Picture:
 
     def figure(self, side: int) -> str:
         if side not in self._cache:
+            from brdfdiff.errors import InvalidInput
             from brdfdiff.imageio import encode_png
 
-            arr = np.ascontiguousarray(self.make(side), np.uint8)
+            try:
+                arr = np.ascontiguousarray(self.make(side), np.uint8)
+            except InvalidInput as exc:  # e.g. a user BRDF's non-finite values at some angle
+                self._cache[side] = (f'<p class="fail">No picture ({_e(self.caption)}): '
+                                     f"{_e(exc)}</p>")
+                return self._cache[side]
             uri = "data:image/png;base64," + base64.b64encode(encode_png(arr)).decode("ascii")
             self._cache[side] = (f'<figure style="max-width:{arr.shape[1] + 4}px">'
                                  f'<img src="{uri}" width="{arr.shape[1]}" '

@@ -125,23 +125,14 @@ def _rules(fail_above, fail_below, warn_above, warn_below, pixel_fail, pixel_fai
 
 
 def _label(source, brdf) -> str:
-    """How a side is named in the message: its path, ``spec:DIGEST`` or the BRDF's name."""
+    """How a side is named in the message: its path, else the BRDF's one-line label with
+    every parameter (:func:`brdfdiff.notebook.brdf_label`, the one label of a BRDF)."""
     if isinstance(source, os.PathLike) or (isinstance(source, str)
                                            and not source.lstrip().startswith("{")):
         return os.fspath(source)
-    desc = brdf.describe()
-    params = desc.get("params") if isinstance(desc, dict) else None
-    name = getattr(brdf, "name", None) or type(brdf).__name__
-    if isinstance(params, dict) and params:
-        shown = [f"{k}={v:g}" for k, v in params.items()
-                 if isinstance(v, int | float) and not isinstance(v, bool)]
-        if not shown:  # colours only (lambert): show them
-            shown = [f"{k}=({', '.join(f'{x:g}' for x in v)})" for k, v in params.items()
-                     if isinstance(v, list | tuple)
-                     and all(isinstance(x, int | float) for x in v)]
-        if shown:
-            return f"{name}({', '.join(shown)})"
-    return str(name)
+    from brdfdiff.notebook import brdf_label
+
+    return brdf_label(brdf.describe())
 
 
 def _store(store):
@@ -328,7 +319,10 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
         blind-spot warning, the gate's messages and where the maps went.
     brdfdiff.errors.InvalidInput, brdfdiff.errors.NotFound, TypeError
         Bad input (unreadable BRDF, unknown metric or surface, bad limit or resolution):
-        an error of the test, not a failed assertion.
+        an error of the test, not a failed assertion, raised as the comparison raised it
+        (its field and cause kept).
+    OSError, and any other exception
+        Whatever else went wrong, unchanged (a full disk is not bad input).
 
     Warns
     -----
@@ -372,11 +366,10 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
     task = PairTask(index, pair, tuple(metrics), ("delta_e2000",) if rules.has_pixel_rules else
                     (), None, None, where is not None, where is not None, str(ts.directory))
     try:
-        outcome = run_pair(task, shared)
+        # an input error reaches the caller as raised (type, field, cause), not as text
+        outcome = run_pair(task, shared, raise_errors=True)
     finally:
         shared.brdfs.clear()  # the gate's store may keep `shared`: keep no BRDF alive
-    if outcome.error:
-        raise InvalidInput(outcome.error)
     report = GateReport(GateConfig(pairs=(pair,), source="assert_brdf_close"), [outcome],
                         outcome.seconds)
     status = outcome.status

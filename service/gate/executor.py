@@ -1,7 +1,7 @@
 """The gate's view of the one execution seam, :mod:`brdfdiff.precompute.execution`.
 
-Only the defaults differ: local worker processes fork from a server that has preloaded the gate
-(and so the engine and numba).  ``--scheduler tcp://HOST:PORT`` runs the same pairs on a Dask
+Only the defaults differ: each local worker process imports the gate (and so the engine and
+numba) when it starts.  ``--scheduler tcp://HOST:PORT`` runs the same pairs on a Dask
 cluster (:class:`~brdfdiff.precompute.execution.DaskExecutor`).
 """
 
@@ -15,7 +15,7 @@ from brdfdiff.precompute.execution import DaskExecutor, Executor, SerialExecutor
 __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor",
            "default_workers", "PRELOAD"]
 
-#: Modules the local fork server imports once.
+#: Modules each local worker imports when it starts.
 PRELOAD = ("brdfdiff.gate.runner",)
 
 

@@ -223,7 +223,8 @@ def _first_line(exc: BaseException) -> str:
     return msg.splitlines()[0]
 
 
-def run_pair(task: PairTask, shared: GateShared | None = None) -> PairOutcome:
+def run_pair(task: PairTask, shared: GateShared | None = None,
+             raise_errors: bool = False) -> PairOutcome:
     """Compare one pair and evaluate its rules (the worker function of the executor).
 
     Parameters
@@ -231,6 +232,10 @@ def run_pair(task: PairTask, shared: GateShared | None = None) -> PairOutcome:
     task : PairTask
     shared : GateShared, optional
         The run's loaded BRDFs and tables; without it, read from the files.
+    raise_errors : bool
+        Let an input error (a :class:`~brdfdiff.errors.BrdfdiffError` or ``OSError``) through
+        as it was raised, instead of recording it in the outcome (one pair on its own:
+        :func:`brdfdiff.testing.assert_brdf_close`).
 
     Returns
     -------
@@ -255,6 +260,8 @@ def run_pair(task: PairTask, shared: GateShared | None = None) -> PairOutcome:
                          store=store, implementation=pair.implementation,
                          blind_spot_domain=pair.blind_spot_domain)
     except (BrdfdiffError, OSError) as exc:
+        if raise_errors:
+            raise
         return PairOutcome(task.index, pair, error=f"pair {pair.name!r}: {_first_line(exc)}",
                            seconds=time.perf_counter() - t0)
     surfaces = []

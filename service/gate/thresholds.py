@@ -60,7 +60,7 @@ def base_metric(key: str) -> str:
 
     Raises
     ------
-    ValueError
+    brdfdiff.errors.InvalidInput
         Unknown metric (the message lists the valid names).
     """
     from brdfdiff.metrics import METRICS
@@ -75,9 +75,14 @@ def base_metric(key: str) -> str:
 
 
 def check_number(value, what: str) -> float:
+    """``value`` as a finite float, else :class:`~brdfdiff.errors.InvalidInput` naming
+    ``what``."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InvalidInput(f"{what}: expected a number, got {value!r}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond float's range
+        raise InvalidInput(f"{what}: expected a finite number, got {value!r}") from None
     if not math.isfinite(v):
         raise InvalidInput(f"{what}: expected a finite number, got {value!r}")
     return v
@@ -192,7 +197,7 @@ def parse_threshold(text: str, option: str = "threshold") -> dict[str, float]:
 
     Raises
     ------
-    ValueError
+    brdfdiff.errors.InvalidInput
         Bad syntax, a non-numeric or non-finite value, or an unknown metric.
     """
     out = {}
@@ -225,9 +230,6 @@ def parse_thresholds(items, option: str) -> dict[str, float]:
     return out
 
 
-# -------------------------------------------------------------------------------------- pairs
-
-
 def limits_from(value, field: str) -> dict[str, float]:
     """Limits given to the Python API (:func:`brdfdiff.check`,
     :func:`brdfdiff.testing.assert_brdf_close`): None, the command line's
@@ -249,12 +251,16 @@ def limits_from(value, field: str) -> dict[str, float]:
         return parse_thresholds([value], field)
     if isinstance(value, Mapping):
         out: dict[str, float] = {}
-        for k, v in value.items():
+        for k, v in value.items():  # each key one metric name, each value one number
             if not isinstance(k, str):
                 raise TypeError(f"{field}: metric names must be str, got {k!r}")
             if isinstance(v, bool) or not isinstance(v, int | float):
                 raise TypeError(f"{field}.{k}: expected a number, got {v!r}")
-            out.update(parse_thresholds([f"{k}={float(v)!r}"], field))
+            try:
+                base_metric(k)
+            except InvalidInput as exc:
+                raise InvalidInput(f"{field}: {exc}", field) from None
+            out[k] = check_number(v, f"{field}: {k}")
         return out
     raise TypeError(f"{field}: expected a dict of metric -> limit or 'METRIC=VALUE,...', got "
                     f"{type(value).__name__}")

@@ -497,3 +497,16 @@ def test_isotropic_stack_is_the_union_of_views(surface2_iso):
     diff = bs.domain_difference(ggx(0.2), ggx(0.3), domain="isotropic")
     assert diff.report([surface2_iso, other]).visible_fraction >= \
         diff.report(surface2_iso).visible_fraction
+
+
+def test_a_theta_h_band_edge_belongs_to_the_band_above():
+    # w_i = w_o at theta 30 deg: theta_h is 30 deg exactly (up to the last bits), an edge
+    from brdfdiff.blindspot import THETA_H_BANDS_DEG, _band
+
+    t = np.radians(30.0)
+    above = THETA_H_BANDS_DEG.index(30.0)  # the band [30, 45)
+    n_h = len(THETA_H_BANDS_DEG) - 1
+    assert int(_band(t, 0.0, t, 0.0)) % n_h == above
+    assert int(_band(t - 1e-6, 0.0, t - 1e-6, 0.0)) % n_h == above - 1
+    for nudge in (-1e-12, 1e-12):  # a few ulp either way: the same band
+        assert int(_band(t + nudge, 0.0, t + nudge, 0.0)) % n_h == above

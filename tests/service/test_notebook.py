@@ -474,6 +474,20 @@ def test_brdf_display_of_a_broken_user_brdf_says_why():
     assert "No picture: evaluate failed" in page.plain and "expected" in page.plain
 
 
+def test_brdf_display_of_a_brdf_failing_only_at_grazing_angles_says_why():
+    # finite at the probe direction, non-finite past theta_o 1.4 rad: the sphere and the
+    # plane of incidence meet the bad values; the display says so instead of raising
+    def grazing(ti, pi, to, po):
+        out = np.full((len(ti), 3), 0.1)
+        out[to > 1.4] = np.inf
+        return out
+
+    page = parse(UserBRDF(grazing, "grazing", isotropic=False)._repr_html_())
+    assert "No picture (grazing: sphere)" in page.plain or \
+        "No picture (grazing: plane of incidence)" in page.plain
+    assert "non-finite" in page.plain
+
+
 def test_numbers_are_formatted_like_the_cli():
     assert [nbdisplay._num(v) for v in (0.0, -0.0, 1.0, 0.99999994, math.inf, math.nan,
                                         1234.5678, None)] == \

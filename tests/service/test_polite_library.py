@@ -113,3 +113,23 @@ def test_every_kernel_module_uses_brdfdiffs_cache():
                  if k._cache is not None and type(k._cache).__name__ not in
                  ("NullCache", _cache_class().__name__)]
         assert not wrong, (name, wrong)
+
+
+def test_a_worker_pool_leaves_the_fork_servers_preload_list_alone():
+    # the fork server's preload list is one setting of the whole process; brdfdiff's pools
+    # import their modules in each worker instead (and the work still runs there)
+    import multiprocessing.forkserver as fs
+
+    from brdfdiff.precompute.execution import ProcessExecutor
+
+    before = list(fs._forkserver._preload_modules)
+    with ProcessExecutor(1, preload=("brdfdiff.gate.runner",)) as pool:
+        assert pool.map(abs, [-3, 4]) == [3, 4]
+        assert pool.map(_imported_in_worker, ["brdfdiff.gate.runner"]) == [True]
+    assert fs._forkserver._preload_modules == before
+
+
+def _imported_in_worker(name):
+    import sys
+
+    return name in sys.modules

@@ -71,7 +71,8 @@ def test_failure_names_surface_metric_value_limit_and_blind_spot(store, rough_de
                    "FAIL"]
     row = next(ln for ln in lines if "ssim" in ln).split()
     assert row[:2] == ["surface2", "ssim"] and row[3:] == [">=", "0.5", "fail_below", "ok"]
-    assert "ggx(alpha_x=0.2, alpha_y=0.2) vs ggx(alpha_x=0.4, alpha_y=0.4)" in lines[0]
+    assert ("ggx(alpha_x=0.2, alpha_y=0.2, f0=[0.04, 0.04, 0.04]) vs "
+            "ggx(alpha_x=0.4, alpha_y=0.4, f0=[0.04, 0.04, 0.04])") in lines[0]
     assert "blind spot: surface2 sees" in text and "visible_fraction" in text
 
 
@@ -133,11 +134,44 @@ def test_explicit_maps_dir(store, tmp_path):
     ({"surfaces": ["teapot"]}, NotFound, "surfaces: unknown surface 'teapot'"),
     ({"resolution": (0, 10)}, InvalidInput, "resolution: 0x10 outside"),
     ({"store": 3}, TypeError, "store: expected a TableStore"),
+    # a key is one metric name: no second rule hidden in it
+    ({"fail_above": {"ssim=0.5,delta_e2000": 3}}, InvalidInput, "unknown metric 'ssim=0.5,"),
+    ({"fail_above": {"delta_e2000": 10**400}}, InvalidInput, "expected a finite number"),
+    ({"region": "everywhere"}, InvalidInput, "^region: expected one of"),
 ])
 def test_bad_input_is_an_error_not_a_failed_assertion(store, kw, error, match):
     kw = {"store": store, "resolution": RES, **kw}
     with pytest.raises(error, match=match):
         assert_brdf_close(GGX_02, GGX_04, **kw)
+
+
+def test_brdfs_differing_in_colour_only_have_different_names(store):
+    tinted = {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2, "f0": [0.9, 0.6, 0.3]}}
+    with pytest.raises(AssertionError) as err:
+        assert_brdf_close(GGX_02, tinted, store=store, resolution=RES)
+    ref, test = str(err.value).splitlines()[0].split(": ")[0].split(" vs ")
+    assert ref != test and "0.9, 0.6, 0.3" in test
+
+
+def test_input_errors_keep_their_type_and_field(store):
+    with pytest.raises(InvalidInput) as err:
+        assert_brdf_close(GGX_02, GGX_04, store=store, resolution=RES, region="everywhere")
+    assert err.value.field == "region"
+
+
+def test_an_environment_failure_is_not_bad_input(store, monkeypatch):
+    # a full disk while comparing reaches the test as the OSError it is
+    import errno
+
+    from brdfdiff import engine
+
+    def full_disk(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(engine, "compare", full_disk)
+    with pytest.raises(OSError) as err:
+        assert_brdf_close(GGX_02, GGX_04, store=store, resolution=RES)
+    assert not isinstance(err.value, InvalidInput) and err.value.errno == errno.ENOSPC
 
 
 def test_pixel_rules_are_the_gates(store):

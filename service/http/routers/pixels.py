@@ -240,7 +240,7 @@ def _cell_geometry(domain: str) -> dict:
                             "row_axes": ["alpha_i", "alpha_o"],
                             "col_axes": ["beta_i", "beta_o"]},
                 "parametrisation": "onion slices: (x, y, z) = (sin beta, cos beta sin alpha, "
-                "cos beta cos alpha); bin = round((deg + 90) / 15)"}
+                "cos beta cos alpha); bin = floor((deg + 90) / 15 + 1/2), a tie going up"}
     n = N_ISO_BINS
     theta = np.linspace(0.0, 90.0, n + 1).round(6).tolist()
     dphi = np.linspace(0.0, 180.0, n + 1).round(6).tolist()
