@@ -93,12 +93,15 @@ def heatmap_rgb(
     return np.asarray(img)
 
 
-def map_heatmap(name: str, values: np.ndarray) -> np.ndarray:
+def map_heatmap(name: str, values: np.ndarray,
+                data_range: tuple[float, float] | None = None) -> np.ndarray:
     """The heat map of difference map ``name``, styled by its metric alone.
 
     The colour range and colormap are those of ``MAPS[name].style``
-    (:class:`brdfdiff.metrics.MapStyle`); a map without a style gets its data range and
-    inferno.  ``brdfdiff compare --maps`` and the HTTP map downloads both draw through here.
+    (:class:`brdfdiff.metrics.MapStyle`); a map without a style's range gets the data range
+    (``data_range``, when ``values`` is a reduced copy of the map whose range it is, else that
+    of ``values``) and its style's colormap, else inferno.  ``brdfdiff compare --maps``, the HTTP
+    map downloads and the notebook's thumbnails all draw through here.
 
     Returns
     -------
@@ -106,7 +109,8 @@ def map_heatmap(name: str, values: np.ndarray) -> np.ndarray:
         :func:`heatmap_rgb` of the map.
     """
     style = MAPS[name].style if name in MAPS else None
-    vmin, vmax = style.display_range if style and style.display_range else (None, None)
+    vmin, vmax = style.display_range if style and style.display_range else (
+        data_range if data_range is not None else (None, None))
     return heatmap_rgb(values, vmin, vmax, style.cmap if style else "inferno", name)
 
 

@@ -251,10 +251,11 @@ def _thumb_map(name: str, values: np.ndarray, side: int) -> np.ndarray:
 
     m = np.asarray(values, np.float32)
     finite = np.isfinite(m)
+    lo, hi = (float(m[finite].min()), float(m[finite].max())) if finite.any() else (0.0, 0.0)
     if not finite.all():  # map_heatmap draws finite maps: non-finite pixels as the extremes
-        lo, hi = (float(m[finite].min()), float(m[finite].max())) if finite.any() else (0, 0)
         m = np.nan_to_num(m, nan=lo, posinf=hi, neginf=lo)
-    return map_heatmap(name, _area(m, _factor(m.shape, side)))
+    # the colour range of the full map (the full-size PNG's), not of its block averages
+    return map_heatmap(name, _area(m, _factor(m.shape, side)), data_range=(lo, hi))
 
 
 def _cells_scale(shape, side: int) -> int:

@@ -285,7 +285,18 @@ def test_byte_budget_shrinks_thumbnails_then_drops_images(pair_result):
     # budgets for some of the images at the smallest side: maps go first, then the blind
     # spot pictures, renders last (later surfaces before earlier ones)
     text_only = len(_without_images(full).encode())
-    for extra, left_out in ((40_000, " map"), (9_000, (" map", "orange)", ": test"))):
+    # the images' sizes at the smallest side: room for all but the maps, then for the first
+    # surface's two renders alone
+    with nbdisplay.display_options(thumbnail_side=nbdisplay.options.min_thumbnail_side):
+        smallest = parse(pair_result._repr_html_())
+    at_min = {img["alt"]: len(img["src"]) + 200 for img in smallest.images}
+    no_maps = sum(v for k, v in at_min.items() if not k.endswith(" map"))
+    first_renders = at_min["surface2: reference"] + at_min["surface2: test"]
+    smallest_map = min(v for k, v in at_min.items() if k.endswith(" map"))
+    slack = min(1500, smallest_map // 2)  # the note saying what was left out, and markup
+    for extra, left_out in ((no_maps + slack, " map"),
+                            (first_renders + slack,
+                             (" map", "orange)", "waves: reference", "waves: test"))):
         budget = text_only + extra
         with nbdisplay.display_options(max_bytes=budget):
             tiny = pair_result._repr_html_()
@@ -492,3 +503,18 @@ def test_numbers_are_formatted_like_the_cli():
     assert [nbdisplay._num(v) for v in (0.0, -0.0, 1.0, 0.99999994, math.inf, math.nan,
                                         1234.5678, None)] == \
         ["0", "0", "1", "1", "inf", "nan", "1235", "–"]
+
+
+def test_map_thumbnails_keep_the_full_maps_colour_range():
+    # one hot pixel: block-averaging halves its value; the thumbnail's colours still follow
+    # the full map's range (as the full-size PNG's do), not the averaged copy's
+    from brdfdiff.maps import map_heatmap
+
+    m = np.ones((64, 64), np.float32)
+    m[10, 10] = 10.0
+    thumb = nbdisplay._thumb_map("delta_e2000", m, 32)
+    reduced = m.reshape(32, 2, 32, 2).mean(axis=(1, 3))
+    assert reduced.max() < 10.0
+    np.testing.assert_array_equal(thumb, map_heatmap("delta_e2000", reduced, data_range=(1, 10)))
+    own = map_heatmap("delta_e2000", reduced)  # what it drew before: its own maximum on top
+    assert not np.array_equal(thumb[5, 5], own[5, 5])
