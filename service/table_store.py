@@ -65,7 +65,7 @@ class TableStore:
 
     def servable_names(self) -> list[str]:
         """:meth:`names` and the tables :meth:`add`-ed under a name of their own."""
-        return self.names() + [n for n in self._in_memory if n not in self._recipes]
+        return self.names() + list(self._in_memory)
 
     def is_stack(self, name: str) -> bool:
         return name in self._stacks
@@ -103,7 +103,12 @@ class TableStore:
         """
         size = size or (table.width, table.height)
         if name not in self._recipes and name not in self._stacks:
-            self._in_memory[name] = (int(size[0]), int(size[1]))
+            with self._lock:  # a name of its own holds one table, at one size
+                old = self._in_memory.get(name)
+                if old is not None:
+                    for held in (self._tables, self._shading, self._view_shading):
+                        held.pop((name, *old), None)
+                self._in_memory[name] = (int(size[0]), int(size[1]))
         key = self._key(name, size)
         with self._lock:
             self._tables[key] = table

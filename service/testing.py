@@ -248,7 +248,8 @@ def _message(outcome, status: str, maps: list | None, where: Path | None) -> str
 def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_below=None,
                       warn_above=None, warn_below=None, pixel_fail=None,
                       pixel_fail_percent=None, pixel_hardfail=None, resolution=None,
-                      region: str = "image", maps_dir=None, store=None, name=None):
+                      region: str = "image", maps_dir=None, store=None, name=None,
+                      tables=None):
     """Assert that two BRDFs look alike on the test surfaces, by the gate's rules.
 
     Shades both BRDFs on each surface, computes the metrics and applies the thresholds exactly
@@ -301,6 +302,8 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
         Where tables are read and built: the ``brdfdiff_tables`` fixture, a
         :class:`~brdfdiff.engine.TableStore` or a directory (default: the process-wide store,
         ``$BRDFDIFF_TABLES`` or the user cache).
+    tables : TableStore or path, optional
+        The same, under the name :func:`brdfdiff.compare` gives it (give one of the two).
     name : str, optional
         The pair's name in the message (default ``"REF vs TEST"``).
 
@@ -345,7 +348,9 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
     res = None if resolution is None else validate.parse_resolution(resolution, "resolution")
     if name is not None and (not isinstance(name, str) or not name.strip()):
         raise InvalidInput("name: expected a non-empty string", "name")
-    ts = _store(store)
+    if tables is not None and store is not None:
+        raise InvalidInput("tables, store: give one of them (they are the same option)", "tables")
+    ts = _store(store if store is not None else tables)
     for s in names:
         try:
             ts.recipe(s)

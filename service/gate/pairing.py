@@ -53,7 +53,7 @@ class PairSpec:
     name : str
         Unique identifier (reports, baseline key).
     reference, test : str
-        BRDF sources as accepted by :func:`brdfdiff.commands.load_brdf_arg` (resolved path, inline
+        BRDF sources as accepted by :func:`brdfdiff.brdf.load_brdf` (resolved path, inline
         JSON spec or ``@spec.json``).
     reference_label, test_label : str
         The sources as written (relative paths) for reports.

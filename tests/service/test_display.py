@@ -71,6 +71,13 @@ def test_quantize_uint8_equals_the_numpy_expression():
               halves.astype(np.float64)):
         expected = np.rint(np.clip(a, 0.0, 1.0) * 255.0).astype(np.uint8)  # in a's precision
         np.testing.assert_array_equal(quantize_uint8(a), expected)
+    # float64 ties: values whose float64 product with 255 is exactly k + 1/2 (rint sends them
+    # to the even code), found next to (k + 1/2) / 255
+    near = (np.arange(255) + 0.5) / 255.0
+    cands = np.concatenate([near, np.nextafter(near, 0), np.nextafter(near, 1)])
+    ties64 = cands[cands * 255.0 == np.floor(cands * 255.0) + 0.5]
+    assert ties64.size > 50
+    np.testing.assert_array_equal(quantize_uint8(ties64), np.rint(ties64 * 255.0).astype(np.uint8))
     assert quantize_uint8(x).shape == x.shape and quantize_uint8(x).dtype == np.uint8
 
 

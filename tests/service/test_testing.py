@@ -283,3 +283,10 @@ def test_plugin_loaded(pytestconfig):
             "m.startswith(('brdfdiff.engine', 'brdfdiff.gate', 'numpy'))]; print(bad)")
     r = pytester.run(sys.executable, "-c", code)
     assert r.ret == 0 and r.outlines[-1] == "[]", r.errlines
+
+
+def test_tables_is_the_same_option_as_store(store):
+    report = assert_brdf_close(GGX_02, GGX_02, tables=store, resolution=RES)
+    assert report.exit_code == 0
+    with pytest.raises(InvalidInput, match="give one of them"):
+        assert_brdf_close(GGX_02, GGX_02, tables=store, store=store, resolution=RES)

@@ -53,7 +53,7 @@ def _run_shared(task: Task, spec: _RunSpec) -> list[tuple]:
     return run_task(task, spec.surfaces, spec.metrics, spec.resolution, store, spec.region)
 
 
-def run_task(task: Task, surfaces, metrics, resolution, store,
+def run_task(task: Task, surfaces, metrics, resolution, store=None,
              region: str = "image") -> list[tuple]:
     """Compare the reference and the degraded version of one task on every surface.
 
@@ -62,7 +62,8 @@ def run_task(task: Task, surfaces, metrics, resolution, store,
     task : Task
     surfaces, metrics : list of str
     resolution : (W, H) or None
-    store : brdfdiff.engine.TableStore
+    store : brdfdiff.engine.TableStore, optional
+        Default: :func:`brdfdiff.engine.default_store` (the user cache).
     region : {"image", "lit"}
         Metrics over the whole image (as the paper) or over the lit pixels only.
 
@@ -73,7 +74,9 @@ def run_task(task: Task, surfaces, metrics, resolution, store,
         includes the extra statistics (e.g. ``delta_e2000_p95``).
     """
     from brdfdiff.brdf import apply_filter
-    from brdfdiff.engine import compare
+    from brdfdiff.engine import compare, default_store
+
+    store = store if store is not None else default_store()
 
     ref_values = _TABLE_CACHE.get(task.material)
     if ref_values is None:
