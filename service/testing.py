@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import threading
 import uuid
 import warnings
@@ -173,8 +172,9 @@ def _maps_dir(maps_dir) -> Path | None:
     root, test_id = _PLUGIN.maps_root, _PLUGIN.test_id
     if root is None:
         return None
-    sub = re.sub(r"[^A-Za-z0-9._-]+", "_", test_id or "outside-tests").strip("._")[:120]
-    return root / (sub or "test")
+    from brdfdiff.gate.reports import safe_name
+
+    return root / safe_name(test_id or "outside-tests", limit=120, empty="test")
 
 
 # --------------------------------------------------------------------------------- message
@@ -335,7 +335,7 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
     from dataclasses import replace
 
     from brdfdiff import validate
-    from brdfdiff.api import _as_brdf
+    from brdfdiff.api import _as_brdf, _surface_error
     from brdfdiff.engine import DEFAULT_METRICS
     from brdfdiff.errors import InvalidInput, NotFound
     from brdfdiff.gate.config import GateConfig, single_pair
@@ -355,8 +355,7 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
         try:
             ts.recipe(s)
         except NotFound as exc:
-            raise NotFound(f"surfaces: {exc.args[0] if exc.args else exc}",
-                           kind="surface") from None
+            raise _surface_error(exc) from None
     ref, tst = _as_brdf(reference, "reference"), _as_brdf(test, "test")
     overrides = {"surfaces": names, "resolution": res, "region": region, "rules": rules}
     pair = single_pair(_label(reference, ref), _label(test, tst), name, overrides)

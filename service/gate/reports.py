@@ -41,10 +41,15 @@ def _write_text(path, text: str) -> Path:
     return path
 
 
+def safe_name(text: str, limit: int = 60, empty: str = "pair") -> str:
+    """``text`` as a file-name part: runs of other characters than ``A-Za-z0-9._-`` become
+    ``_``, no leading or trailing dot or underscore, at most ``limit`` characters."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("._")[:limit] or empty
+
+
 def slug(index: int, name: str, surface: str = "") -> str:
     """A safe, unique file-name stem for a pair (and surface): ``003-wood_q8-surface2``."""
-    s = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._")[:60] or "pair"
-    return f"{index + 1:03d}-{s}" + (f"-{surface}" if surface else "")
+    return f"{index + 1:03d}-{safe_name(name)}" + (f"-{surface}" if surface else "")
 
 
 def _columns(report) -> list[str]:
