@@ -618,30 +618,13 @@
     const views = t.views || 1;
     if (name !== V.surface) {
       V.surface = name;
-      const vs = $("#viewer-view");
-      vs.replaceChildren();
-      for (let k = 0; k < views; k++) {
-        const o = document.createElement("option");
-        o.value = String(k);
-        o.textContent = `view ${k + 1} of ${views}`;
-        vs.append(o);
-      }
+      fillSelect($("#viewer-view"), Array.from({ length: views },
+        (_, k) => [String(k), `view ${k + 1} of ${views}`]));
       $("#viewer-view-wrap").hidden = views < 2;
       const ms = $("#viewer-map");
       const keep = ms.value;
-      ms.replaceChildren();
-      for (const m of Object.keys(s.maps)) {
-        const o = document.createElement("option");
-        o.value = m;
-        o.textContent = m;
-        ms.append(o);
-      }
-      if (!ms.options.length) {
-        const o = document.createElement("option");
-        o.value = "delta_e2000";
-        o.textContent = "delta_e2000 (grey, computed)";
-        ms.append(o);
-      }
+      const maps = Object.keys(s.maps).map((m) => [m, m]);
+      fillSelect(ms, maps.length ? maps : [["delta_e2000", "delta_e2000 (grey, computed)"]]);
       ms.value = [...ms.options].some((o) => o.value === keep) ? keep
         : (s.maps.delta_e2000 ? "delta_e2000" : ms.options[0].value);
     }
@@ -753,18 +736,21 @@
     for (const url of tables.slice(0, Math.max(0, tables.length - 8))) packs.delete(url);
   }
 
+  /** Replace the options of a <select> with [value, text] pairs. */
+  function fillSelect(select, options) {
+    select.replaceChildren(...options.map(([value, text]) => {
+      const o = document.createElement("option");
+      o.value = value;
+      o.textContent = text;
+      return o;
+    }));
+  }
+
   function show(doc) {
     forget(doc.id);
     V.doc = doc;
     V.surface = null;
-    const sel = $("#viewer-surface");
-    sel.replaceChildren();
-    for (const n of Object.keys(doc.surfaces)) {
-      const o = document.createElement("option");
-      o.value = n;
-      o.textContent = n;
-      sel.append(o);
-    }
+    fillSelect($("#viewer-surface"), Object.keys(doc.surfaces).map((n) => [n, n]));
     $("#viewer").hidden = false;
     load();
   }
