@@ -141,6 +141,18 @@ def _next_circle_crossing(ox, oy, dx, dy, radius, t):
     return np.inf
 
 
+@numba.njit(cache=True, inline="always")
+def _dda_axis(o, d, lo, h, i):
+    """One axis of the cell walk's set-up (Amanatides & Woo 1987) for a ray ``o + t d`` in
+    cell ``i`` of the grid starting at ``lo`` with cells of ``h``: the step (-1, 0, 1), the
+    ``t`` between two crossings and the ``t`` of the next crossing."""
+    if d > 0:
+        return 1, h / d, (lo + (i + 1) * h - o) / d
+    if d < 0:
+        return -1, -h / d, (lo + i * h - o) / d
+    return 0, np.inf, np.inf
+
+
 @numba.njit(cache=True)
 def trace_one(
     kind, p, lo, n, cells, zlo, zhi, ox, oy, oz, dx, dy, dz, tmax, shadow, cut
@@ -179,30 +191,8 @@ def trace_one(
     y = oy + t0 * dy
     ix = min(max(int((x - lo) / h), 0), n - 1)
     iy = min(max(int((y - lo) / h), 0), n - 1)
-    if dx > 0:
-        stepx = 1
-        tdx = h / dx
-        tnx = (lo + (ix + 1) * h - ox) / dx
-    elif dx < 0:
-        stepx = -1
-        tdx = -h / dx
-        tnx = (lo + ix * h - ox) / dx
-    else:
-        stepx = 0
-        tdx = np.inf
-        tnx = np.inf
-    if dy > 0:
-        stepy = 1
-        tdy = h / dy
-        tny = (lo + (iy + 1) * h - oy) / dy
-    elif dy < 0:
-        stepy = -1
-        tdy = -h / dy
-        tny = (lo + iy * h - oy) / dy
-    else:
-        stepy = 0
-        tdy = np.inf
-        tny = np.inf
+    stepx, tdx, tnx = _dda_axis(ox, dx, lo, h, ix)
+    stepy, tdy, tny = _dda_axis(oy, dy, lo, h, iy)
     hxy = math.sqrt(dx * dx + dy * dy)
     adz = abs(dz)
     lperp = abs(ox * dy - oy * dx)  # = hxy * (closest approach of the ray's xy line to r = 0)
