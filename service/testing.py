@@ -44,9 +44,7 @@ from __future__ import annotations
 import math
 import os
 import threading
-import uuid
 import warnings
-import weakref
 from pathlib import Path
 
 __all__ = ["assert_brdf_close", "BrdfCloseWarning", "DEFAULT_FAIL_ABOVE"]
@@ -75,9 +73,6 @@ class _PluginState:
 
 _PLUGIN = _PluginState()
 _LOCK = threading.Lock()
-#: store -> (token, tables) so that successive assertions on one store share the gate's
-#: per-process shipped store (its shading of each table is then made once).
-_SHARED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _DIR_STORES: dict = {}
 
 
@@ -148,22 +143,6 @@ def _store(store):
                 _DIR_STORES[key] = TableStore(store)
             return _DIR_STORES[key]
     raise TypeError(f"store: expected a TableStore or a directory, got {type(store).__name__}")
-
-
-def _shared_tables(store, surfaces, resolution) -> tuple[str, dict]:
-    """The token and the table dict of ``store`` for :class:`~brdfdiff.gate.runner.GateShared`,
-    holding every table of ``surfaces`` at ``resolution`` (read or built once by the store)."""
-    with _LOCK:
-        entry = _SHARED.get(store)
-        if entry is None:
-            entry = _SHARED[store] = (uuid.uuid4().hex, {})
-    token, tables = entry
-    for s in surfaces:
-        w, h = resolution or store.default_size(s)
-        key = (store.recipe(s).name, int(w), int(h))
-        if key not in tables:
-            tables[key] = store.get(s, resolution)
-    return token, tables
 
 
 def _maps_dir(maps_dir) -> Path | None:
@@ -360,8 +339,9 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
     overrides = {"surfaces": names, "resolution": res, "region": region, "rules": rules}
     pair = single_pair(_label(reference, ref), _label(test, tst), name, overrides)
     pair = replace(pair, reference="<reference>", test="<test>")  # keys of shared.brdfs
-    token, tables = _shared_tables(ts, pair.surfaces, pair.resolution)
-    shared = GateShared(token, str(ts.directory), tables, {"<reference>": ref, "<test>": tst})
+    # the caller's store itself: its tables and shading serve, none is copied
+    shared = GateShared("assert_brdf_close", str(ts.directory), {},
+                        {"<reference>": ref, "<test>": tst}, store=ts)
     where = _maps_dir(maps_dir)
     metrics = list(DEFAULT_METRICS) + [m for m in rules.metrics_needed()
                                        if m not in DEFAULT_METRICS]
@@ -369,11 +349,8 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
         index = _PLUGIN.counts.get(str(where), 0) if where is not None else 0
     task = PairTask(index, pair, tuple(metrics), ("delta_e2000",) if rules.has_pixel_rules else
                     (), None, None, where is not None, where is not None, str(ts.directory))
-    try:
-        # an input error reaches the caller as raised (type, field, cause), not as text
-        outcome = run_pair(task, shared, raise_errors=True)
-    finally:
-        shared.brdfs.clear()  # the gate's store may keep `shared`: keep no BRDF alive
+    # an input error reaches the caller as raised (type, field, cause), not as text
+    outcome = run_pair(task, shared, raise_errors=True)
     report = GateReport(GateConfig(pairs=(pair,), source="assert_brdf_close"), [outcome],
                         outcome.seconds)
     status = outcome.status

@@ -173,12 +173,17 @@ class GateShared:
         ``(recipe name, width, height) -> LoadedTable`` for every surface and size of the run.
     brdfs : dict
         BRDF argument (path or spec text) -> loaded BRDF.
+    store : TableStore or None
+        A caller's own store, for a pair run in the calling process
+        (:func:`brdfdiff.testing.assert_brdf_close`): its tables and their shading are used
+        as they are, not copied into a per-run store.  Never sent to a worker process.
     """
 
     token: str
     tables_dir: str | None
     tables: dict
     brdfs: dict
+    store: object = None
 
 
 # ------------------------------------------------------------------------------------- worker
@@ -250,7 +255,7 @@ def run_pair(task: PairTask, shared: GateShared | None = None,
     try:
         if shared is not None:
             ref, test = shared.brdfs[pair.reference], shared.brdfs[pair.test]
-            store = _shared_store(shared)
+            store = shared.store if shared.store is not None else _shared_store(shared)
         else:
             ref = load_brdf_arg(pair.reference, "REF")
             test = load_brdf_arg(pair.test, "TEST")
