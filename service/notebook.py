@@ -180,13 +180,15 @@ def _percent(value) -> str:
 
 def metric_direction(key: str) -> str | None:
     """``"lower"`` or ``"higher"`` is better for a metric value name (``delta_e2000_p95``
-    counts as ``delta_e2000``), from the metric registry; None for a name it does not know."""
-    from brdfdiff.metrics import METRICS
+    counts as ``delta_e2000``): the gate's :func:`brdfdiff.gate.rules.direction`; None for a
+    name it does not know."""
+    from brdfdiff.errors import InvalidInput
+    from brdfdiff.gate.rules import direction
 
-    for metric in METRICS.values():
-        if key in metric.keys():
-            return metric.direction
-    return None
+    try:
+        return direction(key)
+    except InvalidInput:
+        return None
 
 
 _BETTER = {"lower": "lower ↓", "higher": "higher ↑"}
