@@ -154,6 +154,49 @@ class TableStore:
                     self._tables[key] = table
             return table
 
+    def peek(self, name: str, size: tuple[int, int] | None = None
+             ) -> tuple[str, LoadedTable | StackTable | None]:
+        """The table ``name`` at ``size`` if it can be had at once, and its state; never
+        waits for a build and never builds.
+
+        A table held in memory is returned as it is.  A table on disk whose build lock is
+        free is read (a read, not a build: a few milliseconds) and kept, as :meth:`get` would.
+        Nothing else is done: a table being built (its lock is held, by :meth:`get` in
+        another thread) is reported as such, and a missing one is left to whoever builds it.
+
+        Returns
+        -------
+        (state, table) : (str, LoadedTable or StackTable or None)
+            ``state`` is ``"ready"`` (``table`` is given), ``"building"`` (another thread
+            holds the table's lock: it is being read or built), ``"pending"`` (not on disk,
+            or its file does not match: the next :meth:`get` builds it) or ``"missing"`` (not
+            on disk and this store may not build).  ``table`` is None unless ready.
+        """
+        key = self._key(name, size)
+        with self._lock:
+            table = self._tables.get(key)
+            if table is not None:
+                return "ready", table
+            build_lock = self._building.setdefault(key, threading.Lock())
+        if not build_lock.acquire(blocking=False):
+            return "building", None
+        try:
+            with self._lock:
+                table = self._tables.get(key)
+            if table is not None:
+                return "ready", table
+            if name in self._in_memory and name not in self._recipes \
+                    and name not in self._stacks:
+                return "missing", None  # a table of its own that was never added
+            table, reasons = self.check_file(name, key[1:])
+            if table is None or reasons:
+                return ("pending" if self.build_missing else "missing"), None
+            with self._lock:
+                self._tables[key] = table
+            return "ready", table
+        finally:
+            build_lock.release()
+
     def shading(self, name: str, size: tuple[int, int] | None = None) -> ShadingTable:
         """Lit pixels of the table, ready to shade (a stack: its views stacked vertically)."""
         key = self._key(name, size)

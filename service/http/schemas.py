@@ -212,19 +212,32 @@ class BrdfInfo(BaseModel):
 
 
 class SurfaceInfo(BaseModel):
+    """One direction table of ``GET /v1/surfaces``: its state, and its figures once ready."""
+
     name: str
+    state: Literal["ready", "building", "pending", "missing"] = Field(
+        "ready", description="ready: the table is loaded and the fields below are filled; "
+        "building: it is being read or built now; pending: not built yet (the warm-up or a "
+        "background build gets to it, or the first request that needs it); missing: not "
+        "built and this server does not build tables (its settings' build_missing is "
+        "false). Only a "
+        "ready table has resolution figures, coverage, dark_fraction and content_digest; "
+        "the listing never waits for a build")
     description: str
     surface: str
-    resolution: list[int]
-    coverage_4d: float = Field(description="occupied share of the 28,561 onion-slice cells "
-                               "(the 4D domain; a stack: the union of its views)")
-    coverage_iso: float = Field(description="occupied share of the 1,183 cells of the isotropic "
-                                "domain (theta_i, theta_o, |phi_i - phi_o|, folded by "
-                                "reciprocity; tables/FORMAT.md)")
-    dark_fraction: float
+    resolution: list[int] = Field(description="the table's size (W, H); for a table not "
+                                  "ready yet, the size it is being built at")
+    coverage_4d: float | None = Field(None, description="occupied share of the 28,561 "
+                                      "onion-slice cells (the 4D domain; a stack: the union "
+                                      "of its views); null until ready")
+    coverage_iso: float | None = Field(None, description="occupied share of the 1,183 cells "
+                                       "of the isotropic domain (theta_i, theta_o, "
+                                       "|phi_i - phi_o|, folded by reciprocity; "
+                                       "tables/FORMAT.md); null until ready")
+    dark_fraction: float | None = Field(None, description="null until ready")
     parameters: dict[str, Any]
     scene: dict[str, Any] | None = None
-    content_digest: str
+    content_digest: str | None = Field(None, description="null until ready")
     table_url: str
 
 

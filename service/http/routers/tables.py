@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import logging
+import threading
+
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import FileResponse, Response
+from starlette.concurrency import run_in_threadpool
 
 from .. import encode
 from ..deps import Service
@@ -13,6 +17,7 @@ from ..schemas import SurfaceInfo
 __all__ = ["router"]
 
 router = APIRouter(tags=["tables"])
+log = logging.getLogger("brdfdiff.http")
 
 
 def _root(request: Request) -> str:
@@ -21,28 +26,78 @@ def _root(request: Request) -> str:
 
 @router.get("/v1/surfaces", response_model=list[SurfaceInfo], responses=error_responses(503))
 async def surfaces(request: Request, service: Service):
-    """Every direction table: size, 4D coverage, dark fraction and surface parameters.
+    """Every direction table with its state; size, 4D coverage, dark fraction and surface
+    parameters of those that are ready.
 
-    A missing table is built on first use (about 0.5 s at 640x480).
+    Answers at once, also during the start-up warm-up: a table being built is listed as
+    ``"building"`` and one not built yet as ``"pending"`` (their figures are null), never
+    waited for.  When no warm-up or background build is running, the pending tables are
+    then built one after another in the background (about 0.5 s each at 640x480; a stack
+    takes one build per view), so a later listing shows them ready.
     """
+    size = service.settings.default_resolution
+    items = await run_in_threadpool(_listing, service, _root(request), size)
+    pending = [item["name"] for item in items if item["state"] == "pending"]
+    if pending:
+        _build_in_background(service, pending, size)
+    return items
+
+
+def _listing(service, root: str, size) -> list[dict]:
+    """The items of ``GET /v1/surfaces`` (on a thread: a table on disk is read once)."""
     store = service.store
     out = []
     for name in store.names():
-        table = await service.run(store.get, name, service.settings.default_resolution)
+        state, table = store.peek(name, size)
         recipe = store.recipe(name)
-        a = table.attrs
-        out.append({
-            "name": name, "description": getattr(recipe, "description", "") or "",
-            "surface": str(a.get("surface", name)),
-            "resolution": [table.width, table.height],
-            "coverage_4d": float(a["coverage_4d"]),
-            "coverage_iso": float(a["coverage_iso"]),
-            "dark_fraction": float(a["dark_fraction"]),
-            "parameters": a.get("surface_params") or {},
-            "scene": a.get("scene"), "content_digest": table.digest,
-            "table_url": f"{_root(request)}/v1/tables/{name}",
-        })
+        item = {"name": name, "state": state,
+                "description": getattr(recipe, "description", "") or "",
+                "surface": name, "resolution": list(size or store.default_size(name)),
+                "parameters": {}, "table_url": f"{root}/v1/tables/{name}"}
+        if table is not None:
+            a = table.attrs
+            item.update({
+                "surface": str(a.get("surface", name)),
+                "resolution": [table.width, table.height],
+                "coverage_4d": float(a["coverage_4d"]),
+                "coverage_iso": float(a["coverage_iso"]),
+                "dark_fraction": float(a["dark_fraction"]),
+                "parameters": a.get("surface_params") or {},
+                "scene": a.get("scene"), "content_digest": table.digest,
+            })
+        out.append(item)
     return out
+
+
+def _build_in_background(service, names: list[str], size) -> None:
+    """Build ``names`` one after another in the service's background thread, unless that
+    thread runs already (the warm-up and its background builds get to them) or the service
+    is stopping.  Called on the event loop only, so two listings never start two builders."""
+    from brdfdiff.precompute.stackfile import BuildStopped
+
+    running = service.background
+    if (running is not None and running.is_alive()) or service.stopping.is_set():
+        return
+    ready = service.readiness
+
+    def build():
+        ready.update(background="building", background_left=len(names))
+        try:
+            for k, name in enumerate(names):
+                if service.stopping.is_set():
+                    raise BuildStopped("background builds stopped")
+                service.store.get(name, size, stop=service.stopping)
+                ready.update(background_left=len(names) - k - 1)
+            ready.update(background="done")
+        except BuildStopped:
+            ready.update(background="stopped")
+        except Exception:  # noqa: BLE001 - a request for that table reports its error
+            log.exception("background build of the listed tables failed")
+            ready.update(background="failed")
+
+    service.background = threading.Thread(target=build, name="brdfdiff-listed-builds",
+                                          daemon=True)
+    service.background.start()
 
 
 async def table_file(
