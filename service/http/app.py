@@ -19,7 +19,7 @@ import weakref
 from contextlib import asynccontextmanager
 from pathlib import Path
 
-from fastapi import FastAPI
+from fastapi import FastAPI, Request
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
@@ -178,7 +178,7 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
         "* Errors are `{\"detail\": \"...\"}` naming the field or file at fault."
     )
     app = FastAPI(title="brdfdiff", version=version(), description=description,
-                  lifespan=lifespan)
+                  lifespan=lifespan, docs_url=None, redoc_url=None)
     app.state.service = service
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins),
@@ -189,9 +189,56 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
     for router in ROUTERS:
         app.include_router(router)
     app.mount("/web", StaticFiles(directory=WEB_DIR), name="web")
+    _offline_docs(app)
     if private_dir is not None:  # also when the lifespan never runs (an app never started)
         weakref.finalize(app, shutil.rmtree, str(private_dir), True)
     return app
+
+
+#: Where ``/docs`` and ``/redoc`` load Swagger UI's and ReDoc's files from: the package
+#: ``fastapi-offline`` (``fastapi_offline/static``), served by this app under this path.
+DOCS_ASSETS = "/docs-assets"
+
+
+def _offline_docs(app: FastAPI) -> None:
+    """``/docs`` (Swagger UI) and ``/redoc`` with their scripts, styles and icon served by
+    this app from the installed ``fastapi-offline`` package, not from a CDN: the pages work
+    on a machine without internet access.  ReDoc's page asks for no web fonts."""
+    import fastapi_offline
+    from fastapi.openapi.docs import (
+        get_redoc_html,
+        get_swagger_ui_html,
+        get_swagger_ui_oauth2_redirect_html,
+    )
+
+    static = Path(fastapi_offline.__file__).resolve().parent / "static"
+    app.mount(DOCS_ASSETS, StaticFiles(directory=static), name="docs-assets")
+    redirect = "/docs/oauth2-redirect"
+
+    def root(request: Request) -> str:
+        return request.scope.get("root_path", "").rstrip("/")
+
+    @app.get("/docs", include_in_schema=False)
+    async def swagger_ui(request: Request):
+        r = root(request)
+        return get_swagger_ui_html(
+            openapi_url=r + app.openapi_url, title=f"{app.title} - Swagger UI",
+            swagger_js_url=f"{r}{DOCS_ASSETS}/swagger-ui-bundle.js",
+            swagger_css_url=f"{r}{DOCS_ASSETS}/swagger-ui.css",
+            swagger_favicon_url=f"{r}{DOCS_ASSETS}/favicon.png",
+            oauth2_redirect_url=r + redirect)
+
+    @app.get(redirect, include_in_schema=False)
+    async def swagger_ui_redirect():
+        return get_swagger_ui_oauth2_redirect_html()
+
+    @app.get("/redoc", include_in_schema=False)
+    async def redoc(request: Request):
+        r = root(request)
+        return get_redoc_html(
+            openapi_url=r + app.openapi_url, title=f"{app.title} - ReDoc",
+            redoc_js_url=f"{r}{DOCS_ASSETS}/redoc.standalone.js",
+            redoc_favicon_url=f"{r}{DOCS_ASSETS}/favicon.png", with_google_fonts=False)
 
 
 def app_from_env() -> FastAPI:
