@@ -24,6 +24,7 @@ from brdfdiff.reference_cache import ReferenceCache
 from brdfdiff.warmup import WarmupState
 
 from .errors import ApiError
+from .progress import JobBoard
 from .runtime import ResultStore, WorkPool
 from .settings import Settings
 from .storage import BrdfStore, ResultDisk
@@ -63,6 +64,9 @@ class ServiceState:
         processes or replicas may be asked for them (``--processes`` > 1 or a
         ``BRDFDIFF_DATA_DIR`` given).  A lone process keeps them in memory only (the write
         costs about 1.5 ms per compare).
+    jobs : JobBoard
+        Progress of the compares that named a job id (``GET /v1/jobs/{job}``,
+        :mod:`brdfdiff.http.progress`).
     """
 
     settings: Settings
@@ -74,6 +78,7 @@ class ServiceState:
     brdfs: BrdfStore
     result_disk: ResultDisk
     shared_results: bool = True
+    jobs: JobBoard = field(default_factory=JobBoard)
     csv_cache: dict = field(default_factory=dict)
     csv_lock: threading.Lock = field(default_factory=threading.Lock)
     stopping: threading.Event = field(default_factory=threading.Event)

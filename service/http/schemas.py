@@ -8,7 +8,8 @@ from pydantic import BaseModel, ConfigDict, Field, StrictInt, StrictStr
 
 __all__ = ["CompareOptions", "CompareRequest", "RenderOptions", "RenderRequest", "ErrorBody",
            "CompareResponse", "SurfaceInfo", "Health", "ModelSchema", "MetricsInfo",
-           "BRDF_SPEC_DOC", "EXAMPLE_COMPARE", "BatchRequest", "BatchResponse", "BrdfInfo"]
+           "BRDF_SPEC_DOC", "EXAMPLE_COMPARE", "BatchRequest", "BatchResponse", "BrdfInfo",
+           "JobProgress"]
 
 BRDF_SPEC_DOC = (
     "Analytic material spec: {\"model\": NAME, \"params\": {...}, \"name\": optional} or "
@@ -239,6 +240,25 @@ class SurfaceInfo(BaseModel):
     scene: dict[str, Any] | None = None
     content_digest: str | None = Field(None, description="null until ready")
     table_url: str
+
+
+class JobProgress(BaseModel):
+    """What a ``POST /v1/compare?job=ID`` is doing (``GET /v1/jobs/{job}``)."""
+
+    job: str
+    phase: Literal["receiving", "queued", "preparing", "table", "comparing", "publishing",
+                   "done", "failed"] = Field(
+        description="receiving: the body is read and the BRDFs parsed; queued: waiting for "
+        "a worker; preparing: the reference side and the blind-spot integral; table: "
+        "`surface` is being read or built; comparing: shading and metrics on `surface`; "
+        "publishing: keeping the result; done or failed: the response is sent")
+    surface: str | None = Field(description="the surface of the table and comparing phases")
+    step: int = Field(description="that surface's place among the request's (1-based; 0 "
+                      "before the first)")
+    steps: int = Field(description="surfaces in the request (0 until the body is read)")
+    elapsed_s: float = Field(description="seconds since the request began (to its end once "
+                             "done or failed)")
+    phase_elapsed_s: float = Field(description="seconds in the current phase")
 
 
 class Health(BaseModel):

@@ -18,8 +18,16 @@ from .. import encode
 from ..bodies import body_doc, load_brdf_part, parse_options, read_body
 from ..deps import Service, require_ready, require_token
 from ..errors import ApiError, error_responses
+from ..progress import JOB_ID, ReportingStore
 from ..runtime import StoredResult, StoredSurface
-from ..schemas import BatchRequest, BatchResponse, CompareOptions, CompareRequest, CompareResponse
+from ..schemas import (
+    BatchRequest,
+    BatchResponse,
+    CompareOptions,
+    CompareRequest,
+    CompareResponse,
+    JobProgress,
+)
 
 __all__ = ["router", "RENDERS", "BLIND_SPOT_IMAGE"]
 
@@ -65,13 +73,18 @@ def _request(o: dict, images_only: bool = False) -> Comparison:
 
 
 def _compute(service, ref, tests: list, o: dict,
-             images_only: bool = False) -> list[tuple[dict, dict]]:
+             images_only: bool = False, job: str | None = None) -> list[tuple[dict, dict]]:
     """``[(document, kept surfaces)]``, one per test, by :func:`brdfdiff.engine.compare_many`
     (the reference side prepared once); ``images_only``: no metric is computed (the document
-    is then not the result's: a caller keeps its recorded one)."""
+    is then not the result's: a caller keeps its recorded one).  ``job``: report the
+    progress of the work to that job's entry of ``service.jobs`` (:mod:`..progress`)."""
     from brdfdiff.engine import compare_many
 
-    results = compare_many(ref, tests, store=service.store,
+    store = service.store
+    if job is not None:
+        service.jobs.update(job, "preparing")
+        store = ReportingStore(store, service.jobs, job, o["surfaces"])
+    results = compare_many(ref, tests, store=store,
                            reference_cache=service.reference_cache,
                            request=_request(o, images_only))
     out = []
@@ -107,10 +120,13 @@ def _publish(service, root: str, doc: dict, kept: dict, recipe: dict) -> dict:
     return doc
 
 
-def _compare_job(service, root, ref, ref_entry, tests, o):
-    """Worker job: compute and publish the results of ``tests`` ([(brdf, entry)])."""
+def _compare_job(service, root, ref, ref_entry, tests, o, job: str | None = None):
+    """Worker job: compute and publish the results of ``tests`` ([(brdf, entry)]); ``job``
+    names the progress entry to report to (:mod:`..progress`)."""
     docs = []
-    pairs = _compute(service, ref, [t for t, _ in tests], o)
+    service.jobs.update(job, "preparing")
+    pairs = _compute(service, ref, [t for t, _ in tests], o, job=job)
+    service.jobs.update(job, "publishing")
     for (doc, kept), (_, entry) in zip(pairs, tests, strict=True):
         recipe = {"reference": ref_entry, "test": entry, "options": o}
         docs.append(_publish(service, root, doc, kept, recipe))
@@ -129,19 +145,49 @@ def _root(request: Request) -> str:
                  "test": "test BRDF: a measured file (optionally .gz) or a JSON spec or "
                  "{\"id\": \"sha256:...\"}"}),
              dependencies=[Depends(require_token), Depends(require_ready)])
-async def compare(request: Request, service: Service):
+async def compare(request: Request, service: Service,
+                  job: str | None = Query(None, pattern=JOB_ID.pattern,
+                                          description="a client-chosen id (8-64 of "
+                                          "A-Za-z0-9_-): while this request runs, GET "
+                                          "/v1/jobs/{job} says what it is doing")):
     """Compare two BRDFs on one or more surfaces: metrics plus map/render URLs.
 
     JSON body (analytic specs, or ``{"id": "sha256:..."}`` of files stored with
     ``POST /v1/brdfs``) or multipart/form-data with parts ``reference`` and ``test`` (file
     uploads, optionally gzip, or JSON specs) and ``options`` (the other fields as JSON).
+    With ``?job=ID``, ``GET /v1/jobs/ID`` reports its progress meanwhile (phase, surface,
+    elapsed seconds).
     """
-    raw_options, raw = await read_body(request, service, ("reference", "test"))
-    o = _options(service, parse_options(CompareOptions, raw_options))
-    ref, ref_entry = await load_brdf_part(service, "reference", raw["reference"])
-    test = await load_brdf_part(service, "test", raw["test"])
-    docs = await service.run(_compare_job, service, _root(request), ref, ref_entry, [test], o)
+    jobs = service.jobs
+    jobs.start(job, steps=0)
+    try:
+        raw_options, raw = await read_body(request, service, ("reference", "test"))
+        o = _options(service, parse_options(CompareOptions, raw_options))
+        jobs.update(job, "receiving", steps=len(o["surfaces"]))
+        ref, ref_entry = await load_brdf_part(service, "reference", raw["reference"])
+        test = await load_brdf_part(service, "test", raw["test"])
+        jobs.update(job, "queued")
+        docs = await service.run(_compare_job, service, _root(request), ref, ref_entry,
+                                 [test], o, job)
+    except BaseException:
+        jobs.update(job, "failed")
+        raise
+    jobs.update(job, "done")
     return JSONResponse(docs[0])
+
+
+@router.get("/v1/jobs/{job}", response_model=JobProgress, responses=error_responses(404))
+async def job_progress(job: str, service: Service):
+    """What the ``POST /v1/compare?job=ID`` named ``job`` is doing: its phase (receiving,
+    queued, preparing, table, comparing, publishing, done, failed), the surface and its
+    place among the request's surfaces, and the seconds since the request began and since
+    the phase began.  Kept a minute after the compare ends; 404 for an id this process does
+    not know (never named, expired, or run by another process)."""
+    doc = service.jobs.get(job) if JOB_ID.match(job) else None
+    if doc is None:
+        raise ApiError(404, f"job {job!r}: unknown here (never started, ended over a minute "
+                       "ago, or run by another process)")
+    return doc
 
 
 @router.post("/v1/compare/batch", response_model=BatchResponse,
