@@ -16,14 +16,18 @@ function el(tag, attrs = {}, ...children) {
   return e;
 }
 
+// The words of an error response.  Every field read here may be missing (a 503 of
+// /v1/health has a warm-up document and no "detail"; a proxy's error page is not JSON), so
+// each one has a fallback and no message ever reads "undefined".
 async function errorText(resp) {
   let detail = "";
   try {
     const body = await resp.json();
-    detail = typeof body.detail === "string" ? body.detail : JSON.stringify(body.detail);
-  } catch (_) {
-    detail = resp.statusText;
-  }
+    if (body && typeof body.detail === "string") detail = body.detail;
+    else if (body && body.detail !== undefined && body.detail !== null) detail = JSON.stringify(body.detail);
+    else if (body && body.status === "starting") detail = warmupText(body.warmup);
+  } catch (_) { /* not JSON: the status line says it */ }
+  if (!detail) detail = resp.statusText || `HTTP ${resp.status}`;
   const what = {
     401: "Not authorised (enter the server's token)",
     404: "Not found",
@@ -33,6 +37,27 @@ async function errorText(resp) {
     503: "Server busy, try again in a moment",
   }[resp.status] || `Server error ${resp.status}`;
   return `${what}: ${detail}`;
+}
+
+const sleep = (ms) => new Promise((done) => setTimeout(done, ms));
+const seconds = (v) => (typeof v === "number" && Number.isFinite(v) ? `${v.toFixed(1)} s` : "");
+
+// The warm-up of GET /v1/health (service/warmup.py WarmupState) in words.
+const WARMUP_PHASES = {
+  pending: "waiting to start",
+  tables: "building the direction tables",
+  kernels: "compiling the kernels",
+  failed: "warm-up failed",
+  stopped: "stopping",
+};
+
+function warmupText(w) {
+  if (!w || typeof w !== "object") return "starting";
+  const parts = [WARMUP_PHASES[w.phase] || (w.phase ? String(w.phase) : "starting")];
+  if (Number.isFinite(w.total) && w.total > 0) parts.push(`step ${Number.isFinite(w.done) ? w.done : 0}/${w.total}`);
+  if (w.current) parts.push(String(w.current));
+  const el = seconds(w.elapsed_s);
+  return parts.join(", ") + (el ? ` (${el} so far)` : "");
 }
 
 function showError(msg) {
@@ -167,18 +192,18 @@ function blindSpot(name, s) {
   const b = s.blind_spot;
   const box = el("div", { class: "blind-spot", "data-surface": name });
   if (b.visible_fraction === null) {
-    box.append(el("p", { class: "blind-spot-summary", text: `Blind spots: ${b.reason}` }));
+    box.append(el("p", { class: "blind-spot-summary", text: `Blind spots: ${b.reason || "not computed for this pair"}` }));
     return box;
   }
   const pct = (100 * b.visible_fraction).toFixed(1);
   box.append(el("p", { class: "blind-spot-summary",
     text: `This surface sees ${pct} % of the BRDF difference over ` +
           `${DOMAIN_WORDS[b.domain] || b.domain} ` +
-          `(domain_error ${fmt(b.domain_error)}, ${b.measure}).` }));
+          `(domain_error ${fmt(b.domain_error)}${b.measure ? `, ${b.measure}` : ""}).` }));
   if (b.visible_fraction < WARN_VISIBLE)
     box.append(el("p", { class: "blind-spot-warning", role: "alert",
       text: "Warning: most of this difference lies where the surface does not look." }));
-  if (b.unseen_regions.length) {
+  if (Array.isArray(b.unseen_regions) && b.unseen_regions.length) {
     const ul = el("ul", { class: "unseen-regions" });
     for (const r of b.unseen_regions) ul.append(el("li", { text: `unseen: ${r.description}` }));
     box.append(ul);
@@ -266,14 +291,17 @@ async function submit(ev) {
   }
   const button = $("#compare");
   button.disabled = true;
-  status.textContent = "comparing…";
+  const job = jobId();
+  const progress = watchJob(job, status);
   try {
-    const r = await fetch(api("v1/compare"), { method: "POST", headers, body });
+    const r = await fetch(api(`v1/compare?job=${job}`), { method: "POST", headers, body });
     if (!r.ok) throw new Error(await errorText(r));
     const doc = await r.json();
+    progress.stop();
     showResults(doc);
-    status.textContent = `done (${doc.id})`;
+    status.textContent = `done in ${seconds(progress.elapsed())} (${doc.id})`;
   } catch (e) {
+    progress.stop();
     status.textContent = "";
     showError(e.message === "Failed to fetch" ? "Cannot reach the server." : e.message);
   } finally {
@@ -281,37 +309,174 @@ async function submit(ev) {
   }
 }
 
-async function init() {
-  try {
-    const [models, surfaces, metrics, health] = await Promise.all([
-      getJSON("v1/models"), getJSON("v1/surfaces"), getJSON("v1/metrics"), getJSON("v1/health"),
-    ]);
-    MODELS = models;
-    const fallback = models[0] ? models[0].name : "";
-    const has = (n) => models.some((m) => m.name === n);
-    buildBRDFForm($("#brdf-reference"), has("ggx") ? "ggx" : fallback, { alpha_x: 0.2, alpha_y: 0.2 });
-    buildBRDFForm($("#brdf-test"), has("ggx") ? "ggx" : fallback, { alpha_x: 0.35, alpha_y: 0.35 });
-    const names = surfaces.map((s) => s.name);
-    checkboxes($("#surfaces"), "surface", names, names.includes("surface2") ? ["surface2"] : names.slice(0, 1));
-    for (const s of surfaces) {
-      const label = $(`label[for="surface-${s.name}"]`);
-      if (label) label.title = `${s.description} (coverage ${(100 * s.coverage_4d).toFixed(1)} %)`;
-    }
-    checkboxes($("#metrics"), "metric", metrics.metrics.map((m) => m.name), metrics.default_metrics);
-    checkboxes($("#maps"), "map", metrics.maps, metrics.maps);
-    const res = $("#resolution");
-    res.replaceChildren();
-    for (const [w, h] of health.resolutions) res.append(el("option", { value: `${w}x${h}`, text: `${w}×${h}` }));
-    const def = health.default_resolution || [320, 240];
-    const wanted = health.resolutions.some(([w, h]) => w === 320 && h === 240) && !health.default_resolution ? "320x240" : `${def[0]}x${def[1]}`;
-    res.value = wanted;
-    const saved = sessionStorage.getItem("brdfdiff-token");
-    if (saved) $("#token").value = saved;
-    $("#token").addEventListener("change", (e) => sessionStorage.setItem("brdfdiff-token", e.target.value));
-    $("#compare").disabled = false;
-  } catch (e) {
-    showError(`Cannot load the service description: ${e.message}`);
+// ----------------------------------------------------------------------- compare progress
+// A compare names itself with ?job=ID; GET /v1/jobs/ID says what it is doing
+// (service/http/progress.py).  Polled every JOB_POLL_MS while the compare runs.
+const JOB_POLL_MS = 500;
+
+function jobId() {
+  const bytes = new Uint8Array(12);
+  crypto.getRandomValues(bytes);
+  return "v" + [...bytes].map((b) => b.toString(16).padStart(2, "0")).join("");
+}
+
+function jobText(p) {
+  const of = Number.isFinite(p.steps) && p.steps > 1 && p.step > 0 ? ` (${p.step}/${p.steps})` : "";
+  const surface = p.surface ? String(p.surface) : "";
+  switch (p.phase) {
+    case "receiving": return "sending and reading the BRDFs";
+    case "queued": return "waiting for a worker";
+    case "preparing": return "preparing the reference";
+    case "table": return `reading or building table ${surface}${of}`;
+    case "comparing": return `shading and metrics on ${surface}${of}`;
+    case "publishing": return "keeping the result";
+    default: return p.phase ? String(p.phase) : "";
   }
+}
+
+// Shows "comparing… <phase> (<elapsed>)" in `status` until stop(); the elapsed time is the
+// page's own clock when the server has no progress for the job (another process answered).
+function watchJob(job, status) {
+  const t0 = performance.now();
+  let stopped = false;
+  let timer = null;
+  const elapsed = () => (performance.now() - t0) / 1000;
+  const show = (what) => {
+    if (!stopped) status.textContent = `comparing… ${what ? what + " " : ""}(${seconds(elapsed())})`;
+  };
+  const poll = async () => {
+    let what = "";
+    try {
+      const r = await fetch(api(`v1/jobs/${job}`), { cache: "no-store" });
+      if (r.ok) what = jobText(await r.json());
+    } catch (_) { /* the compare's own request reports a lost server */ }
+    show(what);
+    if (!stopped) timer = setTimeout(poll, JOB_POLL_MS);
+  };
+  show("");
+  timer = setTimeout(poll, JOB_POLL_MS / 2);
+  return {
+    elapsed,
+    stop() { stopped = true; clearTimeout(timer); },
+  };
+}
+
+// ----------------------------------------------------------------------- start-up
+// Until GET /v1/health says "ok" the page shows the warm-up's progress and asks again every
+// STARTUP_POLL_MS; when the server cannot be reached, or answers an error, it waits longer
+// each time (doubling, up to RETRY_MAX_MS).  Then it loads the service description once, and
+// while tables are still being built it refreshes their states every SURFACES_POLL_MS.
+const STARTUP_POLL_MS = 1000;
+const RETRY_MIN_MS = 1000;
+const RETRY_MAX_MS = 10000;
+const SURFACES_POLL_MS = 3000;
+
+function showStartup(text, fraction) {
+  const box = $("#startup");
+  box.hidden = !text;
+  $("#startup-text").textContent = text || "";
+  const bar = $("#startup-progress");
+  if (typeof fraction === "number" && Number.isFinite(fraction)) bar.value = Math.max(0, Math.min(1, fraction));
+  else bar.removeAttribute("value"); // indeterminate
+}
+
+// Resolves with the health document once the service is ready.
+async function waitForService() {
+  let backoff = RETRY_MIN_MS;
+  for (;;) {
+    let wait = backoff;
+    try {
+      const r = await fetch(api("v1/health"), { cache: "no-store" });
+      if (r.ok) return await r.json();
+      let body = null;
+      try { body = await r.clone().json(); } catch (_) { /* not JSON */ }
+      if (r.status === 503 && body && body.status === "starting") {
+        const w = body.warmup || {};
+        const frac = Number.isFinite(w.total) && w.total > 0 && Number.isFinite(w.done) ? w.done / w.total : null;
+        showStartup(`The service is warming up: ${warmupText(w)}. This page goes on by itself once it is ready.`, frac);
+        backoff = RETRY_MIN_MS;
+        wait = STARTUP_POLL_MS;
+      } else {
+        showStartup(`${await errorText(r)}; asking again in ${Math.round(wait / 1000)} s.`, null);
+        backoff = Math.min(2 * backoff, RETRY_MAX_MS);
+      }
+    } catch (_) {
+      showStartup(`Cannot reach the server; asking again in ${Math.round(wait / 1000)} s.`, null);
+      backoff = Math.min(2 * backoff, RETRY_MAX_MS);
+    }
+    await sleep(wait);
+  }
+}
+
+const SURFACE_STATES = { building: "building…", pending: "not built yet", missing: "not available" };
+
+// Labels the surface checkboxes with their tables' states; true when every one is ready.
+function labelSurfaces(surfaces) {
+  for (const s of surfaces) {
+    const label = $(`label[for="surface-${s.name}"]`);
+    if (!label) continue;
+    const state = s.state || "ready";
+    label.textContent = state === "ready" ? ` ${s.name} ` : ` ${s.name} (${SURFACE_STATES[state] || state}) `;
+    label.dataset.state = state;
+    label.title = state === "ready" && typeof s.coverage_4d === "number"
+      ? `${s.description || s.name} (coverage ${(100 * s.coverage_4d).toFixed(1)} %)`
+      : `${s.description || s.name}: table ${SURFACE_STATES[state] || state}` +
+        (state === "missing" ? "" : "; a compare on it waits for its build");
+  }
+  return surfaces.every((s) => !s.state || s.state === "ready");
+}
+
+async function refreshSurfaces() {
+  let done = false;
+  try {
+    done = labelSurfaces(await getJSON("v1/surfaces"));
+  } catch (_) { /* keep the labels; try again later */ }
+  if (!done) setTimeout(refreshSurfaces, SURFACES_POLL_MS);
+}
+
+async function loadDescription(health) {
+  const [models, surfaces, metrics] = await Promise.all([
+    getJSON("v1/models"), getJSON("v1/surfaces"), getJSON("v1/metrics"),
+  ]);
+  MODELS = models;
+  const fallback = models[0] ? models[0].name : "";
+  const has = (n) => models.some((m) => m.name === n);
+  for (const fs of [$("#brdf-reference"), $("#brdf-test")]) fs.replaceChildren(fs.querySelector("legend"));
+  buildBRDFForm($("#brdf-reference"), has("ggx") ? "ggx" : fallback, { alpha_x: 0.2, alpha_y: 0.2 });
+  buildBRDFForm($("#brdf-test"), has("ggx") ? "ggx" : fallback, { alpha_x: 0.35, alpha_y: 0.35 });
+  const names = surfaces.map((s) => s.name);
+  checkboxes($("#surfaces"), "surface", names, names.includes("surface2") ? ["surface2"] : names.slice(0, 1));
+  if (!labelSurfaces(surfaces)) setTimeout(refreshSurfaces, SURFACES_POLL_MS);
+  checkboxes($("#metrics"), "metric", metrics.metrics.map((m) => m.name), metrics.default_metrics);
+  checkboxes($("#maps"), "map", metrics.maps, metrics.maps);
+  const res = $("#resolution");
+  res.replaceChildren();
+  const sizes = Array.isArray(health.resolutions) ? health.resolutions : [];
+  for (const [w, h] of sizes) res.append(el("option", { value: `${w}x${h}`, text: `${w}×${h}` }));
+  const def = health.default_resolution || [320, 240];
+  const wanted = sizes.some(([w, h]) => w === 320 && h === 240) && !health.default_resolution ? "320x240" : `${def[0]}x${def[1]}`;
+  res.value = wanted;
+}
+
+async function init() {
+  const saved = sessionStorage.getItem("brdfdiff-token");
+  if (saved) $("#token").value = saved;
+  $("#token").addEventListener("change", (e) => sessionStorage.setItem("brdfdiff-token", e.target.value));
+  let backoff = RETRY_MIN_MS;
+  for (;;) {
+    const health = await waitForService();
+    try {
+      await loadDescription(health);
+      break;
+    } catch (e) {
+      const why = e.message === "Failed to fetch" ? "Cannot reach the server" : e.message;
+      showStartup(`Cannot load the service description: ${why}; trying again in ${Math.round(backoff / 1000)} s.`, null);
+      await sleep(backoff);
+      backoff = Math.min(2 * backoff, RETRY_MAX_MS);
+    }
+  }
+  showStartup("");
+  $("#compare").disabled = false;
 }
 
 $("#compare-form").addEventListener("submit", submit);

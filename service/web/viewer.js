@@ -41,9 +41,12 @@
     if (!packs.has(url)) {
       const p = fetch(url).then(async (r) => {
         if (!r.ok) {
-          let detail = r.statusText;
-          try { detail = (await r.json()).detail; } catch (_) { /* not JSON */ }
-          throw new Error(`${path}: ${r.status} ${detail}`);
+          let detail = "";
+          try {
+            const body = await r.json();
+            if (body && typeof body.detail === "string") detail = body.detail;
+          } catch (_) { /* not JSON */ }
+          throw new Error(`${path}: ${r.status} ${detail || r.statusText || "no detail"}`);
         }
         return parsePack(await r.arrayBuffer());
       });
