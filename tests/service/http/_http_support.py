@@ -109,3 +109,78 @@ def serve_in_thread(app):
             thread.join(timeout=15)
 
     return running()
+
+
+# ----------------------------------------------------------- the hooked `brdfdiff serve`
+class HookedServer:
+    """``brdfdiff serve`` run by ``_hooked_serve.py`` on a free loopback port, in its own
+    session, with the phases named by ``hold`` held open (``BRDFDIFF_TEST_HOLD``) and
+    announced by marker files; the output goes to a log file in ``tmp``.
+
+    Use as a context manager: on exit the server gets SIGTERM (SIGKILL after 30 s).
+    """
+
+    def __init__(self, tmp, tables, hold: str, *extra: str, env: dict | None = None):
+        import os
+        import sys
+        from pathlib import Path
+
+        self.markers = Path(tmp) / "markers"
+        self.markers.mkdir(exist_ok=True)
+        self.port = free_port()
+        self.base = f"http://127.0.0.1:{self.port}"
+        self.log = Path(tmp) / f"serve-{self.port}.log"
+        self._env = {**os.environ, "BRDFDIFF_DEFAULT_RESOLUTION": "160x120",
+                     "BRDFDIFF_WORKERS": "2", "BRDFDIFF_TEST_HOLD": hold,
+                     "BRDFDIFF_TEST_MARKERS": str(self.markers), **(env or {})}
+        self._env.pop("BRDFDIFF_TOKEN", None)
+        self._args = [sys.executable, str(Path(__file__).with_name("_hooked_serve.py")),
+                      "--port", str(self.port), "--tables", str(tables), *extra]
+        self.proc = None
+
+    def __enter__(self):
+        import subprocess
+
+        self._out = self.log.open("w")
+        self.proc = subprocess.Popen(self._args, env=self._env, stdout=self._out,
+                                     stderr=subprocess.STDOUT, start_new_session=True)
+        return self
+
+    def __exit__(self, *exc):
+        import os
+        import signal
+        import subprocess
+
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait()
+        self._out.close()
+
+    def output(self) -> str:
+        return self.log.read_text()
+
+    def marks(self, phase: str) -> int:
+        """How many times the phase ``phase`` has been entered."""
+        return sum(1 for _ in self.markers.glob(f"{phase}-*"))
+
+    def wait_for(self, what, timeout: float = 120.0) -> None:
+        """Wait until ``what()`` is true; the server must stay alive meanwhile."""
+        import time
+
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            assert self.proc.poll() is None, self.output()
+            if what():
+                return
+            time.sleep(0.05)
+        raise AssertionError(f"timed out; server output:\n{self.output()}")
+
+    def get(self, path: str, **kwargs):
+        """``GET`` of ``path`` on the server (httpx)."""
+        import httpx
+
+        return httpx.get(self.base + path, timeout=kwargs.pop("timeout", 10), **kwargs)
