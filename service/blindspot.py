@@ -95,6 +95,7 @@ computed once per n and domain (:func:`domain_samples`, cached).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 from dataclasses import dataclass, field
@@ -528,10 +529,41 @@ def _as_seen(seen, domain: str = "4d") -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- BRDFs
+#: Sample sets up to this size (the 4D set of n = 1, 28,561 pairs; the isotropic ones up to
+#: n = 3) are evaluated with numba's parallel kernels held to the calling thread: there a
+#: BRDF kernel takes about 0.2 ms on one core of the 2-core reference machine (0.1 ms on
+#: two), while waking the pool's sleeping worker, which waits for a core whenever another
+#: process holds one, costs up to a scheduler slice (median 6 ms per BRDF evaluation within a
+#: compare on a busy machine; ``bench/bench_blindspot_cold.py``).  Larger sets keep every
+#: thread.
+_ONE_THREAD_SAMPLES = 1 << 16
+
+
+@contextlib.contextmanager
+def _calling_thread_only(size: int):
+    """Hold numba's parallel kernels to the calling thread while the body evaluates ``size``
+    samples (<= :data:`_ONE_THREAD_SAMPLES`); numba's thread count is per thread, and the
+    caller's is restored on leaving."""
+    if size > _ONE_THREAD_SAMPLES or (threads := nb.get_num_threads()) == 1:
+        yield
+        return
+    nb.set_num_threads(1)
+    try:
+        yield
+    finally:
+        nb.set_num_threads(threads)
+
+
 def _planar(brdf, s: DomainSamples, field_name: str) -> np.ndarray:
     """(3, N) float32 BRDF values of ``brdf`` at the samples (as :func:`brdfdiff.shading.shade`
-    calls it: ``evaluate_planar`` if present, else ``evaluate``, else a plain function)."""
-    return planar_values(brdf, s.theta_i, s.phi_i, s.theta_o, s.phi_o, field_name)
+    calls it: ``evaluate_planar`` if present, else ``evaluate``, else a plain function).
+
+    A small sample set is evaluated on the calling thread only
+    (:func:`_calling_thread_only`): the BRDF kernels compute each sample on its own, so the
+    values do not depend on the number of threads.
+    """
+    with _calling_thread_only(s.size):
+        return planar_values(brdf, s.theta_i, s.phi_i, s.theta_o, s.phi_o, field_name)
 
 
 def _luminance(brdf, s: DomainSamples, measure: str, field_name: str):
@@ -585,6 +617,24 @@ def _difference_kernel(f, w, use_log, eps, y_ref, weight, band, spc, cell_d, ban
             acc += np.float64(v)
             band_d[c, band[k]] += v
         cell_d[c] = acc
+
+
+@nb.njit(cache=True, nogil=True)
+def _unseen_band_sum(band_d, unseen):
+    """Sum of the rows of ``band_d`` (cells x bands, float32) where ``unseen`` (cells, bool),
+    in float64 and in row order: ``band_d[unseen].sum(axis=0, dtype=np.float64)`` to the bit,
+    without copying the rows.
+
+    Returns
+    -------
+    ndarray of shape (bands,), float64
+    """
+    out = np.zeros(band_d.shape[1])
+    for c in range(band_d.shape[0]):
+        if unseen[c]:
+            for b in range(band_d.shape[1]):
+                out[b] += np.float64(band_d[c, b])
+    return out
 
 
 def _check_measure(measure) -> str:
@@ -745,10 +795,11 @@ class DomainDifference:
         if self.differs:
             visible, reason = min(1.0, seen_d / total), None
             unseen = ~mask.reshape(-1)
-            # a sum over the unseen rows, not np.dot: a BLAS call leaves OpenBLAS's threads
-            # spinning on the cores that numba's kernels of the same comparison need
-            # (measured: +30 ms on the next image metrics on 2 cores)
-            bands = self.band_difference[unseen].sum(axis=0, dtype=np.float64) / total
+            # a compiled sum over the unseen rows, not np.dot: a BLAS call leaves OpenBLAS's
+            # threads spinning on the cores that numba's kernels of the same comparison need
+            # (measured: +30 ms on the next image metrics on 2 cores); nor a copy of the
+            # unseen rows first (up to 4.8 MB per report at n = 1)
+            bands = _unseen_band_sum(self.band_difference, unseen) / total
             regions = _regions(bands, top)
         else:
             visible, regions = None, []

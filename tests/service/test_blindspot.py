@@ -510,3 +510,57 @@ def test_a_theta_h_band_edge_belongs_to_the_band_above():
     assert int(_band(t - 1e-6, 0.0, t - 1e-6, 0.0)) % n_h == above - 1
     for nudge in (-1e-12, 1e-12):  # a few ulp either way: the same band
         assert int(_band(t + nudge, 0.0, t + nudge, 0.0)) % n_h == above
+
+
+def test_unseen_band_sum_is_numpys_sum_of_the_unseen_rows():
+    """The report's band sums (a compiled loop, no copy of the rows) equal numpy's float64 sum
+    of the selected rows bit for bit, for any mask, including none and all rows."""
+    rng = np.random.default_rng(7)
+    for cells in (bs._N_CELLS, 2197, 3, 0):
+        rows = rng.random((cells, bs._N_BANDS), dtype=np.float32)
+        rows *= rng.choice(np.float32([0.0, 1e-6, 1.0, 1e4]), size=rows.shape)
+        for p in (0.0, 0.2, 0.85, 1.0):
+            unseen = rng.random(cells) < p
+            want = rows[unseen].sum(axis=0, dtype=np.float64)
+            got = bs._unseen_band_sum(rows, unseen)
+            assert got.dtype == np.float64 and np.array_equal(got, want), (cells, p)
+
+
+def test_small_sample_sets_run_on_the_calling_thread_and_keep_its_thread_count():
+    """A small sample set is evaluated with numba held to one thread (the values are those of
+    every thread, the caller's thread count is restored, also after an error); a large one
+    keeps every thread."""
+    import numba
+
+    seen_threads = []
+
+    def brdf(ti, pi_, to, po):
+        seen_threads.append(numba.get_num_threads())
+        if len(seen_threads) == 3:
+            raise RuntimeError("boom")
+        return np.full((len(ti), 3), 0.1, np.float32)
+
+    before = numba.get_num_threads()
+    s = bs.domain_samples(1)
+    assert s.size <= bs._ONE_THREAD_SAMPLES
+    assert np.array_equal(bs._planar(brdf, s, "test"), np.full((3, s.size), 0.1, np.float32))
+    assert seen_threads == [1] and numba.get_num_threads() == before
+    big = bs._build_samples(3, [6])  # 2,197 x 81 samples of one beta_i bin
+    assert big.size > bs._ONE_THREAD_SAMPLES
+    bs._planar(brdf, big, "test")
+    assert seen_threads[1] == before
+    with pytest.raises(RuntimeError, match="boom"):
+        bs._planar(brdf, s, "test")
+    assert numba.get_num_threads() == before
+    # a GGX pair: the same values and the same report with one thread or every thread
+    ref, test = parse_material({"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.35}}), \
+        parse_material({"model": "ggx", "params": {"alpha_x": 0.25, "alpha_y": 0.3}})
+    one = bs.domain_difference(ref, test)
+    keep = bs._ONE_THREAD_SAMPLES
+    try:
+        bs._ONE_THREAD_SAMPLES = 0
+        every = bs.domain_difference(ref, test)
+    finally:
+        bs._ONE_THREAD_SAMPLES = keep
+    assert np.array_equal(one.cell_difference, every.cell_difference)
+    assert np.array_equal(one.band_difference, every.band_difference)
