@@ -64,8 +64,9 @@ def record() -> dict[str, np.ndarray]:
             r = brdfdiff.compare(ref, test, surfaces=SURFACES, resolution=RESOLUTION,
                                  metrics=metrics, maps=list(MAP_NAMES), tables=d)
             for s, sr in r.surfaces.items():
-                out[f"{label}/{s}/reference_linear"] = np.asarray(sr.reference_linear)[::STRIDE, ::STRIDE]
-                out[f"{label}/{s}/test_linear"] = np.asarray(sr.test_linear)[::STRIDE, ::STRIDE]
+                key = f"{label}/{s}"
+                out[f"{key}/reference_linear"] = np.asarray(sr.reference_linear)[::STRIDE, ::STRIDE]
+                out[f"{key}/test_linear"] = np.asarray(sr.test_linear)[::STRIDE, ::STRIDE]
                 for m, v in sr.maps.items():
                     out[f"{label}/{s}/map_{m}"] = np.asarray(v)[::STRIDE, ::STRIDE]
                 for m, v in sr.metrics.items():

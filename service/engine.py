@@ -81,6 +81,9 @@ def render(brdf, surface: str, resolution=None, store: TableStore | None = None,
         Linear radiance (point light of ``intensity`` W/sr).
     shading_table : ShadingTable
     """
+    from .warmup import ensure_kernels  # warmup imports the engine
+
+    ensure_kernels("compare")
     store = store or default_store()
     st = store.shading(surface, tuple(resolution) if resolution else None)
     return shade(brdf, st, intensity), st
@@ -169,6 +172,9 @@ def compare(
     not faulted in afresh: :func:`brdfdiff.precompute.allocator.tune_allocator`); a library
     caller that compares in a loop may call that function itself.
     """
+    from .warmup import ensure_kernels  # warmup imports the engine
+
+    ensure_kernels("compare")  # without prebuilt kernels for this machine: compiled, said
     store = store or default_store()
     cache = reference_cache if reference_cache is not None else _DEFAULT_REFERENCE_CACHE
     display = display or DisplaySettings()
@@ -350,18 +356,28 @@ def rank_surfaces(reference, test, surfaces=None, resolution=None,
     difference = _domain_difference(reference, test, measure, samples_per_axis, cache, domain)
     coverage_key = "coverage_4d" if domain == "4d" else "coverage_iso"
     rows = []
-    for name in names:
-        table = store.get(name, size)
-        rep = difference.report(_histograms(table, domain))
-        rows.append({"surface": name, "views": len(getattr(table, "views", [])) or 1,
-                     "domain": domain, "coverage": float(table.attrs[coverage_key]),
-                     "coverage_4d": float(table.attrs["coverage_4d"]),
-                     "coverage_iso": float(table.attrs["coverage_iso"]),
-                     "visible_fraction": rep.visible_fraction, "seen_error": rep.seen_error,
-                     "unseen_regions": rep.unseen_regions, "domain_error": rep.domain_error,
-                     "reason": rep.reason})
+    from .progress import Progress
+
+    # each table is read, or built on first use (seconds each): said, with a bar
+    with Progress("ranking surfaces", len(names), "surface") as bar:
+        for name in names:
+            table = store.get(name, size)
+            rows.append(_rank_row(name, table, difference, domain, coverage_key))
+            bar.step(name)
     rows.sort(key=lambda r: (-(r["visible_fraction"] or 0.0), -r["coverage"]))
     return rows
+
+
+def _rank_row(name, table, difference, domain: str, coverage_key: str) -> dict:
+    """One row of :func:`rank_surfaces`."""
+    rep = difference.report(_histograms(table, domain))
+    return {"surface": name, "views": len(getattr(table, "views", [])) or 1,
+            "domain": domain, "coverage": float(table.attrs[coverage_key]),
+            "coverage_4d": float(table.attrs["coverage_4d"]),
+            "coverage_iso": float(table.attrs["coverage_iso"]),
+            "visible_fraction": rep.visible_fraction, "seen_error": rep.seen_error,
+            "unseen_regions": rep.unseen_regions, "domain_error": rep.domain_error,
+            "reason": rep.reason}
 
 
 def _histograms(table, domain: str = "4d"):

@@ -260,9 +260,16 @@ class TableStore:
         elif not self.build_missing:
             raise NotFound(f"{what} {name} {w}x{h} is not built ({path})")
         recipe = self.recipe(name).with_size(w, h)
+        from .warmup import ensure_kernels  # warmup imports this module
+
+        ensure_kernels("tables", stop=stop)  # on a machine without prebuilt kernels: said
+        _log.info("building %s %s %dx%d (first use; written to %s)", what, name, w, h, path)
         t0 = time.perf_counter()
         self.directory.mkdir(parents=True, exist_ok=True)
         done = build_to_file(recipe, path, stop=stop)
+        if not self.log:  # else the store's own line below says it
+            _log.info("built %s %s %dx%d in %.2f s", what, name, w, h,
+                      time.perf_counter() - t0)
         if self.log:
             views = f" ({done['views']} views)" if self.is_stack(name) else ""
             self.log(f"built {what} {name}{views} {w}x{h} in "

@@ -19,6 +19,7 @@ background and answers ``503 {"status": "starting"}`` on ``/v1/health`` until it
 
 from __future__ import annotations
 
+import logging
 import tempfile
 import threading
 import time
@@ -28,7 +29,9 @@ from pathlib import Path
 from .precompute.stackfile import BuildStopped
 
 __all__ = ["WarmupState", "warm", "warm_kernels", "synthetic_table", "is_warm",
-           "mark_warm", "start_kernel_warmup"]
+           "mark_warm", "start_kernel_warmup", "ensure_kernels", "kernels_ready"]
+
+_log = logging.getLogger("brdfdiff.kernels")
 
 
 def _check(stop) -> None:
@@ -216,7 +219,83 @@ def warm_kernels(log=None, on_step=None, stop=None) -> int:
     return n
 
 
-def _marker() -> Path:
+#: Modules whose kernels only the table builds use (the offline stage's ray caster); every
+#: other kernel is on the comparison path.
+TABLE_MODULES = ("brdfdiff.precompute.render", "brdfdiff.precompute.tracing",
+                 "brdfdiff.precompute.bounds", "brdfdiff.precompute.surfaces")
+KERNEL_GROUPS = ("compare", "tables")
+_ensured: set[str] = set()
+_ensure_lock = threading.Lock()
+
+
+def _group_of(module: str) -> str:
+    return "tables" if module in TABLE_MODULES else "compare"
+
+
+def kernels_ready(group: str = "compare") -> bool:
+    """Whether ``group``'s kernels (``"compare"`` or ``"tables"``) load without compiling:
+    the installation's prebuilt kernels serve this process
+    (:func:`~brdfdiff.precompute.kernel_cache.prebuilt_status`), or this machine's cache
+    was filled (:func:`ensure_kernels`, :func:`warm_kernels`)."""
+    from .precompute.kernel_cache import prebuilt_status
+
+    return (group in _ensured or prebuilt_status()[0] or is_warm()
+            or _marker(group).is_file())
+
+
+def ensure_kernels(group: str = "compare", stop=None) -> int:
+    """Make sure ``group``'s kernels are compiled, saying so while they compile.
+
+    With prebuilt kernels for this machine (a wheel built here) this does nothing.  Else,
+    once per machine, it compiles (or loads from this machine's cache) every kernel of the
+    group listed in :data:`brdfdiff.precompute.prebuild.MANIFEST`, one by one, logging the
+    phase on ``brdfdiff.kernels`` and drawing a bar where one can be seen
+    (:class:`brdfdiff.progress.Progress`), instead of compiling them silently, one at a
+    time, inside the first comparison.  Thread-safe: a second caller waits for the first.
+
+    Parameters
+    ----------
+    group : {"compare", "tables"}
+        The comparison path's kernels, or the table builder's.
+    stop : threading.Event, optional
+        Checked between kernels (raises :class:`BuildStopped`).
+
+    Returns
+    -------
+    int
+        Signatures compiled or loaded (0 when nothing was to do).
+    """
+    if group not in KERNEL_GROUPS:
+        raise ValueError(f"group must be one of {KERNEL_GROUPS}, got {group!r}")
+    if group in _ensured:
+        return 0
+    with _ensure_lock:
+        if kernels_ready(group):
+            _ensured.add(group)
+            return 0
+        import importlib
+
+        from .precompute.kernel_cache import prebuilt_status
+        from .precompute.prebuild import load_manifest, parse_signature
+        from .progress import Progress
+
+        entries = [e for e in load_manifest() if _group_of(e["module"]) == group]
+        n = sum(len(e["signatures"]) for e in entries)
+        _log.info("kernels: first use on this machine, %s; compiling the %s kernels once "
+                  "(cached in %s)", prebuilt_status()[1], group, _marker(group).parent)
+        with Progress(f"compiling {group} kernels", n, "kernel", logger=_log) as bar:
+            for e in entries:
+                disp = getattr(importlib.import_module(e["module"]), e["name"])
+                for text in e["signatures"]:
+                    _check(stop)
+                    disp.compile(parse_signature(text))
+                    bar.step(e["name"])
+        mark_warm(group)
+        _ensured.add(group)
+        return n
+
+
+def _marker(group: str | None = None) -> Path:
     from importlib import metadata
 
     import numba
@@ -228,7 +307,9 @@ def _marker() -> Path:
     except metadata.PackageNotFoundError:
         version = "source"
     # beside brdfdiff's kernels (brdfdiff.precompute.kernel_cache)
-    return Path(cache_root_for_kernels()) / f"brdfdiff-{version}-numba-{numba.__version__}.warm"
+    tail = "" if group is None else f"-{group}"
+    return (Path(cache_root_for_kernels())
+            / f"brdfdiff-{version}-numba-{numba.__version__}{tail}.warm")
 
 
 def is_warm() -> bool:
@@ -236,11 +317,12 @@ def is_warm() -> bool:
     return _marker().is_file()
 
 
-def mark_warm() -> None:
-    """Record that numba's cache holds every kernel (see :func:`is_warm`)."""
+def mark_warm(group: str | None = None) -> None:
+    """Record that numba's cache holds every kernel (see :func:`is_warm`), or those of one
+    group (see :func:`kernels_ready`)."""
     from .precompute.atomic import write_bytes_atomic
 
-    marker = _marker()
+    marker = _marker(group)
     try:
         marker.parent.mkdir(parents=True, exist_ok=True)
         write_bytes_atomic(marker, b"")
@@ -343,7 +425,9 @@ def warm(store=None, surfaces=None, resolution=None, log=None,
     store = store or default_store()
     state = state or WarmupState()
     names = list(surfaces or store.names())
-    helper = start_kernel_warmup() if kernels and not is_warm() else None
+    helper = (start_kernel_warmup() if kernels and not (kernels_ready("compare")
+                                                          and kernels_ready("tables"))
+              else None)
     total = len(names) + (kernel_steps() if kernels else 0)
     state.update(phase="tables", total=total, done=0, started=time.monotonic(), helper=helper)
     t0 = time.perf_counter()

@@ -58,7 +58,11 @@ def wheel(tmp_path_factory) -> Path:
             (src / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(ROOT / rel, src / rel)
     out = tmp_path_factory.mktemp("wheel")
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(src)])
+    # the build environment's numba and numpy at CI's versions (PIP_CONSTRAINT reaches pip's
+    # isolated build environment): the prebuilt kernels then serve the venv installed below
+    env = dict(os.environ, PIP_CONSTRAINT=str(CONSTRAINTS))
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(src)],
+         env=env)
     (path,) = out.glob("brdfdiff-*.whl")
     return path
 
@@ -73,7 +77,22 @@ def test_wheel_holds_only_the_brdfdiff_namespace(wheel):
                    "brdfdiff/precompute/render.py", "brdfdiff/http/app.py",
                    "brdfdiff/__main__.py"):
         assert needed in names, needed
-    assert not [n for n in names if n.endswith((".h5", ".nbi", ".nbc", ".pyc", ".tmp"))]
+    assert not [n for n in names if n.endswith((".h5", ".pyc", ".tmp"))]
+    # the kernels, compiled when the wheel was built (brdfdiff.precompute.prebuild), one
+    # folder per package, with what they were built for
+    kernels = [n for n in names if n.startswith("brdfdiff/_kernels/")]
+    assert "brdfdiff/_kernels/BUILD.json" in kernels
+    info = json.loads(zipfile.ZipFile(wheel).read("brdfdiff/_kernels/BUILD.json"))
+    manifest = json.loads(zipfile.ZipFile(wheel).read("brdfdiff/precompute/kernel_manifest.json"))
+    assert info["kernels"] == len(manifest["kernels"]) > 50
+    assert info["signatures"] == sum(len(k["signatures"]) for k in manifest["kernels"])
+    indexes = [n for n in kernels if n.endswith(".nbi")]
+    assert len(indexes) == info["kernels"], (len(indexes), info["kernels"])
+    assert {n.split("/")[2] for n in indexes} >= {"brdfdiff.metrics", "brdfdiff.precompute",
+                                                 "brdfdiff.brdf"}
+    assert not [n for n in names if "__pycache__" in n]
+    # machine code: a wheel for this Python and platform, not py3-none-any
+    assert not wheel.name.endswith("-py3-none-any.whl"), wheel.name
 
 
 def test_installed_wheel_works_from_an_empty_directory(wheel, tmp_path):
@@ -115,7 +134,8 @@ def test_installed_wheel_works_from_an_empty_directory(wheel, tmp_path):
     r = _run([str(py), "example.py"], cwd=work, env=env)
     assert r.stdout.strip(), "the README example prints its results"
 
-    # the recipes are found as package data; compiled kernels went to the user cache
-    assert list((home / ".cache" / "brdfdiff" / "numba").rglob("*.nbi"))
+    # the recipes are found as package data; the kernels came from the wheel: nothing was
+    # compiled into the user cache
+    assert not list((home / ".cache" / "brdfdiff" / "numba").rglob("*.nbc"))
     assert _tree(site) == before, sorted(set(_tree(site)) ^ set(before))
     assert sorted(p.name for p in work.iterdir()) == ["example.py", "result.json"]

@@ -67,6 +67,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _log_progress_to_stderr(quiet: bool = False) -> None:
+    """brdfdiff's INFO lines (first-use kernels, table builds, long phases:
+    :mod:`brdfdiff.progress`) on stderr, ``brdfdiff: ...``: the command owns its process.
+    On a terminal, the phases also draw a bar; in a pipe or a CI log, one line per phase.
+    ``--quiet`` (where a command has it) keeps warnings only."""
+    import logging
+
+    logger = logging.getLogger("brdfdiff")
+    if not logger.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("brdfdiff: %(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.WARNING if quiet else logging.INFO)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the ``brdfdiff`` command line; returns the exit code.
 
@@ -82,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     interrupted = False
     try:
         args = parser.parse_args(argv)
+        if args.command != "serve":  # serve configures logging itself (time-stamped lines)
+            _log_progress_to_stderr(quiet=bool(getattr(args, "quiet", False)))
         return int(args.func(args) or 0)
     except UsageError as exc:
         print(f"brdfdiff: error: {exc}", file=sys.stderr)

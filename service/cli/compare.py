@@ -175,23 +175,16 @@ def _cmd_compare(args) -> int:
     maps = list(MAP_NAMES) if args.maps else None
     if args.maps:
         Path(args.maps).mkdir(parents=True, exist_ok=True)
-    from brdfdiff.warmup import is_warm, start_kernel_warmup
-
-    # a fresh install: compile the comparison kernels on the other core while this process
-    # builds (and compiles the renderer for) the table; the metrics then load from the cache
-    helper = None if is_warm() else start_kernel_warmup()
-    try:
-        # one reference, every test: its render and display side are prepared once
-        results = compare_many(ref, loaded, surfaces=args.surface, metrics=metrics, maps=maps,
-                               resolution=args.resolution, region=args.region, store=_store(),
-                               blind_spot=not args.no_blind_spot,
-                               blind_spot_measure=args.blind_spot_measure,
-                               blind_spot_samples=args.blind_spot_samples,
-                               blind_spot_domain=args.blind_spot_domain,
-                               implementation=args.implementation)
-    finally:
-        if helper is not None and helper.poll() is None:
-            helper.terminate()  # numba writes its cache atomically: nothing is left half-done
+    # one reference, every test: its render and display side are prepared once (on a
+    # machine without prebuilt kernels, the first use compiles them, with progress on stderr:
+    # brdfdiff.warmup.ensure_kernels)
+    results = compare_many(ref, loaded, surfaces=args.surface, metrics=metrics, maps=maps,
+                           resolution=args.resolution, region=args.region, store=_store(),
+                           blind_spot=not args.no_blind_spot,
+                           blind_spot_measure=args.blind_spot_measure,
+                           blind_spot_samples=args.blind_spot_samples,
+                           blind_spot_domain=args.blind_spot_domain,
+                           implementation=args.implementation)
     for k, result in enumerate(results):
         if several:
             print(f"== TEST {k + 1}: {tests[k]}")
