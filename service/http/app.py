@@ -235,10 +235,14 @@ def _offline_docs(app: FastAPI) -> None:
     @app.get("/redoc", include_in_schema=False)
     async def redoc(request: Request):
         r = root(request)
-        return get_redoc_html(
+        page = get_redoc_html(
             openapi_url=r + app.openapi_url, title=f"{app.title} - ReDoc",
             redoc_js_url=f"{r}{DOCS_ASSETS}/redoc.standalone.js",
             redoc_favicon_url=f"{r}{DOCS_ASSETS}/favicon.png", with_google_fonts=False)
+        # ReDoc's script shows its maker's logo from cdn.redoc.ly: images from this server
+        # only, so the page asks nothing of the internet
+        page.headers["Content-Security-Policy"] = "img-src 'self' data:"
+        return page
 
 
 def app_from_env() -> FastAPI:

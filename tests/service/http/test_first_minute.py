@@ -93,7 +93,8 @@ def test_viewer_follows_the_warmup_then_compares(tmp_path, browser):
         page.wait_for_function(
             "() => /comparing… preparing the reference \\(\\d+\\.\\d s\\)/"
             ".test(document.querySelector('#status').textContent)")
-        page.wait_for_selector('#metric-table tbody tr[data-metric="rmse"]')
+        # (on a cold numba cache the first compare compiles its kernels: minutes on 2 cores)
+        page.wait_for_selector('#metric-table tbody tr[data-metric="rmse"]', timeout=300_000)
         rmse = page.inner_text('#metric-table tbody tr[data-metric="rmse"] td:nth-child(2)')
         assert float(rmse) > 0
         assert page.inner_text("#status").startswith("done in ")
