@@ -16,6 +16,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from brdfdiff.reprs import ShortRepr
+
 from .atomic import atomic_path, commit
 from .build import DirectionTable, build_table
 from .coverage import N_ISO_CELLS, N_NODES
@@ -34,6 +36,8 @@ from .tables import (
     atomic_path as _temp_path,
     content_digest,
     decode_attrs,
+    lit_pixel_count,
+    short_table_repr,
     open_h5,
     read_table,
     write_table,
@@ -192,7 +196,7 @@ def _read_stack(path, load_geometry: bool):
 _TILED_KEYS = ("theta_i", "phi_i", "theta_v", "phi_v", "mask", "light_distance")
 
 
-class StackTable:
+class StackTable(ShortRepr):
     """A view stack read from disk (``tables/FORMAT.md``, "Stacked tables").
 
     Offers what a :class:`~brdfdiff.precompute.tables.LoadedTable` offers (``name``, ``width``,
@@ -254,6 +258,22 @@ class StackTable:
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.data[key]
+
+    def __repr__(self) -> str:
+        """Name, views and size, surface, union coverage, lit pixels, each view's coverage
+        (at most 10 lines; the full attributes are :attr:`attrs` and the HTML display)."""
+        from brdfdiff.reprs import percent
+
+        counts = [lit_pixel_count(v.data) for v in self.views]
+        lit = None if any(c is None for c in counts) else sum(counts)
+        rows = [f"view {k}: coverage_4d {percent(v.attrs.get('coverage_4d'))}  coverage_iso "
+                f"{percent(v.attrs.get('coverage_iso'))}" + ("" if c is None else
+                                                              f"  {c:,} lit pixels")
+                for k, (v, c) in enumerate(zip(self.views, counts, strict=True))]
+        if len(rows) > 5:
+            rows = rows[:4] + [f"… {len(rows) - 4} more views"]
+        size = f"{len(self.views)} views of {self.width}x{self.height}"
+        return short_table_repr("StackTable", self, lit, size, rows)
 
     def _repr_html_(self) -> str:
         """Jupyter's rich display (:func:`brdfdiff.notebook.table_html`)."""

@@ -7,6 +7,7 @@ The schema is a public contract documented in ``tables/FORMAT.md``; bump
 from __future__ import annotations
 
 from brdfdiff.errors import InvalidInput
+from brdfdiff.reprs import ShortRepr
 
 import hashlib
 import json
@@ -50,9 +51,54 @@ class TableError(InvalidInput):
     """A direction table file is missing, unreadable or does not follow the schema."""
 
 
-@dataclass
-class LoadedTable:
-    """A direction table read from disk: datasets (numpy arrays) and attributes (decoded)."""
+def lit_pixel_count(data: dict) -> int | None:
+    """The number of lit pixels (mask value 1) of table arrays, or None without a mask."""
+    mask = data.get("mask") if isinstance(data, dict) else None
+    return None if mask is None else int(np.count_nonzero(np.asarray(mask) == 1))
+
+
+def short_table_repr(kind: str, table, lit: int | None, size: str, rows=()) -> str:
+    """The short text form of a table or a stack (:class:`LoadedTable`, ``StackTable``).
+
+    Parameters
+    ----------
+    kind : str
+        Class name shown first.
+    table
+        Has ``name``, ``attrs``, ``path`` and ``digest``.
+    lit : int or None
+        Lit pixels (all views of a stack).
+    size : str
+        ``"160x120"`` or ``"2 views of 160x120"``.
+    rows : sequence of str
+        More lines after the coverage line (per-view figures of a stack).
+
+    Returns
+    -------
+    str
+        At most 10 lines (:func:`brdfdiff.reprs.block`).
+    """
+    from brdfdiff.reprs import block, num, percent
+
+    a = table.attrs
+    lit_text = "" if lit is None else f", {lit:,} lit pixels"
+    head = f"{kind} {table.name}: {size}, surface {a.get('surface', '?')}{lit_text}"
+    cover = [f"{k} {percent(a[k])}" for k in ("coverage_4d", "coverage_iso") if k in a]
+    if "dark_fraction" in a:
+        cover.append(f"dark_fraction {num(a['dark_fraction'])}")
+    body = ["  ".join(cover)] if cover else []
+    body += list(rows)
+    body += [f"path {table.path}", f"content digest {str(table.digest)[:16]}…"]
+    return block(head, body, "more")
+
+
+@dataclass(repr=False)
+class LoadedTable(ShortRepr):
+    """A direction table read from disk: datasets (numpy arrays) and attributes (decoded).
+
+    ``repr()`` is a short summary (name, size, surface, coverage, lit pixels); the full
+    attributes are :attr:`attrs` and the HTML display (:func:`brdfdiff.notebook.table_html`).
+    """
 
     path: Path
     data: dict
@@ -73,6 +119,12 @@ class LoadedTable:
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.data[key]
+
+    def __repr__(self) -> str:
+        """Name, size, surface, ``coverage_4d`` / ``coverage_iso``, lit pixels, path (at most
+        10 lines)."""
+        return short_table_repr("LoadedTable", self, lit_pixel_count(self.data),
+                                f"{self.attrs.get('width', '?')}x{self.attrs.get('height', '?')}")
 
     def _repr_html_(self) -> str:
         """Jupyter's rich display (:func:`brdfdiff.notebook.table_html`)."""

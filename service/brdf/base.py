@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 from brdfdiff.errors import InvalidInput
+from brdfdiff.reprs import ShortRepr, clip
 
 __all__ = ["BRDF", "BRDFError", "planar_values", "prepare_angles", "interleave",
            "sha256_hex", "HALF_PI"]
@@ -81,8 +82,11 @@ def planar_values(brdf, theta_i, phi_i, theta_o, phi_o, label: str | None = None
     return np.ascontiguousarray(f.T)
 
 
-class BRDF:
+class BRDF(ShortRepr):
     """Base class (protocol) of every BRDF: analytic models, lobe sums and measured tables.
+
+    ``repr()`` is one short line: the class and the one-line label of :meth:`describe`
+    (:func:`brdfdiff.notebook.brdf_label`: model and parameters, or format and file).
 
     Attributes
     ----------
@@ -162,8 +166,21 @@ class BRDF:
         """
         return None
 
-    def __repr__(self) -> str:  # pragma: no cover - debugging aid
-        return f"<{type(self).__name__} {self.name!r}>"
+    def __repr__(self) -> str:
+        """``<ClassName label>``: the model and its parameters, the file and its format, or the
+        name (when :meth:`describe` is not implemented or fails); one line of at most about
+        200 characters."""
+        try:
+            desc = self.describe()
+        except Exception:  # wholesale-ok: a repr must not raise; the name still says what it is
+            desc = None
+        if isinstance(desc, dict):
+            from brdfdiff.notebook import brdf_label
+
+            label = brdf_label(desc)
+        else:
+            label = repr(getattr(self, "name", type(self).__name__))
+        return clip(f"<{type(self).__name__} {label}>", 200)
 
     def _repr_html_(self) -> str:
         """Jupyter's rich display (:func:`brdfdiff.notebook.brdf_html`)."""

@@ -59,6 +59,14 @@ class LobeSum(BRDF):
         """Return ``{"type": "sum", "name": ..., "lobes": [lobe.describe(), ...]}``."""
         return {"type": "sum", "name": self.name, "lobes": [lobe.describe() for lobe in self.lobes]}
 
+    def __repr__(self) -> str:
+        """``<LobeSum NAME: K lobes>`` and one line per lobe (at most 10 lines)."""
+        from brdfdiff.reprs import block
+
+        k = len(self.lobes)
+        return block(f"<LobeSum {self.name}: {k} lobe{'s' if k != 1 else ''}>",
+                     [repr(lobe) for lobe in self.lobes], "more lobes")
+
     def cache_key(self) -> tuple | None:
         """``("sum", lobe keys...)``, or None when a lobe has no key."""
         keys = tuple(lobe.cache_key() for lobe in self.lobes)

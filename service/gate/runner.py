@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from brdfdiff.reprs import ShortRepr, block, clip, num
+
 from .config import BaselineSettings, GateConfig, PairSpec
 from .rules import Check, evaluate_baseline, evaluate_metrics, evaluate_pixels, status_of
 
@@ -64,7 +66,8 @@ class SurfaceOutcome:
     images : dict
         Only for failing surfaces when images were requested: ``reference_display``,
         ``test_display`` (uint8 (H, W, 3)), ``reference_linear``, ``test_linear`` (float32) and
-        ``maps`` (name -> float32 (H, W)).
+        ``maps`` (name -> float32 (H, W)), and ``blind_spot`` (the surface's
+        :class:`~brdfdiff.blindspot.BlindSpotReport`, or None when it was not computed).
     """
 
     surface: str
@@ -72,7 +75,7 @@ class SurfaceOutcome:
     metrics: dict
     checks: list
     pixel: dict = field(default_factory=dict)
-    images: dict = field(default_factory=dict)
+    images: dict = field(default_factory=dict, repr=False)  # arrays: not in repr()
 
     @property
     def failures(self) -> list:
@@ -93,7 +96,7 @@ class PairOutcome:
     index: int
     pair: PairSpec
     surfaces: list = field(default_factory=list)
-    result: dict | None = None
+    result: dict | None = field(default=None, repr=False)  # the full compare JSON
     seconds: float = 0.0
     error: str | None = None
 
@@ -104,8 +107,25 @@ class PairOutcome:
         return "fail" if "fail" in st else "warn" if "warn" in st else "pass"
 
 
-@dataclass
-class GateReport:
+def _pair_line(p) -> str:
+    """One pair of a gate report in one line: verdict, name, and what failed or warned first
+    (else the first surface's headline figures)."""
+    if p.error:
+        return f"ERROR {p.pair.name}: {p.error}"
+    mark = {"pass": "pass ", "warn": "warn ", "fail": "FAIL "}[p.status]
+    bad = [(s.surface, c) for s in p.surfaces for c in (s.failures or s.warnings)]
+    if bad:
+        surface, c = bad[0]
+        more = f" (+{len(bad) - 1} more)" if len(bad) > 1 else ""
+        return f"{mark} {p.pair.name}  {surface}: {c.message}{more}"
+    figures = "  ".join(f"{s.surface} " + "  ".join(
+        f"{k} {num(s.metrics[k])}" for k in ("delta_e2000", "ssim") if k in s.metrics)
+        for s in p.surfaces[:2])
+    return f"{mark} {p.pair.name}  {figures}"
+
+
+@dataclass(repr=False)
+class GateReport(ShortRepr):
     """A whole gate run.
 
     Attributes
@@ -152,6 +172,33 @@ class GateReport:
     def exit_code(self) -> int:
         """0 pass (warnings allowed) or ``--no-fail``; 1 a threshold or baseline failed."""
         return 1 if self.status == "fail" and not self.no_fail else 0
+
+    def __repr__(self) -> str:
+        """The short form (at most 10 lines): status, exit code, pairs passed / warned /
+        failed, then one line per pair, failing pairs first.
+
+        The full report is :func:`brdfdiff.gate.reports.report_json` and the HTML display.
+        """
+        by = {"pass": 0, "warn": 0, "fail": 0}
+        errors = 0
+        for p in self.pairs:
+            if p.error:
+                errors += 1
+            else:
+                by[p.status] += 1
+        c = self.counts()
+        head = (f"GateReport {self.status.upper()}, exit code {self.exit_code}: "
+                f"{len(self.pairs)} pair(s): {by['pass']} passed, {by['warn']} warned, "
+                f"{by['fail']} failed" + (f", {errors} error(s)" if errors else "") +
+                f"; {c['total']} case(s) in {self.seconds:.1f} s")
+        order = {"fail": 0, "warn": 1, "pass": 2}
+        pairs = sorted(self.pairs, key=lambda p: -1 if p.error else order[p.status])
+        rows = [_pair_line(p) for p in pairs]
+        if self.no_fail and c["fail"]:
+            rows.insert(0, "--no-fail: failures reported, exit code 0")
+        if self.baseline_written:
+            rows.insert(0, clip(f"baseline written to {self.baseline_written}"))
+        return block(head, rows, "more pairs")
 
     def _repr_html_(self) -> str:
         """Jupyter's rich display (:func:`brdfdiff.notebook.gate_html`)."""
@@ -342,6 +389,7 @@ def _images(s, lit, pair: PairSpec, all_maps: bool) -> dict:
         "reference_linear": np.asarray(s.reference_linear, np.float32),
         "test_linear": np.asarray(s.test_linear, np.float32),
         "maps": {k: np.asarray(v, np.float32) for k, v in maps.items()},
+        "blind_spot": s.blind_spot,
     }
 
 

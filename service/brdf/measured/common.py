@@ -44,6 +44,15 @@ class MeasuredBRDF(BRDF):
         record.update(self.extra)
         return record
 
+    def __repr__(self) -> str:
+        """``<ClassName format file NAME, SIZE, sha256 PREFIX…>`` (one line)."""
+        from brdfdiff.reprs import clip
+
+        size = (f"{self.size_bytes / 1e6:.1f} MB" if self.size_bytes >= 100_000 else
+                f"{self.size_bytes:,} bytes")
+        return clip(f"<{type(self).__name__} {self.format} file {self.filename}, {size}, "
+                    f"sha256 {self.sha256[:12]}…>", 200)
+
     def cache_key(self) -> tuple:
         """``("measured", format, sha256, extra)``: the file bytes and the reading options (e.g.
         UTIA's encoding) fix the values."""
