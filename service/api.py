@@ -136,6 +136,22 @@ class UserBRDF(BRDF):
     def describe(self) -> dict:
         return {"kind": "user", "name": self.name}
 
+    def __repr__(self) -> str:
+        """``<UserBRDF NAME: FIELD, function MODULE.QUALNAME>`` (one line; does not run the
+        rotation test that :attr:`isotropic` may run)."""
+        import inspect
+
+        from .reprs import clip
+
+        fn = self._fn
+        what = getattr(fn, "__qualname__", None) or type(fn).__qualname__
+        module = getattr(fn, "__module__", None) or type(fn).__module__
+        kind = ("method" if inspect.ismethod(fn) else "function" if inspect.isfunction(fn)
+                else "callable")
+        declared = "" if self._declared is None else f", declared isotropic={self._declared}"
+        return clip(f"<UserBRDF {self.name}: {self.field}, {kind} {module}.{what}{declared}>",
+                    200)
+
 
 def _as_brdf(source, field: str) -> BRDF:
     """The BRDF of ``source`` (see :func:`compare`), errors naming ``field``."""
