@@ -4,9 +4,12 @@ wherever brdfdiff is installed.
 Options
 -------
 ``--brdfdiff-maps DIR``
-    Keep the difference maps and both renders (EXR + PNG) of every failing
-    :func:`brdfdiff.testing.assert_brdf_close` called without ``maps_dir``, under
-    ``DIR/<test id>/`` (a relative ``DIR`` is taken from the directory pytest was started in).
+    Keep the difference maps and both renders (EXR + PNG) and the blind-spot picture of every
+    failing :func:`brdfdiff.testing.assert_brdf_close` called without ``maps_dir``, as
+    ``DIR/<test>/<surface>-<map>.{png,exr}`` and ``DIR/<test>/<surface>-blindspot.png``
+    (``<test>``: :func:`brdfdiff.testing.maps_folder_name`; unique in the run, ``-2``, ``-3``
+    for a test's later failing calls; each path at most 60 characters below ``DIR``).  A
+    relative ``DIR`` is taken from the directory pytest was started in.
 ``--brdfdiff-tables DIR``
     The table directory of the ``brdfdiff_tables`` fixture (default ``$BRDFDIFF_TABLES``,
     else the user cache).
@@ -40,8 +43,14 @@ _PREVIOUS = pytest.StashKey[tuple]()
 def pytest_addoption(parser) -> None:
     group = parser.getgroup("brdfdiff", "brdfdiff BRDF assertions (brdfdiff.testing)")
     group.addoption("--brdfdiff-maps", metavar="DIR", default=None, dest="brdfdiff_maps",
-                    help="keep the difference maps (EXR + PNG) of failing assert_brdf_close "
-                         "calls under DIR/<test id>/")
+                    help="keep the difference maps (EXR + PNG), both renders and the "
+                         "blind-spot picture of failing assert_brdf_close calls: "
+                         "DIR/<test>/<surface>-<map>.png, e.g. "
+                         "DIR/test_codec.test_fit-q8/surface2-delta_e2000.png and "
+                         "surface2-blindspot.png; <test> is the test id without directory "
+                         "and .py ('::' -> '.', '[id]' -> '-id'), shortened with a 6-digit "
+                         "hash when needed, '-2', '-3' for a test's later failing calls; "
+                         "every path at most 60 characters below DIR")
     group.addoption("--brdfdiff-tables", metavar="DIR", default=None, dest="brdfdiff_tables",
                     help="table directory of the brdfdiff_tables fixture (default "
                          "$BRDFDIFF_TABLES or the user cache)")
@@ -59,12 +68,11 @@ def pytest_configure(config) -> None:
     from brdfdiff import testing  # light: the engine is imported on the first assertion
 
     state = testing._PLUGIN
-    config.stash[_PREVIOUS] = (state.maps_root, state.test_id, state.counts)
-    root = _path(config, value) if value is not None else None  # this run's own setting
-    state.maps_root, state.test_id, state.counts = root, None, {}
+    config.stash[_PREVIOUS] = state.save()
+    state.start(_path(config, value) if value is not None else None)  # this run's own setting
 
     def restore() -> None:
-        state.maps_root, state.test_id, state.counts = config.stash[_PREVIOUS]
+        state.load(config.stash[_PREVIOUS])
 
     config.add_cleanup(restore)
 

@@ -30,7 +30,8 @@ pytest plugin
 Installing brdfdiff registers :mod:`brdfdiff.pytest_plugin` (entry point ``pytest11``):
 
 * ``--brdfdiff-maps DIR`` keeps the maps of every failing :func:`assert_brdf_close` (called
-  without ``maps_dir``) under ``DIR/<test id>/``;
+  without ``maps_dir``) under ``DIR/<test>/<surface>-<map>.png`` (:func:`maps_folder_name`
+  says how ``<test>`` is made from the test id);
 * ``--brdfdiff-tables DIR`` is where the ``brdfdiff_tables`` fixture keeps its tables
   (default ``$BRDFDIFF_TABLES``, else the user cache);
 * the session-scoped fixture ``brdfdiff_tables`` is one :class:`~brdfdiff.engine.TableStore`
@@ -41,13 +42,16 @@ Importing this module is cheap: brdfdiff's engine is imported on the first asser
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
+import re
 import threading
 import warnings
 from pathlib import Path
 
-__all__ = ["assert_brdf_close", "BrdfCloseWarning", "DEFAULT_FAIL_ABOVE"]
+__all__ = ["assert_brdf_close", "BrdfCloseWarning", "DEFAULT_FAIL_ABOVE", "MAX_MAP_PATH",
+           "maps_folder_name"]
 
 #: The rule applied when none of ``fail_above``, ``fail_below`` and the pixel rules is given:
 #: mean CIEDE2000 of the display images at most 1 (about one just-noticeable difference; the
@@ -62,6 +66,10 @@ class BrdfCloseWarning(UserWarning):
     difference (the blind-spot warning, ``visible_fraction < 0.5``)."""
 
 
+#: The longest path of a map file under ``--brdfdiff-maps DIR``, relative to ``DIR``.
+MAX_MAP_PATH = 60
+
+
 class _PluginState:
     """What :mod:`brdfdiff.pytest_plugin` sets for the run (and restores at its end)."""
 
@@ -69,6 +77,20 @@ class _PluginState:
         self.maps_root: Path | None = None  # --brdfdiff-maps DIR
         self.test_id: str | None = None     # node id of the running test
         self.counts: dict = {}              # maps directory -> failing calls that wrote there
+        self.calls: dict = {}               # test id -> its failing calls that wrote maps
+        self.folders: dict = {}             # folder name under maps_root -> (test id, call)
+
+    def save(self) -> tuple:
+        """Everything this state holds, for :meth:`load`."""
+        return (self.maps_root, self.test_id, self.counts, self.calls, self.folders)
+
+    def load(self, saved: tuple) -> None:
+        """Set what :meth:`save` returned."""
+        self.maps_root, self.test_id, self.counts, self.calls, self.folders = saved
+
+    def start(self, maps_root: Path | None) -> None:
+        """A new run: its maps root, no test yet, nothing written."""
+        self.load((maps_root, None, {}, {}, {}))
 
 
 _PLUGIN = _PluginState()
@@ -145,15 +167,160 @@ def _store(store):
     raise TypeError(f"store: expected a TableStore or a directory, got {type(store).__name__}")
 
 
-def _maps_dir(maps_dir) -> Path | None:
-    if maps_dir is not None:
-        return Path(maps_dir)
-    root, test_id = _PLUGIN.maps_root, _PLUGIN.test_id
-    if root is None:
-        return None
+def _hash(key: str, n: int = 6) -> str:
+    return hashlib.sha256(key.encode()).hexdigest()[:n]
+
+
+def _fit(text: str, limit: int, key: str, force: bool = False) -> str:
+    """``text`` if it has at most ``limit`` characters (and not ``force``), else its start
+    and ``-`` and a short hash of ``key``, ``limit`` characters in all."""
+    if len(text) <= limit and not force:
+        return text
+    tag = _hash(key)
+    return (text[: max(limit - len(tag) - 1, 1)].rstrip("._-") or "x") + "-" + tag
+
+
+def maps_folder_name(test_id: str | None, limit: int = 40) -> str:
+    """The readable part of the folder of a test's maps under ``--brdfdiff-maps DIR``.
+
+    The test id without the test file's directory and ``.py``, its ``::`` parts joined by
+    ``.`` and a parametrization ``[id]`` as ``-id``, every run of characters other than
+    ``A-Za-z0-9._-`` replaced by ``_``.  Longer than ``limit``: without the module part; still
+    longer: the start of the test's name, ``-``, the first 6 hex digits of the SHA-256 of the
+    whole id, and the start of the parametrization.
+
+    Parameters
+    ----------
+    test_id : str or None
+        A pytest node id, ``tests/test_codec.py::TestFit::test_close[ggx-0.2]``; None (not in
+        a test) gives ``outside-tests``.
+    limit : int
+        Most characters (at least 16).
+
+    Returns
+    -------
+    str
+        ``test_codec.TestFit.test_close-ggx-0.2``.
+
+    Notes
+    -----
+    The folder of a run's first failing call of a test is this name; the k-th failing call of
+    the same test (k >= 2) gets ``-k`` appended; a name that another test of the run already
+    has (two ids sanitised alike) gets the hash as a too long one does.  Inside the folder
+    the files are ``<surface>-<map>.png`` (and ``.exr``): ``surface2-ref.png``,
+    ``surface2-test.png``, ``surface2-delta_e2000.png``, ... and ``surface2-blindspot.png``
+    (the blind-spot picture, :mod:`brdfdiff.blindspot_figure`); folder and file together are
+    at most :data:`MAX_MAP_PATH` characters.
+    """
+    return _folder_name(test_id, limit, test_id or "", force=False)
+
+
+def _folder_name(test_id: str | None, limit: int, key: str, force: bool) -> str:
     from brdfdiff.gate.reports import safe_name
 
-    return root / safe_name(test_id or "outside-tests", limit=120, empty="test")
+    if not test_id:
+        return _fit("outside-tests", limit, key, force)
+    limit = max(limit, 16)
+    path, _, rest = test_id.partition("::")
+    stem = path.replace("\\", "/").rsplit("/", 1)[-1]
+    stem = safe_name(stem[:-3] if stem.endswith(".py") else stem, limit=10**6, empty="test")
+    test, param = rest, ""
+    m = re.fullmatch(r"(.*?)\[(.*)\]", rest, flags=re.S)
+    if m:
+        test, param = m.group(1), m.group(2)
+    test = safe_name(".".join(test.split("::")), limit=10**6, empty="test") if rest else stem
+    param = safe_name(param, limit=10**6, empty="") if param else ""
+    tail = f"-{param}" if param else ""
+    if not force:
+        for name in (f"{stem}.{test}{tail}" if rest else stem, f"{test}{tail}"):
+            if len(name) <= limit:
+                return name
+    tag = "-" + _hash(key)
+    tail = tail[: max(limit // 3, 0)].rstrip("._-") if len(test) + len(tag) + len(tail) > limit \
+        else tail
+    head = test[: max(limit - len(tag) - len(tail), 1)].rstrip("._-") or "t"
+    return head + tag + tail
+
+
+def _maps_dir(maps_dir) -> Path | None:
+    """``maps_dir``, or the maps root of ``--brdfdiff-maps`` (None: keep nothing)."""
+    if maps_dir is not None:
+        return Path(maps_dir)
+    return _PLUGIN.maps_root
+
+
+def _plugin_folder(test_id: str | None, longest_file: int) -> str:
+    """A new folder name under the maps root for the next failing call of ``test_id``, unique
+    in the run and short enough that folder and the longest file are at most
+    :data:`MAX_MAP_PATH` characters.  Call with :data:`_LOCK` held."""
+    call = _PLUGIN.calls.get(test_id, 0) + 1
+    _PLUGIN.calls[test_id] = call
+    suffix = "" if call == 1 else f"-{call}"
+    limit = max(MAX_MAP_PATH - 1 - longest_file, 12) - len(suffix)
+    key = f"{test_id}#{call}"
+    name = maps_folder_name(test_id, limit) + suffix
+    while _PLUGIN.folders.get(name, key) != key:  # another test's: sanitised alike
+        key += "'"
+        name = _folder_name(test_id, limit, key, force=True) + suffix
+    _PLUGIN.folders[name] = key
+    return name
+
+
+def _map_files(surface: str, images: dict) -> list[str]:
+    """The stems (``surface2-ref``) of what a failing surface writes under the maps root."""
+    maps = ["ref", "test", *images.get("maps", {})]
+    b = images.get("blind_spot")
+    if b is not None and b.visible_fraction is not None:
+        maps.append("blindspot")
+    return [f"{surface}-{m}" for m in maps]
+
+
+def _surface_part(surface: str) -> str:
+    from brdfdiff.gate.reports import safe_name
+
+    return _fit(safe_name(surface, limit=10**6, empty="surface"), 16, surface)
+
+
+def _write_blind_spot(out: Path, name: str, surface: str, images: dict) -> list[Path]:
+    b = images.get("blind_spot")
+    if b is None or b.visible_fraction is None:
+        return []
+    from brdfdiff.blindspot_figure import write_blindspot_figure
+
+    return [write_blindspot_figure(b, out / name, title=f"{surface}: blind spot")]
+
+
+def _write_maps(where: Path, report, plugin: bool) -> tuple[list[Path], Path]:
+    """Write the maps, both renders and the blind-spot picture of every failing surface.
+
+    ``plugin``: ``where`` is the maps root of ``--brdfdiff-maps``; a new folder of this call
+    holds ``<surface>-<map>.{png,exr}``.  Else ``where`` is the caller's ``maps_dir`` and the
+    files are ``NNN-PAIR-SURFACE_<map>.{png,exr}``.  Returns the files and their folder.
+    """
+    from brdfdiff.gate.reports import slug, write_failing_maps
+    from brdfdiff.maps import write_maps
+
+    failing = [(p, s) for p, s in report.cases() if s.status == "fail" and s.images]
+    if not plugin:
+        written = write_failing_maps(where, report)
+        for p, s in failing:
+            written += _write_blind_spot(
+                where, slug(p.index, p.pair.name, s.surface) + "_blindspot.png", s.surface,
+                s.images)
+        return written, where
+    stems = [stem for _, s in failing for stem in _map_files(_surface_part(s.surface), s.images)]
+    longest = max((len(stem) + 4 for stem in stems), default=0)  # + ".png" / ".exr"
+    with _LOCK:
+        folder = where / _plugin_folder(_PLUGIN.test_id, longest)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for _, s in failing:
+        part, im = _surface_part(s.surface), s.images
+        written += write_maps(folder, im["reference_linear"], im["test_linear"],
+                              im["reference_display"], im["test_display"], im["maps"],
+                              prefix=f"{part}-")
+        written += _write_blind_spot(folder, f"{part}-blindspot.png", s.surface, im)
+    return written, folder
 
 
 # --------------------------------------------------------------------------------- message
@@ -245,7 +412,8 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
         ``f(theta_i, phi_i, theta_o, phi_o) -> (N, 3)`` (radians in, linear RGB in 1/sr out)
         or an object with such an ``evaluate`` -- whatever :func:`brdfdiff.compare` takes.
     surfaces : str or list of str, optional
-        Table or stack names (default ``["surface2"]``, the gate's).
+        Table or stack names (default: the one that sees most of the pair, waves-iso for
+        an isotropic pair, waves otherwise: :mod:`brdfdiff.surface_choice`).
     fail_above, fail_below : dict of str -> float, or str, optional
         Metric value name -> limit (``{"delta_e2000": 1.0}``, or the CLI's
         ``"delta_e2000=1,ssim=0.98"``): fail when the value is above / below the limit (NaN
@@ -275,8 +443,12 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
         When the assertion fails, write the difference maps and both renders there (EXR +
         PNG, the files of ``brdfdiff check --maps``: ``NNN-PAIR-SURFACE_{ref,test,
         delta_e2000,ssim,flip,abs_diff}.{exr,png}``; ``NNN`` counts the failing calls that
-        wrote to that directory).  Default: ``DIR/<test id>`` when pytest runs with
-        ``--brdfdiff-maps DIR``, else nothing is written.
+        wrote to that directory) and the blind-spot picture
+        (``NNN-PAIR-SURFACE_blindspot.png``, when the report has one).  Default: when pytest
+        runs with ``--brdfdiff-maps DIR``, ``DIR/<test>/<surface>-<map>.{png,exr}`` and
+        ``DIR/<test>/<surface>-blindspot.png``, ``<test>`` made from the test id
+        (:func:`maps_folder_name`; ``-2``, ``-3``, ... for a test's later failing calls), at
+        most 60 characters; else nothing is written.
     store : TableStore or path, optional
         Where tables are read and built: the ``brdfdiff_tables`` fixture, a
         :class:`~brdfdiff.engine.TableStore` or a directory (default: the process-wide store,
@@ -311,6 +483,7 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
     BrdfCloseWarning
         The assertion passed with a warning of the gate.
     """
+    __tracebackhide__ = True  # pytest shows the caller's line and this message, not our code
     from dataclasses import replace
 
     from brdfdiff import validate
@@ -318,7 +491,6 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
     from brdfdiff.engine import DEFAULT_METRICS
     from brdfdiff.errors import InvalidInput, NotFound
     from brdfdiff.gate.config import GateConfig, single_pair
-    from brdfdiff.gate.reports import write_failing_maps
     from brdfdiff.gate.runner import GateReport, GateShared, PairTask, run_pair
 
     rules = _rules(fail_above, fail_below, warn_above, warn_below, pixel_fail,
@@ -345,8 +517,9 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
     where = _maps_dir(maps_dir)
     metrics = list(DEFAULT_METRICS) + [m for m in rules.metrics_needed()
                                        if m not in DEFAULT_METRICS]
+    plugin = maps_dir is None and where is not None
     with _LOCK:
-        index = _PLUGIN.counts.get(str(where), 0) if where is not None else 0
+        index = _PLUGIN.counts.get(str(where), 0) if where is not None and not plugin else 0
     task = PairTask(index, pair, tuple(metrics), ("delta_e2000",) if rules.has_pixel_rules else
                     (), None, None, where is not None, where is not None, str(ts.directory))
     # an input error reaches the caller as raised (type, field, cause), not as text
@@ -355,12 +528,13 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
                         outcome.seconds)
     status = outcome.status
     if status == "fail":
-        written = None
+        written = folder = None
         if where is not None:
-            with _LOCK:
-                _PLUGIN.counts[str(where)] = index + 1
-            written = write_failing_maps(where, report)
-        raise AssertionError(_message(outcome, "fail", written, where))
+            if not plugin:
+                with _LOCK:
+                    _PLUGIN.counts[str(where)] = index + 1
+            written, folder = _write_maps(where, report, plugin)
+        raise AssertionError(_message(outcome, "fail", written, folder))
     if status == "warn":
         warnings.warn(_message(outcome, "warn", None, None), BrdfCloseWarning, stacklevel=2)
     return report

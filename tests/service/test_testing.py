@@ -116,12 +116,15 @@ def test_explicit_maps_dir(store, tmp_path):
     out = tmp_path / "maps"
     assert_brdf_close(GGX_02, GGX_02, resolution=RES, store=store, maps_dir=out)
     assert not out.exists()  # a pass writes nothing
-    with pytest.raises(AssertionError, match="maps: 12 file"):
+    with pytest.raises(AssertionError, match="maps: 13 file"):
         assert_brdf_close(GGX_02, GGX_04, resolution=RES, store=store, maps_dir=out,
-                          name="rough")
+                          name="rough", surfaces=["surface2"])
     names = sorted(p.name for p in out.iterdir())
     assert "001-rough-surface2_delta_e2000.png" in names
-    assert "001-rough-surface2_ref.exr" in names and len(names) == 12
+    assert "001-rough-surface2_ref.exr" in names and len(names) == 13
+    with Image.open(out / "001-rough-surface2_blindspot.png") as im:  # the blind-spot picture
+        im.load()
+        assert im.format == "PNG" and im.width > 600
 
 
 @pytest.mark.parametrize("kw, error, match", [
@@ -246,20 +249,21 @@ def test_plugin_keeps_the_maps_of_failing_assertions(pytester, request, tables_d
     result.assert_outcomes(passed=2, failed=1)
     root = pytester.path / "maps"
     (sub,) = list(root.iterdir())  # only the failing test's directory
-    assert sub.name.endswith("test_inner_brdf.py_test_rougher")  # the node id
-    pngs = sorted(sub.glob("*.png"))
-    assert {p.name.rsplit("_", 1)[-1] for p in pngs} >= {"ref.png", "test.png"}
-    assert any(p.name.endswith("-surface2_delta_e2000.png") for p in pngs)
-    assert all(p.name.startswith("001-") for p in sub.iterdir())
-    assert len(pngs) == 6 and len(list(sub.glob("*.exr"))) == 6
-    for p in pngs:
-        with Image.open(p) as im:
+    assert sub.name == "test_inner_brdf.test_rougher"  # the node id, short
+    (ref,) = sub.glob("*-ref.png")
+    surface = ref.name.removesuffix("-ref.png")  # the default surface
+    pngs = sorted(p.name for p in sub.glob("*.png"))
+    assert pngs == sorted(f"{surface}-{m}.png" for m in
+                          ("ref", "test", "delta_e2000", "ssim", "flip", "abs_diff", "blindspot"))
+    assert sorted(p.name for p in sub.glob("*.exr")) == sorted(
+        f"{surface}-{m}.exr" for m in ("ref", "test", "delta_e2000", "ssim", "flip", "abs_diff"))
+    for name in pngs:
+        with Image.open(sub / name) as im:
             im.load()  # decodes
             assert im.format == "PNG" and im.width >= RES[0] and im.height >= RES[1]
-    (ref,) = sub.glob("*-surface2_ref.png")
     with Image.open(ref) as im:
         assert im.size == RES  # the render itself
-    assert f"maps: 12 file(s) in {sub}" in result.stdout.str()
+    assert f"maps: 13 file(s) in {sub}" in result.stdout.str()
     # the run's settings are restored when it ends
     assert (testing._PLUGIN.maps_root, testing._PLUGIN.test_id) == before
 
@@ -290,3 +294,147 @@ def test_tables_is_the_same_option_as_store(store):
     assert report.exit_code == 0
     with pytest.raises(InvalidInput, match="give one of them"):
         assert_brdf_close(GGX_02, GGX_02, tables=store, store=store, resolution=RES)
+
+
+# ------------------------------------------------------------------ reports that read first
+def _failure_sections(lines: list[str]) -> dict[str, list[str]]:
+    """pytest's failure sections: test name -> its lines, from the ``____ name ____`` header
+    (index 0) to the next header or the summary."""
+    import re
+
+    header = re.compile(r"^_{3,} (\S.*?) _{3,}$")
+    out: dict[str, list[str]] = {}
+    current = None
+    for line in lines:
+        m = header.match(line)
+        if m:
+            current = m.group(1)
+            out[current] = [line]
+        elif current is not None:
+            if line.startswith("=") and "short test summary" in line or \
+                    line.startswith("=") and " failed" in line:
+                current = None
+            else:
+                out[current].append(line)
+    return out
+
+
+FIRST = """
+from brdfdiff.brdf.models import GGX
+from brdfdiff.testing import assert_brdf_close
+
+
+def test_rougher(brdfdiff_tables):
+    assert_brdf_close(GGX(alpha_x=0.2, alpha_y=0.2), GGX(alpha_x=0.4, alpha_y=0.4),
+                      surfaces=["surface2"], fail_above={"delta_e2000": 1.0},
+                      resolution=(64, 48), store=brdfdiff_tables)
+"""
+
+
+def test_the_failure_table_comes_first_in_pytests_report(pytester, request, tables_dir, store):
+    """brdfdiff's frames are hidden: the table is within the first 30 lines of the failure."""
+    rough = brdfdiff.compare(GGX_02, GGX_04, surfaces=["surface2"], resolution=RES,
+                             tables=store).surfaces["surface2"].metrics["delta_e2000"]
+    pytester.makepyfile(test_inner_first=FIRST)
+    result = pytester.runpytest(*_plugin_args(request), "--brdfdiff-tables", str(tables_dir),
+                                "-p", "no:cacheprovider")
+    result.assert_outcomes(failed=1)
+    section = _failure_sections(result.stdout.lines)["test_rougher"]
+    rows = [k for k, ln in enumerate(section) if ln.startswith("E ") and ln.endswith("FAIL")]
+    assert rows, "\n".join(section)
+    assert rows[0] < 30, "\n".join(section[:rows[0] + 1])
+    assert section[rows[0]].split()[1:] == ["surface2", "delta_e2000", f"{rough:.4g}", "<=",
+                                            "1", "fail_above", "FAIL"]
+    text = "\n".join(section)
+    assert "def assert_brdf_close" not in text and "brdfdiff/testing.py" not in text
+    assert "service/testing.py" not in text
+    # the test's own line is shown, with the call that failed
+    assert any(ln.startswith(">") and "assert_brdf_close(" in ln for ln in section)
+    # an input error is an error of the test: its traceback is unchanged below our frame
+    pytester.makepyfile(test_inner_bad="""
+from brdfdiff.testing import assert_brdf_close
+
+
+def test_bad_region():
+    assert_brdf_close({"model": "lambert"}, {"model": "lambert"}, region="everywhere")
+""")
+    result = pytester.runpytest(*_plugin_args(request), "-p", "no:cacheprovider",
+                                "test_inner_bad.py")
+    result.assert_outcomes(failed=1)
+    assert "region: expected one of" in result.stdout.str()
+
+
+MANY = """
+import pytest
+from brdfdiff.brdf.models import GGX
+from brdfdiff.testing import assert_brdf_close
+
+RES = (64, 48)
+A = GGX(alpha_x=0.2, alpha_y=0.2)
+
+
+def far(store, surfaces=("surface2",)):
+    assert_brdf_close(A, GGX(alpha_x=0.4, alpha_y=0.4), resolution=RES, store=store,
+                      surfaces=list(surfaces))
+
+
+def test_rougher(brdfdiff_tables):
+    far(brdfdiff_tables)
+
+
+@pytest.mark.parametrize("label", ["a b", "a_b"])  # two ids sanitised alike
+def test_ids(brdfdiff_tables, label):
+    far(brdfdiff_tables)
+
+
+def test_a_test_with_a_very_long_name_that_would_not_fit_in_sixty_characters(brdfdiff_tables):
+    far(brdfdiff_tables)
+
+
+def test_twice(brdfdiff_tables):
+    with pytest.raises(AssertionError):
+        far(brdfdiff_tables)
+    far(brdfdiff_tables, surfaces=["surface2", "sphere"])
+
+
+class TestGroup:
+    @pytest.mark.parametrize("alpha", [0.4])
+    def test_method(self, brdfdiff_tables, alpha):
+        far(brdfdiff_tables)
+"""
+
+
+def test_map_names_are_short_unique_and_readable(pytester, request, tables_dir):
+    pytester.makepyfile(test_many_maps=MANY)
+    result = pytester.runpytest(*_plugin_args(request), "--brdfdiff-tables", str(tables_dir),
+                                "--brdfdiff-maps", "maps", "-p", "no:cacheprovider")
+    result.assert_outcomes(failed=6)
+    root = pytester.path / "maps"
+    files = sorted(p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file())
+    assert files and max(len(f) for f in files) <= testing.MAX_MAP_PATH, files
+    folders = sorted(p.name for p in root.iterdir())
+    # one folder per failing call (7: test_twice failed twice), none shared
+    assert len(folders) == 7, folders
+    assert "test_many_maps.test_rougher" in folders
+    assert "test_many_maps.test_twice" in folders and "test_many_maps.test_twice-2" in folders
+    assert "TestGroup.test_method-0.4" in folders  # the module left out: too long
+    ids = [f for f in folders if "test_ids" in f]
+    assert "test_many_maps.test_ids-a_b" in ids and len(ids) == 2
+    (hashed,) = set(ids) - {"test_many_maps.test_ids-a_b"}  # the second one, with a hash
+    assert hashed.startswith("test_ids-") and hashed.endswith("-a_b") and len(hashed) == 19
+    (long,) = [f for f in folders if f.startswith("test_a_test_with")]
+    assert len(long) < 40 and long[-7] == "-"  # cut, with a short hash
+    # inside: <surface>-<map>, the blind-spot picture with the maps
+    for folder in folders:
+        names = {p.name for p in (root / folder).iterdir()}
+        surfaces = ["surface2", "sphere"] if folder.endswith("twice-2") else ["surface2"]
+        for s in surfaces:
+            assert {f"{s}-ref.png", f"{s}-test.png", f"{s}-delta_e2000.png",
+                    f"{s}-delta_e2000.exr", f"{s}-blindspot.png"} <= names, (folder, names)
+            with Image.open(root / folder / f"{s}-blindspot.png") as im:
+                im.load()  # a real PNG that decodes
+                assert im.format == "PNG" and im.width > 600 and im.height > 300
+    out = result.stdout.str()
+    for folder in set(folders) - {"test_many_maps.test_twice"}:  # that one: pytest.raises
+        assert f"maps: 13 file(s) in {root / folder}\n" in out or folder.endswith("twice-2")
+    assert f"maps: 26 file(s) in {root / 'test_many_maps.test_twice-2'}\n" in out
