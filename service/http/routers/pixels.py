@@ -4,11 +4,14 @@ The viewer at ``/`` answers a pointer move from arrays it holds, with no request
 It fetches them once per table view and once per result view:
 
 * ``GET /v1/tables/{name}/pixels`` - the table's own ``theta_i``, ``phi_i``, ``theta_v``,
-  ``phi_v`` (float32, radians, as stored; NaN off the surface) and ``mask`` (uint8) of one
-  view;
+  ``phi_v`` (float32, radians, as stored; NaN off the surface), ``mask`` (uint8) and
+  ``light_distance`` (float32, metres: the distance d from the point to the light) of one
+  view; with them the viewer divides a radiance by the light factor ``cos(theta_i) I / d^2``
+  (``I`` = the result's ``light_intensity``) to read f_r in 1/sr;
 * ``GET /v1/results/{id}/pixels`` - the reference and test linear RGB renders (float32,
   (H, W, 3)), ``delta_e2000`` (float32, (H, W)) and every other map the result computed, of
-  one view;
+  one view; the header's ``light_intensity`` is the point light's radiant intensity I in W/sr
+  (1, as :func:`brdfdiff.shading.shade` renders: radiance = f_r cos(theta_i) I / d^2);
 * ``GET /v1/results/{id}/cells`` - the blind-spot report's cells (``difference`` D_c as
   float32, ``seen`` as uint8, in the C order of the report's cell array) with the geometry of
   the blind-spot picture (:func:`brdfdiff.blindspot.blindspot_image`: which axes run along its
@@ -49,6 +52,12 @@ router = APIRouter(tags=["viewer"])
 PACK_MEDIA_TYPE = "application/octet-stream"
 PACK_FORMAT = "brdfdiff-array-pack"
 _DTYPES = {"float32": np.dtype("<f4"), "uint8": np.dtype("u1")}
+#: Layout of the table pack, part of its ETag (p2: with ``light_distance``), so that a browser
+#: holding an older pack fetches the new one.
+_TABLE_PACK_LAYOUT = "p2"
+#: Radiant intensity of the point light of every render (W/sr): brdfdiff.shading.shade's
+#: default, which the engine uses.
+LIGHT_INTENSITY = 1.0
 #: Views of a stack the query accepts (the shipped stacks have up to 8).
 MAX_VIEW = 63
 
@@ -118,9 +127,11 @@ def _table_pack(table, name: str, view: int) -> bytes:
             "view": view, "views": len(views), "content_digest": table.digest,
             "view_digest": v.digest, "angle_unit": "rad",
             "mask_values": {"0": "background", "1": "lit", "2": "shadowed",
-                            "3": "facing away from the light"}}
+                            "3": "facing away from the light"},
+            "light_distance_unit": "m"}
     return pack_arrays(meta, [(k, d[k]) for k in ("theta_i", "phi_i", "theta_v", "phi_v")]
-                       + [("mask", d["mask"].astype(np.uint8, copy=False))])
+                       + [("mask", d["mask"].astype(np.uint8, copy=False)),
+                          ("light_distance", d["light_distance"])])
 
 
 @router.get("/v1/tables/{name}/pixels", response_class=Response,
@@ -133,13 +144,14 @@ async def table_pixels(
     """The direction arrays of one view of a table, for the viewer's readout.
 
     ``theta_i``, ``phi_i``, ``theta_v``, ``phi_v`` (float32 (H, W), radians, NaN where the
-    ray misses) and ``mask`` (uint8 (H, W)) exactly as the table stores them.  ETag = the
-    table's content digest and the view (If-None-Match gives 304).
+    ray misses), ``mask`` (uint8 (H, W)) and ``light_distance`` (float32 (H, W), metres, the
+    d of the light factor cos(theta_i) I / d^2) exactly as the table stores them.  ETag = the
+    table's content digest, the view and the pack's layout (If-None-Match gives 304).
     """
     service.surface_name(name, "name")
     size = service.query_resolution(resolution)
     table = await service.run(service.store.get, name, size)
-    etag = f'"{table.digest}-v{view}"'
+    etag = f'"{table.digest}-v{view}-{_TABLE_PACK_LAYOUT}"'
     headers = {"ETag": etag, "Cache-Control": "private, max-age=3600"}
     inm = request.headers.get("if-none-match")
     if inm and etag in {t.strip().removeprefix("W/") for t in inm.split(",")}:
@@ -204,7 +216,8 @@ def _result_pack(result_id: str, sname: str, sdoc: dict, s, view: int) -> bytes:
             "map_ranges": {m: _map_range(m, a) for m, a in s.maps.items()},
             "width": w, "height": h, "view": view, "views": views,
             "content_digest": table["content_digest"], "delta_e2000_source": source,
-            "maps": [m for m, _ in arrays[2:]], "rgb": "linear radiance, W sr^-1 m^-2"}
+            "maps": [m for m, _ in arrays[2:]], "rgb": "linear radiance, W sr^-1 m^-2",
+            "light_intensity": LIGHT_INTENSITY, "light_intensity_unit": "W/sr"}
     return pack_arrays(meta, arrays)
 
 
@@ -220,7 +233,9 @@ async def result_pixels(
 
     ``reference_linear`` and ``test_linear`` (float32 (H, W, 3), linear RGB), ``delta_e2000``
     (float32 (H, W); from the result's map, or computed from its display images when the map
-    was not asked for) and every other map of the result (float32 (H, W)).
+    was not asked for) and every other map of the result (float32 (H, W)).  The header's
+    ``light_intensity`` (W/sr) with the table pack's ``light_distance`` and ``theta_i`` gives
+    f_r = radiance / (cos(theta_i) I / d^2).
     """
     _, sname, sdoc, s = await _surface(service, result_id, surface)
     data = await service.run(_result_pack, result_id, sname, sdoc, s, view)

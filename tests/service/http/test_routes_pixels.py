@@ -34,7 +34,7 @@ def test_pixel_packs_over_http(server_url, store):
     header, arrays = unpack_arrays(r.content)
     table = store.get("surface2", SMALL)
     assert header["content_digest"] == table.digest and header["views"] == 1
-    for k in ("theta_i", "phi_i", "theta_v", "phi_v", "mask"):
+    for k in ("theta_i", "phi_i", "theta_v", "phi_v", "mask", "light_distance"):
         np.testing.assert_array_equal(arrays[k], table.data[k])
     again = httpx.get(f"{server_url}/v1/tables/surface2/pixels",
                       headers={"If-None-Match": r.headers["etag"]}, timeout=30)
@@ -57,6 +57,7 @@ def test_pixel_packs_over_http(server_url, store):
     r = httpx.get(f"{server_url}/v1/results/{doc['id']}/pixels", timeout=30)
     header, arrays = unpack_arrays(r.content)
     assert header["maps"] == ["delta_e2000"] and "computed" in header["delta_e2000_source"]
+    assert header["light_intensity"] == 1.0  # f_r = L / (cos theta_i * I / d^2)
     assert arrays["reference_linear"].shape == (SMALL[1], SMALL[0], 3)
     assert np.all(arrays["delta_e2000"] >= 0) and arrays["delta_e2000"].max() > 0
     e = httpx.get(f"{server_url}/v1/results/{doc['id']}/cells", timeout=30)
