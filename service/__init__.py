@@ -12,8 +12,9 @@ The public Python API (numpydoc docstrings on each; all are imported on first us
     result.surfaces["surface2"].metrics["delta_e2000"]
     result.to_json()          # the document `brdfdiff compare --json` writes
 
-See :mod:`brdfdiff.api` for ``compare``, ``render``, ``check``, ``rank_surfaces``, ``load_brdf``,
-``parse_brdf``, ``list_tables``, ``load_table`` and ``build_table``.
+See :mod:`brdfdiff.api` for ``compare``, ``compare_batch`` (many tests against one reference,
+as one table), ``render``, ``check``, ``rank_surfaces``, ``load_brdf``, ``parse_brdf``,
+``list_tables``, ``load_table`` and ``build_table``.
 
 Layout: the repository's ``service/`` folder is this package, ``precompute/`` is
 :mod:`brdfdiff.precompute` (the offline stage) and ``tables/`` is :mod:`brdfdiff.tables`
@@ -28,7 +29,8 @@ from __future__ import annotations
 # tuning with brdfdiff.precompute.allocator.tune_allocator().
 
 _API = ("compare", "render", "check", "load_brdf", "parse_brdf", "list_tables", "load_table",
-        "build_table", "CompareResult", "BRDFError", "warmup", "rank_surfaces")
+        "build_table", "CompareResult", "BRDFError", "warmup", "rank_surfaces",
+        "compare_batch", "BatchResult")
 
 __all__ = ["__version__", *_API]
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -34,11 +34,13 @@ from . import validate
 from .brdf import BRDF, BRDFError
 from .brdf import load_brdf as _load_brdf
 from .brdf import parse_material
+from .batch import BatchResult
 from .engine import CompareResult
 from brdfdiff.errors import InvalidInput, NotFound
 
-__all__ = ["compare", "render", "check", "rank_surfaces", "load_brdf", "parse_brdf", "list_tables",
-           "load_table", "build_table", "warmup", "UserBRDF", "CompareResult", "BRDFError"]
+__all__ = ["compare", "compare_batch", "render", "check", "rank_surfaces", "load_brdf",
+           "parse_brdf", "list_tables", "load_table", "build_table", "warmup", "UserBRDF",
+           "CompareResult", "BatchResult", "BRDFError"]
 
 
 # ---------------------------------------------------------------------------------- BRDFs
@@ -303,6 +305,106 @@ def compare(reference, test, surfaces=None, metrics=None, maps=None, resolution=
                           resolution=_resolution(resolution), region=region,
                           store=_store(tables), implementation=implementation,
                           blind_spot=blind_spot, blind_spot_domain=blind_spot_domain)
+
+
+def compare_batch(reference, tests, surfaces=None, metrics=None, resolution=None,
+                  labels=None, *, maps=None, region: str = "image", tables=None,
+                  implementation: str = "fast", blind_spot: bool = True,
+                  blind_spot_domain: str = "auto", reference_cache=None,
+                  progress: bool | None = None) -> BatchResult:
+    """Compare one reference with many tests: one table (the Python ``/v1/compare/batch``).
+
+    The reference is read, shaded and its display side prepared once and reused for every
+    test (:func:`brdfdiff.engine.compare_many`); each test's result is the one
+    :func:`compare` gives for that pair.
+
+    Parameters
+    ----------
+    reference
+        Any BRDF form :func:`compare` accepts.
+    tests : sequence
+        The tests, in order, each any BRDF form :func:`compare` accepts (errors name
+        ``tests[i]``).
+    surfaces, metrics, resolution
+        As for :func:`compare` (surfaces None: the engine's default).
+    labels : sequence of str, optional
+        A name per test for the table's ``test`` column (default: each test BRDF's label,
+        e.g. ``ggx(alpha_x=0.2, alpha_y=0.2)`` or ``user BRDF decoder``).
+    maps, region, tables, implementation, blind_spot, blind_spot_domain
+        As for :func:`compare`.
+    reference_cache : brdfdiff.engine.ReferenceCache, optional
+        Where the prepared reference is kept (default: the engine's process-wide cache; a
+        disabled one is replaced by a private cache for this call, so the reference is still
+        prepared once).
+    progress : bool, optional
+        Draw a progress bar (default: where one can be seen, :func:`brdfdiff.progress.
+        interactive`); the start and end are logged on ``brdfdiff`` either way.
+
+    Returns
+    -------
+    BatchResult
+        ``to_records()``, ``to_csv()``, ``to_pandas()`` (pandas installed); one row per test
+        and surface with its metrics and ``visible_fraction``; ``results[i]`` is the
+        :class:`CompareResult` of test ``i``.
+
+    Raises
+    ------
+    BRDFError
+        A BRDF could not be read (the message starts with ``reference:`` or ``tests[i]:``).
+    TypeError, ValueError, LookupError
+        A bad argument, named in the message.
+
+    Notes
+    -----
+    A reference that is a user BRDF (a function) has no cache key, so it is shaded again for
+    every test (:class:`UserBRDF`); give it as a spec, a file or a BRDF object to have it
+    prepared once.
+    """
+    from . import engine
+    from .progress import Progress
+
+    if isinstance(tests, Mapping | str | os.PathLike | BRDF) or callable(tests) or \
+            not hasattr(tests, "__iter__"):
+        raise TypeError(f"tests: expected a sequence of BRDFs, got {type(tests).__name__}")
+    tests = list(tests)
+    if not tests:
+        raise InvalidInput("tests: no test given")
+    if labels is not None and (isinstance(labels, str) or len(labels) != len(tests)):
+        got = "a string" if isinstance(labels, str) else f"{len(labels)}"
+        raise InvalidInput(f"labels: expected one label per test ({len(tests)}), got {got}")
+    ref = _as_brdf(reference, "reference")
+    loaded = [_as_brdf(t, f"tests[{i}]") for i, t in enumerate(tests)]
+    options = {"surfaces": _names(surfaces, "surfaces"), "metrics": _names(metrics, "metrics"),
+               "maps": _names(maps, "maps"), "resolution": _resolution(resolution),
+               "region": region, "store": _store(tables), "implementation": implementation,
+               "blind_spot": blind_spot, "blind_spot_domain": blind_spot_domain}
+    with Progress("comparing tests", len(loaded), "test", bar=progress) as bar:
+        # one call: compare_many prepares the reference once for all the tests
+        results = engine.compare_many(ref, _Stepping(loaded, bar, labels),
+                                      reference_cache=reference_cache, **options)
+        bar.step("", len(loaded) - bar.done)  # the last test (or all, had it not iterated)
+    return BatchResult(results, labels)
+
+
+class _Stepping(Sequence):
+    """The tests of :func:`compare_batch` as compare_many reads them, in order: handing out
+    test ``k + 1`` means test ``k`` is done, so the progress bar steps then."""
+
+    def __init__(self, tests: list, bar, labels):
+        self._tests, self._bar, self._labels = tests, bar, labels
+
+    def __len__(self) -> int:
+        return len(self._tests)
+
+    def __getitem__(self, k):
+        return self._tests[k]
+
+    def __iter__(self):
+        for k, test in enumerate(self._tests):
+            if k:
+                self._bar.step(self._labels[k - 1] if self._labels is not None
+                               else f"test {k - 1}")
+            yield test
 
 
 def rank_surfaces(reference, test, surfaces=None, resolution=None, *, tables=None,

@@ -195,12 +195,22 @@ def _cmd_compare(args) -> int:
         if args.maps:
             _write_result_maps(Path(args.maps) / f"test{k + 1}" if several else Path(args.maps),
                                result)
+    summary = None
+    if several:  # the batch as one table: a row per TEST and surface (brdfdiff.batch)
+        from brdfdiff.batch import BatchResult
+
+        summary = BatchResult(results)
+        print(f"== summary: {len(results)} TESTs against REF")
+        print(summary.to_text(first=1))
     if args.maps:
         print(f"maps -> {args.maps}" + (" (one folder test<k> per TEST)" if several else ""))
     if args.json:
+        from brdfdiff.json_safe import json_safe
+
         doc = (results[0].to_json() if not several else
                {"reference": results[0].to_json()["reference"],
-                "results": [r.to_json() for r in results]})
+                "results": [r.to_json() for r in results],
+                "summary": json_safe(summary.to_records())})
         write_json_atomic(args.json, doc)
         print(f"json -> {args.json}")
     return 0
@@ -242,8 +252,11 @@ def register(sub) -> None:
         description="Shade REF and each TEST on each surface and compute image-difference "
         "metrics. Prints a table per TEST; --json writes {reference, test, surfaces: {NAME: "
         "{metrics}}, reproducibility}, or with several TESTs {reference, results: [one such "
-        "document per TEST, in order]}. With several TESTs the reference is shaded and "
-        "prepared once (as POST /v1/compare/batch).",
+        "document per TEST, in order], summary: [one record per TEST and surface]}. With "
+        "several TESTs the reference is shaded and prepared once (as POST /v1/compare/batch) "
+        "and a summary table ends the output: one row per TEST (# as in == TEST k) and "
+        "surface, its metrics and visible_fraction (the records of brdfdiff.compare_batch; "
+        "in the JSON, index counts from 0).",
     )
     c.add_argument("reference", metavar="REF", help=brdf_help)
     c.add_argument("test", metavar="TEST", nargs="+",
