@@ -894,6 +894,7 @@ def brdf_html(brdf, opts: DisplayOptions | None = None) -> str:
     body.append(f'<p class="note">{_e(_BRDF_LEGEND)}</p>')
     return _render(_wrap(body), opts)
 
+
 # ------------------------------------------------------------------------------------ batch
 def metric_plot_image(batch, side: int) -> np.ndarray:
     """Each metric of a :class:`~brdfdiff.batch.BatchResult` (and ``visible_fraction``, when
