@@ -4,6 +4,10 @@
 const api = (path) => new URL(path, document.baseURI).toString();
 const $ = (sel, el = document) => el.querySelector(sel);
 let MODELS = [];
+// The metric registry of GET /v1/metrics (name -> {direction, range, reference}), with each
+// metric's extra values (delta_e2000_p95 ...) under their own names: the source of the
+// metric table's "better" and "range" columns (the notebook's ↑/↓ come from the same registry).
+const METRIC_INFO = new Map();
 
 function el(tag, attrs = {}, ...children) {
   const e = document.createElement(tag);
@@ -214,6 +218,15 @@ function blindSpot(name, s) {
   return box;
 }
 
+const BETTER = { lower: "↓ lower", higher: "↑ higher" };
+const bound = (v) => (v === "inf" ? "∞" : v === "-inf" ? "−∞" : String(v).replace("-", "−"));
+
+// "[0, 1]" or "[0, ∞)" of a registry range
+function rangeText(r) {
+  if (!Array.isArray(r) || r.length !== 2) return "–";
+  return `${r[0] === "-inf" ? "(" : "["}${bound(r[0])}, ${bound(r[1])}${r[1] === "inf" ? ")" : "]"}`;
+}
+
 function showResults(doc) {
   const names = Object.keys(doc.surfaces);
   const keys = [];
@@ -222,14 +235,21 @@ function showResults(doc) {
   const table = $("#metric-table");
   const head = el("tr", {}, el("th", { text: "metric" }));
   for (const n of names) head.append(el("th", { text: n }));
+  head.append(el("th", { text: "better", title: "which way is better (GET /v1/metrics)" }),
+              el("th", { text: "range" }));
   $("thead", table).replaceChildren(head);
   const body = $("tbody", table);
   body.replaceChildren();
   for (const k of keys) {
-    const tr = el("tr", { "data-metric": k }, el("td", { text: k }));
+    const info = METRIC_INFO.get(k);
+    const tr = el("tr", { "data-metric": k }, el("td", { text: k, title: info ? info.reference || "" : "" }));
     for (const n of names) tr.append(el("td", { text: fmt(doc.surfaces[n].metrics[k]) }));
+    tr.append(el("td", { class: `better ${info ? info.direction : ""}`, "data-direction": info ? info.direction : "",
+                         text: info ? BETTER[info.direction] || info.direction : "–" }),
+              el("td", { class: "range", text: info ? rangeText(info.range) : "–" }));
     body.append(tr);
   }
+  collapseSetup(doc);
   const images = $("#images");
   images.replaceChildren();
   for (const n of names) {
@@ -251,6 +271,24 @@ function showResults(doc) {
   }
   $("#results").hidden = false;
   if (window.brdfViewer) window.brdfViewer.show(doc);
+}
+
+// After a result, the settings fold into one line (open it to change them) so that the
+// viewer and the metrics fit the screen.
+function collapseSetup(doc) {
+  const what = (role) => {
+    const fs = $(`#brdf-${role}`);
+    if ($(`#${role}-kind-file`) && $(`#${role}-kind-file`).checked) {
+      const f = $(`#${role}-file`).files[0];
+      return f ? f.name : "a file";
+    }
+    const params = [...fs.querySelectorAll(".params input[data-param]")].slice(0, 2)
+      .map((i) => `${i.dataset.param} ${i.value}`);
+    return `${$(`#${role}-model`).value} (${params.join(", ")})`;
+  };
+  const surfaces = Object.values(doc.surfaces).map((s) => `${s.table.name} ${s.table.width}×${s.table.height}`);
+  $("#setup-summary").textContent = `${what("reference")} vs ${what("test")} on ${surfaces.join(", ")} · settings`;
+  $("#setup").open = false;
 }
 
 async function submit(ev) {
@@ -439,6 +477,11 @@ async function loadDescription(health) {
     getJSON("v1/models"), getJSON("v1/surfaces"), getJSON("v1/metrics"),
   ]);
   MODELS = models;
+  METRIC_INFO.clear();
+  for (const m of metrics.metrics) {
+    METRIC_INFO.set(m.name, m);
+    for (const x of m.extra || []) METRIC_INFO.set(x, m);
+  }
   const fallback = models[0] ? models[0].name : "";
   const has = (n) => models.some((m) => m.name === n);
   for (const fs of [$("#brdf-reference"), $("#brdf-test")]) fs.replaceChildren(fs.querySelector("legend"));

@@ -6,6 +6,11 @@
 // /v1/tables/{name}/pixels, /v1/results/{id}/pixels and /v1/results/{id}/cells, see
 // brdfdiff.http.routers.pixels): no request per pointer move.  Clicking a pixel marks its
 // cell on the blind-spot picture; pointing at a cell of the picture lists its angles.
+//
+// The renders are drawn here from the result's linear RGB (exposure and tone curve below,
+// both renders always with the same setting); the readout gives f_r in 1/sr (radiance over
+// the light factor cos θi · I / d²); the histogram pools the selected map over the lit pixels
+// in view; zoom steps 1:1, 2:1, 4:1 are pixel-exact.
 "use strict";
 
 (function () {
@@ -17,6 +22,137 @@
   const ZOOM_MIN = 0.25;
   const ZOOM_MAX = 96;
   const MASK_WORDS = ["background", "lit", "shadowed", "facing away from the light"];
+  const dpr = () => window.devicePixelRatio || 1;
+
+  // ------------------------------------------------------------------ tone mapping
+  // The renders are tone-mapped here from the linear RGB of the result pack (radiance L, per
+  // channel), the same setting for reference and test:
+  //   x = L · 2^EV / Y99, where Y99 is the 99th percentile (linear interpolation, numpy's
+  //       default) of the reference's Rec. 709 luminance 0.2126 R + 0.7152 G + 0.0722 B over
+  //       the lit pixels of the view (1 if it is 0); EV 0 with "clip" is the server's display
+  //       image (brdfdiff.display), the one the display metrics compare;
+  //   y = curve(x):
+  //       clip      y = clamp(x, 0, 1)
+  //       aces      y = clamp(x (2.51 x + 0.03) / (x (2.43 x + 0.59) + 0.14), 0, 1): the ACES
+  //                 filmic fit of K. Narkowicz (2015, "ACES Filmic Tone Mapping Curve"), no 0.6
+  //                 pre-scale
+  //       reinhard  y = min(x (1 + x / 16) / (1 + x), 1): Reinhard et al. 2002 eq. 4 with the
+  //                 white point Lw = 4 (2 stops over the EV 0 white)
+  //       log       y = min(log2(1 + x) / log2(17), 1): 4 stops over white reach 1
+  //   V = sRGB encode(y) (IEC 61966-2-1: 12.92 y if y <= 0.0031308, else 1.055 y^(1/2.4) − 0.055)
+  //   byte = round(255 V).
+  const CURVES = {
+    clip: (x) => (x > 1 ? 1 : x > 0 ? x : 0),
+    aces: (x) => {
+      if (!(x > 0)) return 0;
+      const y = (x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14);
+      return y > 1 ? 1 : y;
+    },
+    reinhard: (x) => (x > 0 ? Math.min(1, (x * (1 + x / 16)) / (1 + x)) : 0),
+    log: (x) => (x > 0 ? Math.min(1, Math.log2(1 + x) / Math.log2(17)) : 0),
+  };
+  const EV_MIN = -12, EV_MAX = 12, EV_STEP = 0.5;
+  const srgbEncode = (y) => (y <= 0.0031308 ? 12.92 * y : 1.055 * Math.pow(y, 1 / 2.4) - 0.055);
+
+  // numpy's percentile (linear interpolation) of sorted values
+  function quantile(sorted, q) {
+    const n = sorted.length;
+    if (!n) return NaN;
+    const pos = (n - 1) * q, lo = Math.floor(pos), hi = Math.min(n - 1, lo + 1);
+    return sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo);
+  }
+
+  const luminance = (a, i) => 0.2126 * a[3 * i] + 0.7152 * a[3 * i + 1] + 0.0722 * a[3 * i + 2];
+
+  // Y99 of the reference over the lit pixels (see above)
+  function exposureBase(ref, mask) {
+    let n = 0;
+    for (let i = 0; i < mask.length; i++) if (mask[i] === 1) n++;
+    const y = new Float64Array(n);
+    for (let i = 0, k = 0; i < mask.length; i++) if (mask[i] === 1) y[k++] = luminance(ref, i);
+    y.sort();
+    const p = quantile(y, 0.99);
+    return p > 0 ? p : 1;
+  }
+
+  // The tone-mapped sRGB of linear RGB `lin` into canvas `c` (W x H).
+  function toneInto(c, lin, k, curve) {
+    const ctx = c.getContext("2d");
+    const img = ctx.createImageData(V.W, V.H);
+    const px = img.data, f = CURVES[curve], n = V.W * V.H;
+    for (let i = 0; i < n; i++) {
+      for (let ch = 0; ch < 3; ch++) px[4 * i + ch] = Math.round(255 * srgbEncode(f(lin[3 * i + ch] * k)));
+      px[4 * i + 3] = 255;
+    }
+    ctx.putImageData(img, 0, 0);
+  }
+
+  function canvasOf(w, h) {
+    const c = document.createElement("canvas");
+    c.width = w; c.height = h;
+    return c;
+  }
+
+  // Tone-map both renders with the current setting and draw.
+  function retone() {
+    if (!V.result) return;
+    const a = V.result.arrays;
+    V.tone.k = Math.pow(2, V.tone.ev) / V.tone.base;
+    for (const [name, arr] of [["reference", a.reference_linear], ["test", a.test_linear]]) {
+      if (!V.img[name] || V.img[name].width !== V.W || V.img[name].height !== V.H) V.img[name] = canvasOf(V.W, V.H);
+      toneInto(V.img[name], arr, V.tone.k, V.tone.curve);
+    }
+    $("#ev").value = String(V.tone.ev);
+    $("#ev-value").textContent = `${V.tone.ev >= 0 ? "+" : "−"}${Math.abs(V.tone.ev).toFixed(1)}`;
+    $("#tone").value = V.tone.curve;
+    $("#viewer").dataset.tone = `${V.tone.curve} ${V.tone.ev}`;
+    draw();
+  }
+
+  function setExposure(ev) {
+    V.tone.ev = Math.min(EV_MAX, Math.max(EV_MIN, Math.round(ev / EV_STEP) * EV_STEP));
+    retone();
+  }
+  function setCurve(curve) { if (CURVES[curve]) { V.tone.curve = curve; retone(); } }
+  function nextCurve() {
+    const names = Object.keys(CURVES);
+    setCurve(names[(names.indexOf(V.tone.curve) + 1) % names.length]);
+  }
+
+  // ------------------------------------------------------------------ relative error
+  // The map "log2_ratio": log2(Y_test / Y_ref) of the Rec. 709 luminances, on the lit pixels
+  // where both are > 0 (NaN elsewhere), in stops; drawn on [−2, 2] with the 5-class RdBu of
+  // ColorBrewer (−2 #0571b0, −1 #92c5de, 0 #f7f7f7, +1 #f4a582, +2 #ca0020: blue = the test
+  // darker, red = brighter), linear between the stops and clamped outside; NaN black.
+  const RATIO_MAP = "log2_ratio";
+  const RATIO_RANGE = [-2, 2];
+  const RATIO_COLOURS = [[5, 113, 176], [146, 197, 222], [247, 247, 247], [244, 165, 130], [202, 0, 32]];
+  function ratioColour(v) {
+    if (!Number.isFinite(v)) return [0, 0, 0];
+    const t = (Math.min(RATIO_RANGE[1], Math.max(RATIO_RANGE[0], v)) - RATIO_RANGE[0]) /
+      (RATIO_RANGE[1] - RATIO_RANGE[0]) * (RATIO_COLOURS.length - 1);
+    const k = Math.min(RATIO_COLOURS.length - 2, Math.floor(t)), f = t - k;
+    return RATIO_COLOURS[k].map((c, j) => Math.round(c + (RATIO_COLOURS[k + 1][j] - c) * f));
+  }
+  function ratioValues(a, mask) {
+    const n = mask.length, out = new Float64Array(n);
+    for (let i = 0; i < n; i++) {
+      const yr = luminance(a.reference_linear, i), yt = luminance(a.test_linear, i);
+      out[i] = mask[i] === 1 && yr > 0 && yt > 0 ? Math.log2(yt / yr) : NaN;
+    }
+    return out;
+  }
+  function ratioCanvas(values) {
+    const c = canvasOf(V.W, V.H);
+    const ctx = c.getContext("2d");
+    const img = ctx.createImageData(V.W, V.H);
+    for (let i = 0; i < values.length; i++) {
+      const rgb = ratioColour(values[i]);
+      img.data.set([rgb[0], rgb[1], rgb[2], 255], 4 * i);
+    }
+    ctx.putImageData(img, 0, 0);
+    return c;
+  }
 
   // ------------------------------------------------------------------ array packs
   const DTYPES = { float32: Float32Array, uint8: Uint8Array };
@@ -130,6 +266,9 @@
     table: null, result: null, cells: null,
     img: { reference: null, test: null, map: null },
     zoom: 1, cx: 0, cy: 0,
+    pixelZoom: null, // 1, 2 or 4: image pixel : device pixels (null: V.zoom times Fit)
+    tone: { ev: 0, curve: "clip", base: 1, k: 1 },
+    mapValues: null, mapRange: null,
     flipped: false, wipe: true, wipePos: 0.5,
     hover: null, pinned: null, markedCell: null,
     ready: false, token: 0,
@@ -143,15 +282,41 @@
   }
   function invalidateRects() { V.rects = null; }
 
-  // screen pixels per image pixel; from the cached frame size, so that a pointer move never
-  // forces a layout
+  // CSS pixels per image pixel at Fit
+  function fitScale() { return frameRects()[0].width / V.W; }
+
+  // screen (CSS) pixels per image pixel; from the cached frame size, so that a pointer move
+  // never forces a layout.  The steps 1:1, 2:1, 4:1 count *device* pixels: 1:1 is one image
+  // pixel per device pixel, so one per CSS pixel at devicePixelRatio 1, and pixel-exact on a
+  // HiDPI screen too (half a CSS pixel at DPR 2).
   function scale() {
-    return (frameRects()[0].width / V.W) * V.zoom;
+    return V.pixelZoom ? V.pixelZoom / dpr() : fitScale() * V.zoom;
+  }
+
+  // At a pixel-exact step, move the centre by under a device pixel so that image pixel edges
+  // fall on device pixel edges of the canvas.
+  function snapPan() {
+    if (!V.pixelZoom) return;
+    const d = dpr(), s = scale(), r = frameRects()[0];
+    const tx = Math.round(d * (r.width / 2 - V.cx * s)), ty = Math.round(d * (r.height / 2 - V.cy * s));
+    V.cx = (r.width / 2 - tx / d) / s;
+    V.cy = (r.height / 2 - ty / d) / s;
+  }
+
+  // Whole CSS pixels for the panel columns (a canvas on a fractional position is resampled).
+  const PANEL_GAP = 10;
+  function layoutPanels() {
+    const box = $("#viewer .panels");
+    const w = box.clientWidth;
+    if (!w) return;
+    const col = Math.max(0, Math.floor((w - 2 * PANEL_GAP) / 3));
+    const want = `repeat(3, ${col}px)`;
+    if (box.style.gridTemplateColumns !== want) box.style.gridTemplateColumns = want;
   }
 
   // ------------------------------------------------------------------ drawing
   function drawImageInto(ctx, img, dpr, s, fw, fh, sx, sy) {
-    ctx.imageSmoothingEnabled = s < 1;
+    ctx.imageSmoothingEnabled = s * dpr < 1; // nearest neighbour from 1 device px per pixel up
     ctx.setTransform(dpr * s, 0, 0, dpr * s, dpr * (fw / 2 - V.cx * s), dpr * (fh / 2 - V.cy * s));
     ctx.drawImage(img, sx, sy, V.W, V.H, 0, 0, V.W, V.H);
   }
@@ -159,14 +324,19 @@
   function draw() {
     if (!V.W) return;
     const dpr = window.devicePixelRatio || 1;
+    snapPan();
     const s = scale();
     const row = V.view * V.H;
     const rects = frameRects();
     V.frames.forEach((frame, k) => {
       const canvas = $("canvas", frame);
       const fw = rects[0].width, fh = rects[0].height; // one size: the panels in step
+      // one canvas pixel per device pixel: its CSS size is its backing size / DPR
       const cw = Math.round(fw * dpr), ch = Math.round(fh * dpr);
-      if (canvas.width !== cw || canvas.height !== ch) { canvas.width = cw; canvas.height = ch; }
+      if (canvas.width !== cw || canvas.height !== ch) {
+        canvas.width = cw; canvas.height = ch;
+        canvas.style.width = `${cw / dpr}px`; canvas.style.height = `${ch / dpr}px`;
+      }
       const ctx = canvas.getContext("2d");
       ctx.setTransform(1, 0, 0, 1, 0, 0);
       ctx.fillStyle = "#1d1f23";
@@ -175,18 +345,18 @@
       if (kind === "compare") {
         const first = V.flipped ? V.img.test : V.img.reference;
         const second = V.flipped ? V.img.reference : V.img.test;
-        if (first) drawImageInto(ctx, first, dpr, s, fw, fh, 0, row);
+        if (first) drawImageInto(ctx, first, dpr, s, fw, fh, 0, 0);
         if (V.wipe && second) {
           ctx.save();
           ctx.setTransform(1, 0, 0, 1, 0, 0);
           ctx.beginPath();
           ctx.rect(Math.round(V.wipePos * cw), 0, cw, ch);
           ctx.clip();
-          drawImageInto(ctx, second, dpr, s, fw, fh, 0, row);
+          drawImageInto(ctx, second, dpr, s, fw, fh, 0, 0);
           ctx.restore();
         }
       } else if (kind === "test") {
-        if (V.img.test) drawImageInto(ctx, V.img.test, dpr, s, fw, fh, 0, row);
+        if (V.img.test) drawImageInto(ctx, V.img.test, dpr, s, fw, fh, 0, 0);
       } else if (V.img.map) {
         // a heat-map PNG: the map occupies its top-left W x (views H) pixels (the colour
         // bar is to its right); a canvas of ΔE2000 otherwise, one view tall
@@ -199,9 +369,15 @@
     const left = V.flipped ? "test" : "reference", right = V.flipped ? "reference" : "test";
     $("#compare-caption").textContent = V.wipe
       ? `wipe: ${left} | ${right}` : `${left}${V.flipped ? " (flipped)" : ""}`;
-    $("#zoom-level").textContent =
-      `zoom ${V.zoom.toFixed(V.zoom < 10 ? 2 : 1)}× · ${s.toFixed(s < 10 ? 2 : 1)} screen px per pixel`;
+    $("#zoom-level").textContent = V.pixelZoom ? `${V.pixelZoom}:1` :
+      `${s.toFixed(s < 10 ? 2 : 1)} px/px`;
+    $("#zoom-level").title = V.pixelZoom
+      ? `${V.pixelZoom} device pixel${V.pixelZoom > 1 ? "s" : ""} per image pixel (devicePixelRatio ${dpr})`
+      : `fit × ${V.zoom.toFixed(2)}: ${s.toFixed(3)} CSS pixels per image pixel`;
+    for (const b of document.querySelectorAll(".zoom-step"))
+      b.setAttribute("aria-pressed", String(Number(b.dataset.zoom) === V.pixelZoom || (b.dataset.zoom === "fit" && !V.pixelZoom && V.zoom === 1)));
     placeMarkers();
+    scheduleHistogram();
   }
 
   function placeMarker(m, p, s, fw, fh) {
@@ -276,9 +452,33 @@
       setText("reference_rgb", rgb(a.reference_linear));
       setText("test_rgb", rgb(a.test_linear));
       setText("delta_e2000", fmtNum(a.delta_e2000[i]));
-      if (V.mapRow) setText("map_value", fmtNum(a[V.map][i]));
+      if (V.mapRow) setText("map_value", fmtNum(V.mapValues[i]));
+      const b = brdfAt(i);
+      if (!b) {
+        for (const k of ["light", "fr_reference", "fr_test", "ratio"]) setText(k, "–");
+      } else {
+        setText("light", `${b.cos.toFixed(4)} × ${b.I} W/sr / (${fmtNum(b.d)} m)² = ${fmtNum(b.g)} m⁻²`);
+        setText("fr_reference", b.ref.map(fmtNum).join("  "));
+        setText("fr_test", b.test.map(fmtNum).join("  "));
+        setText("ratio", b.ratio.map((v) => (Number.isFinite(v) ? fmtNum(v) : "–")).join("  "));
+      }
     }
     return angles;
+  }
+
+  // f_r at pixel i: radiance over the light factor g = cos θi · I / d² (the table's θi and
+  // light distance d, the result's light intensity I), as brdfdiff.shading.shade renders
+  // L = f_r · g; and the ratio test / reference per channel.  null off the lit pixels.
+  function brdfAt(i) {
+    const t = V.table.arrays;
+    if (t.mask[i] !== 1 || !t.light_distance) return null;
+    const a = V.result.arrays;
+    const I = V.result.header.light_intensity ?? 1;
+    const d = t.light_distance[i], cos = Math.cos(t.theta_i[i]);
+    const g = (cos * I) / (d * d);
+    const ref = [0, 1, 2].map((c) => a.reference_linear[3 * i + c] / g);
+    const test = [0, 1, 2].map((c) => a.test_linear[3 * i + c] / g);
+    return { cos, I, d, g, ref, test, ratio: test.map((v, c) => (ref[c] > 0 ? v / ref[c] : NaN)) };
   }
 
   function onPointerMove(ev) {
@@ -361,6 +561,7 @@
 
   function zoomBy(factor, anchor) {
     const old = scale();
+    if (V.pixelZoom) { V.zoom = old / fitScale(); V.pixelZoom = null; }
     V.zoom = Math.min(ZOOM_MAX, Math.max(ZOOM_MIN, V.zoom * factor));
     if (anchor) { // keep the image point under the anchor where it is
       const s = scale();
@@ -373,8 +574,16 @@
     draw();
   }
 
+  // A pixel-exact step (1, 2 or 4 device pixels per image pixel) about the panel's centre.
+  function pixelZoom(n) {
+    V.pixelZoom = n;
+    V.zoom = scale() / fitScale();
+    draw();
+  }
+
   function resetView() {
     V.zoom = 1;
+    V.pixelZoom = null;
     V.cx = V.W / 2;
     V.cy = V.H / 2;
     draw();
@@ -401,6 +610,9 @@
       ArrowDown: () => { V.cy += pan; clampPan(); draw(); },
       "[": () => setWipe(V.wipePos - 0.05), "]": () => setWipe(V.wipePos + 0.05),
       v: nextView, V: nextView,
+      1: () => pixelZoom(1), 2: () => pixelZoom(2), 4: () => pixelZoom(4),
+      e: () => setExposure(V.tone.ev + EV_STEP), E: () => setExposure(V.tone.ev - EV_STEP),
+      t: nextCurve, T: nextCurve, m: nextMap, M: nextMap,
     };
     if (ev.target.type === "range" && ev.key.startsWith("Arrow")) return; // the slider's own
     const act = actions[ev.key];
@@ -413,6 +625,12 @@
     $("#wipe-on").checked = true;
     $("#wipe").value = String(Math.round(V.wipePos * 100));
     draw();
+  }
+
+  function nextMap() {
+    const sel = $("#viewer-map");
+    sel.selectedIndex = (sel.selectedIndex + 1) % sel.options.length;
+    load();
   }
 
   function nextView() {
@@ -547,6 +765,29 @@
     }
   }
 
+  // The colour key of the picture: brightness log10 D over 4 decades below the largest cell,
+  // for seen (blue) and unseen (orange) cells, and the swatches of no difference / no cell.
+  function drawCellKey(d) {
+    let top = 0;
+    for (const v of d) if (v > top) top = v;
+    for (const [id, c] of [["#cell-key-seen", [0.25, 0.6, 1.0]], ["#cell-key-unseen", [1.0, 0.55, 0.1]]]) {
+      const cv = $(id), ctx = cv.getContext("2d");
+      for (let x = 0; x < cv.width; x++) {
+        const b = Math.max(0.08, (x + 0.5) / cv.width);
+        ctx.fillStyle = `rgb(${c.map((v) => Math.round(255 * v * b)).join(",")})`;
+        ctx.fillRect(x, 0, 1, cv.height);
+      }
+    }
+    const SUP = { "-": "⁻", "+": "", 0: "⁰", 1: "¹", 2: "²", 3: "³", 4: "⁴", 5: "⁵", 6: "⁶", 7: "⁷", 8: "⁸", 9: "⁹" };
+    const short = (v) => {
+      if (!(v > 0)) return "0";
+      const [m, e] = v.toExponential(1).split("e");
+      return `${m}×10${[...e].map((ch) => SUP[ch]).join("")}`;
+    };
+    $("#cell-key-lo").textContent = short(top * 1e-4);
+    $("#cell-key-hi").textContent = short(top);
+  }
+
   function range(edges, k) { return [edges[k], edges[k + 1]]; }
   const fmtRange = ([a, b]) => `${fmtAngle(a)}…${fmtAngle(b)}°`;
   function fmtAngle(v) { return (Math.round(v * 10) / 10).toString().replace("-", "−"); }
@@ -609,6 +850,72 @@
       `D = ${fmtNum(d)}${share}`;
   }
 
+  // ------------------------------------------------------------------ histogram
+  // The selected map pooled over the lit pixels (mask 1) of the image region in view (every
+  // pixel at least partly inside the panel: the whole image at Fit), finite values only:
+  // count, mean, median, p95 (numpy's linear interpolation), max, and 40 bins over the map's
+  // colour range (values outside it in the end bins).
+  const HIST_BINS = 40;
+  function histogramRegion() {
+    const s = scale(), r = frameRects()[0];
+    const hw = r.width / 2 / s, hh = r.height / 2 / s;
+    return { x0: Math.max(0, Math.floor(V.cx - hw)), x1: Math.min(V.W, Math.ceil(V.cx + hw)),
+             y0: Math.max(0, Math.floor(V.cy - hh)), y1: Math.min(V.H, Math.ceil(V.cy + hh)) };
+  }
+
+  function updateHistogram() {
+    V.histTimer = null;
+    const box = $("#hist-box");
+    if (!V.ready || !V.mapValues) { box.hidden = true; return null; }
+    box.hidden = false;
+    const reg = histogramRegion();
+    const mask = V.table.arrays.mask, m = V.mapValues;
+    const vals = new Float64Array(Math.max(0, (reg.x1 - reg.x0) * (reg.y1 - reg.y0)));
+    let n = 0, sum = 0;
+    for (let y = reg.y0; y < reg.y1; y++) {
+      for (let x = reg.x0, i = y * V.W + reg.x0; x < reg.x1; x++, i++) {
+        const v = m[i];
+        if (mask[i] === 1 && Number.isFinite(v)) { vals[n++] = v; sum += v; }
+      }
+    }
+    const sorted = vals.subarray(0, n).sort();
+    const st = { n, mean: n ? sum / n : NaN, median: quantile(sorted, 0.5),
+                 p95: quantile(sorted, 0.95), max: n ? sorted[n - 1] : NaN, ...reg, map: V.map };
+    const [lo, hi] = V.mapRange;
+    const bins = new Array(HIST_BINS).fill(0);
+    const w = hi > lo ? (hi - lo) / HIST_BINS : 1;
+    for (let k = 0; k < n; k++) bins[Math.min(HIST_BINS - 1, Math.max(0, Math.floor((sorted[k] - lo) / w)))]++;
+    const c = $("#hist-canvas"), ctx = c.getContext("2d");
+    ctx.clearRect(0, 0, c.width, c.height);
+    const top = Math.max(1, ...bins), bw = c.width / HIST_BINS;
+    ctx.fillStyle = "#4a78b5";
+    bins.forEach((b, k) => {
+      const h = Math.round((c.height - 1) * b / top);
+      ctx.fillRect(Math.round(k * bw), c.height - h, Math.max(1, Math.round(bw) - 1), h);
+    });
+    const mark = (v, colour) => { // mean and p95 as lines
+      if (!Number.isFinite(v)) return;
+      const x = Math.round(Math.min(1, Math.max(0, (v - lo) / (hi - lo || 1))) * (c.width - 1)) + 0.5;
+      ctx.strokeStyle = colour; ctx.beginPath(); ctx.moveTo(x, 0); ctx.lineTo(x, c.height); ctx.stroke();
+    };
+    mark(st.mean, "#e0a000");
+    mark(st.p95, "#c0392b");
+    const short = (v) => String(Number(v.toPrecision(3)));
+    $("#hist-lo").textContent = short(lo);
+    $("#hist-hi").textContent = short(hi);
+    $("#hist-title").textContent = `${V.map} over ${n.toLocaleString("en")} lit pixels ` +
+      (reg.x0 === 0 && reg.y0 === 0 && reg.x1 === V.W && reg.y1 === V.H ? "(whole image)"
+        : `in view (x ${reg.x0}–${reg.x1 - 1}, y ${reg.y0}–${reg.y1 - 1})`);
+    const out = $("#hist-stats");
+    for (const k of ["mean", "median", "p95", "max"]) $(`[data-stat="${k}"]`, out).textContent = fmtNum(st[k]);
+    out.dataset.stats = JSON.stringify(st);
+    return st;
+  }
+
+  function scheduleHistogram() { // at most one per 80 ms while panning or zooming
+    if (!V.histTimer) V.histTimer = setTimeout(updateHistogram, 80);
+  }
+
   // ------------------------------------------------------------------ loading
   async function load() {
     const token = ++V.token;
@@ -627,7 +934,8 @@
       const ms = $("#viewer-map");
       const keep = ms.value;
       const maps = Object.keys(s.maps).map((m) => [m, m]);
-      fillSelect(ms, maps.length ? maps : [["delta_e2000", "delta_e2000 (grey, computed)"]]);
+      fillSelect(ms, [...(maps.length ? maps : [["delta_e2000", "delta_e2000 (grey, computed)"]]),
+                      [RATIO_MAP, "log2 ratio test/ref"]]);
       ms.value = [...ms.options].some((o) => o.value === keep) ? keep
         : (s.maps.delta_e2000 ? "delta_e2000" : ms.options[0].value);
     }
@@ -648,16 +956,18 @@
         loadPack(`v1/tables/${encodeURIComponent(t.name)}/pixels?resolution=${res}&view=${view}`),
         loadPack(`v1/results/${encodeURIComponent(doc.id)}/pixels?surface=${encodeURIComponent(name)}&view=${view}`),
         s.blind_spot_image ? loadPack(`v1/results/${encodeURIComponent(doc.id)}/cells?surface=${encodeURIComponent(name)}`) : null,
-        loadImage(s.renders.reference), loadImage(s.renders.test),
         s.maps[V.map] ? loadImage(s.maps[V.map]) : null,
       ];
-      const [table, result, cells, ref, test, map] = await Promise.all(jobs);
+      const [table, result, cells, map] = await Promise.all(jobs);
       if (token !== V.token) return;
       if (table.header.content_digest !== t.content_digest)
         throw new Error(`table ${t.name}: the server's table (${table.header.content_digest.slice(0, 12)}…) is not the result's (${t.content_digest.slice(0, 12)}…)`);
       V.table = table; V.result = result; V.cells = cells;
-      V.img.reference = ref; V.img.test = test;
-      V.img.map = map || greyMap(result.arrays.delta_e2000);
+      V.tone.base = exposureBase(result.arrays.reference_linear, table.arrays.mask);
+      const ratio = V.map === RATIO_MAP;
+      V.mapValues = ratio ? ratioValues(result.arrays, table.arrays.mask) : result.arrays[V.map] || result.arrays.delta_e2000;
+      V.mapRange = ratio ? RATIO_RANGE : (result.header.map_ranges && result.header.map_ranges[V.map]) || dataRange(V.mapValues);
+      V.img.map = ratio ? ratioCanvas(V.mapValues) : map || greyMap(result.arrays.delta_e2000);
       V.cellGeometry = cells ? pictureGeometry(cells.header) : null;
       V.cellTotal = 0;
       if (cells) for (const v of cells.arrays.difference) V.cellTotal += v;
@@ -668,23 +978,27 @@
           : "isotropic cells: columns |φi − φo| blocks (0…180°), θ_hi inside (0…90°); rows θ_lo (0° at the bottom)";
       }
       drawCells();
+      if (cells) drawCellKey(cells.arrays.difference);
       $("#cell-info").textContent = CELL_HINT;
       delete $("#cell-info").dataset.cell;
       const legend = $("#map-legend");
-      legend.hidden = !map;
-      if (map) drawLegend(legend, map, result.header.map_ranges && result.header.map_ranges[V.map]);
-      $("#map-caption").textContent = V.map;
+      legend.hidden = !map && !ratio;
+      if (ratio) drawRatioLegend(legend);
+      else if (map) drawLegend(legend, map, V.mapRange);
+      $("#map-caption").textContent = ratio ? "log2 ratio (stops)" : V.map;
+      $("#map-caption").title = ratio ? "log2(Y_test / Y_ref), Rec. 709 luminance; blue: test darker, red: brighter; black: unlit or zero" : "";
       // the value of the map shown, unless it is ΔE2000 (its own row)
-      V.mapRow = V.map !== "delta_e2000" && !!result.arrays[V.map];
+      V.mapRow = V.map !== "delta_e2000" && !!V.mapValues;
       $("#map-row").hidden = !V.mapRow;
-      $("#map-row th").textContent = V.map;
+      $("#map-row th").textContent = ratio ? "log2 ratio" : V.map;
       V.ready = true;
+      retone();
       $("#viewer").dataset.ready = "1";
       $("#viewer-status").textContent =
         `${t.name} ${t.width}×${t.height}${views > 1 ? `, view ${view + 1}/${views}` : ""}: ` +
         "point at a pixel to read it; click to mark its blind-spot cell";
-      draw();
       readout(null);
+      updateHistogram();
     } catch (e) {
       if (token !== V.token) return;
       $("#viewer-status").textContent = `cannot load the pixel data: ${e.message}`;
@@ -707,6 +1021,24 @@
     const short = (v) => String(Number(v.toPrecision(4)));
     $(".hi", box).textContent = rangeLo ? short(rangeLo[1]) : "";
     $(".lo", box).textContent = rangeLo ? short(rangeLo[0]) : "";
+  }
+
+  function drawRatioLegend(box) { // the colour map of log2_ratio, −2 … +2 stops
+    const c = $("canvas", box), ctx = c.getContext("2d");
+    for (let x = 0; x < c.width; x++) {
+      const rgb = ratioColour(RATIO_RANGE[0] + (RATIO_RANGE[1] - RATIO_RANGE[0]) * (x + 0.5) / c.width);
+      ctx.fillStyle = `rgb(${rgb.join(",")})`;
+      ctx.fillRect(x, 0, 1, c.height);
+    }
+    $(".lo", box).textContent = "−2";
+    $(".hi", box).textContent = "+2";
+    box.title = "test/reference luminance: −2 stops = ¼×, +2 stops = 4×";
+  }
+
+  function dataRange(values) {
+    let lo = Infinity, hi = -Infinity;
+    for (const v of values) if (Number.isFinite(v)) { if (v < lo) lo = v; if (v > hi) hi = v; }
+    return lo <= hi ? [lo, hi] : [0, 1];
   }
 
   function greyMap(de) { // ΔE2000 as grey levels, 0 .. max (no map PNG in the result)
@@ -755,6 +1087,7 @@
     V.surface = null;
     fillSelect($("#viewer-surface"), Object.keys(doc.surfaces).map((n) => [n, n]));
     $("#viewer").hidden = false;
+    layoutPanels();
     load();
   }
 
@@ -782,12 +1115,18 @@
     $("#zoom-in").addEventListener("click", () => zoomBy(ZOOM_STEP));
     $("#zoom-out").addEventListener("click", () => zoomBy(1 / ZOOM_STEP));
     $("#zoom-reset").addEventListener("click", resetView);
+    for (const b of document.querySelectorAll(".zoom-step[data-zoom]"))
+      if (b.dataset.zoom !== "fit") b.addEventListener("click", () => pixelZoom(Number(b.dataset.zoom)));
+    $("#ev").addEventListener("input", (e) => setExposure(Number(e.target.value)));
+    $("#ev-reset").addEventListener("click", () => setExposure(0));
+    $("#tone").addEventListener("change", (e) => setCurve(e.target.value));
     const cells = $("#cell-canvas");
     cells.addEventListener("pointermove", onCellMove);
     cells.addEventListener("pointerleave", () => { $("#cell-info").textContent = CELL_HINT; });
     document.addEventListener("keydown", onKey);
-    window.addEventListener("resize", () => { invalidateRects(); draw(); });
-    if (window.ResizeObserver) new ResizeObserver(() => { invalidateRects(); draw(); }).observe(V.frames[0]);
+    const relayout = () => { layoutPanels(); invalidateRects(); draw(); };
+    window.addEventListener("resize", relayout);
+    if (window.ResizeObserver) new ResizeObserver(relayout).observe($("#viewer .panels"));
     window.addEventListener("scroll", invalidateRects, { passive: true });
   }
 
@@ -799,6 +1138,16 @@
     state: V,
     halfDiff,
     cellOf,
+    setExposure,
+    setCurve,
+    pixelZoom,
+    updateHistogram,
+    brdfAt: (x, y) => brdfAt(y * V.W + x),
+    // the RGBA bytes of the tone-mapped reference or test render (W x H, row-major)
+    renderBytes(name) {
+      const c = V.img[name];
+      return Array.from(c.getContext("2d").getImageData(0, 0, c.width, c.height).data);
+    },
     // client coordinates of the centre of pixel (x, y) in panel `index`
     clientPoint(index, x, y) {
       const r = V.frames[index].getBoundingClientRect();
