@@ -213,7 +213,9 @@ def test_hover_reads_the_tables_arrays_without_a_request(page, server_url, store
     check_readout(page, table, pixels[7:], images)
     assert requests == [], f"hovering sent requests: {requests}"
 
-    # the screenshot: a pinned pixel (its cell marked) and the readout of another one
+    # the screenshot: a pinned pixel (its cell marked) and the readout of another one; the
+    # viewer with its metric table, readout, histogram and blind-spot cells needs 1300 px
+    page.set_viewport_size({"width": 1400, "height": 1300})
     pin, point = (nearest_lit(table, 0.42, 0.62), nearest_lit(table, 0.56, 0.47))
     pt = page.evaluate("([x, y]) => brdfViewer.clientPoint(0, x, y)", list(pin))
     page.mouse.click(pt["x"], pt["y"])
@@ -227,7 +229,7 @@ def test_hover_reads_the_tables_arrays_without_a_request(page, server_url, store
         "(() => { const r = document.querySelector('#viewer').getBoundingClientRect();"
         " return {x: Math.max(0, r.left - 12), y: Math.max(0, r.top - 8),"
         " width: r.width + 24, height: r.height + 16}; })()")
-    assert box["y"] + box["height"] <= 1000, box
+    assert box["y"] + box["height"] <= 1300, box
     shot_path = tmp_path / "viewer.png"
     page.screenshot(path=str(shot_path), clip=box)
     assert shot_path.stat().st_size > 10_000
