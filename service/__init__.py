@@ -30,7 +30,7 @@ from __future__ import annotations
 
 _API = ("compare", "render", "check", "load_brdf", "parse_brdf", "list_tables", "load_table",
         "build_table", "CompareResult", "BRDFError", "warmup", "rank_surfaces",
-        "compare_batch", "BatchResult")
+        "compare_batch", "BatchResult", "user_brdf")
 
 __all__ = ["__version__", *_API]
 

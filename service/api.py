@@ -40,7 +40,7 @@ from brdfdiff.errors import InvalidInput, NotFound
 
 __all__ = ["compare", "compare_batch", "render", "check", "rank_surfaces", "load_brdf",
            "parse_brdf", "list_tables", "load_table", "build_table", "warmup", "UserBRDF",
-           "CompareResult", "BatchResult", "BRDFError"]
+           "user_brdf", "CompareResult", "BatchResult", "BRDFError"]
 
 
 # ---------------------------------------------------------------------------------- BRDFs
@@ -50,9 +50,24 @@ class UserBRDF(BRDF):
     Parameters
     ----------
     fn : callable
-        ``fn(theta_i, phi_i, theta_o, phi_o) -> (N, 3)`` linear RGB ``f_r`` in 1/sr (no cosine
-        factor); the four arguments are float32 arrays of shape (N,) in radians, local frame
-        (``z`` normal, ``x`` tangent; :mod:`brdfdiff.brdf.base`).
+        Returns linear RGB ``f_r`` in 1/sr (no cosine factor) of shape (N, 3), for N direction
+        pairs given as ``convention`` says; the arguments are float32 arrays in radians (or
+        unit vectors), local frame ``z`` = normal, ``x`` = tangent, ``y = z x x``,
+        ``phi = atan2(y, x)`` (:mod:`brdfdiff.brdf.conventions`).  The output may be anything
+        numpy converts: an ndarray, an object with ``__array__``, or one with ``__dlpack__``
+        and ``__dlpack_device__`` on the CPU (a torch or JAX CPU tensor; read by
+        ``np.from_dlpack`` without a copy); float16, float32 or float64.  brdfdiff depends on
+        no array library.
+    convention : {"spherical", "cartesian", "rusinkiewicz"}
+        The arguments ``fn`` takes (:mod:`brdfdiff.brdf.conventions`):
+        ``"spherical"`` (default) ``fn(theta_i, phi_i, theta_o, phi_o)``, (N,) each, ``i``
+        toward the light, ``o`` toward the viewer; ``"cartesian"`` ``fn(wi, wo)``, unit
+        vectors (N, 3), ``wi`` toward the light, ``wo`` toward the viewer, both pointing away
+        from the surface; ``"rusinkiewicz"`` ``fn(theta_h, theta_d, phi_d)`` (MERL's
+        half/difference angles, Rusinkiewicz 1998; ``phi_d`` in [0, 2 pi)), or
+        ``fn(theta_h, phi_h, theta_d, phi_d)`` when declared ``isotropic=False``.  The
+        conversions are vectorised numpy, in float32 for brdfdiff's float32 angles (README:
+        at 640x480, about 7 and 14 % of a 6-21-21-3 float32 MLP's time).
     name : str
         Shown in results and error messages.
     field : str
@@ -61,29 +76,42 @@ class UserBRDF(BRDF):
         Whether it depends on (theta_i, theta_o, |phi_i - phi_o|) only.  ``False`` is taken as
         declared.  ``True`` is checked by the rotation test
         (:func:`brdfdiff.brdf.isotropy.rotation_test`: 2,048 random direction pairs, each
-        turned jointly about the normal by 4 random angles, relative tolerance 1e-4 with a
-        1e-6 1/sr floor); a BRDF that fails it raises :class:`BRDFError` naming ``field``
-        when :attr:`isotropic` is first read.  Not given (None), the rotation test decides.
-        A function or object passed to :func:`compare` may carry the declaration as its own
-        ``isotropic`` attribute.
+        turned jointly about the normal by 4 random angles; the change is judged against the
+        BRDF's own scale, the 99th percentile of its values, with tolerance 1e-3 plus 32 eps
+        of its output dtype, so float32 and float16 networks isotropic by construction pass,
+        and a GGX with ``alpha_y`` 2.2e-4 above ``alpha_x`` does not); a BRDF that fails it
+        raises :class:`BRDFError` naming ``field`` when :attr:`isotropic` is first read.  Not
+        given (None), the rotation test decides.  A function or object passed to
+        :func:`compare` may carry the declaration, and the convention, as its own
+        ``isotropic`` and ``convention`` attributes.
 
     Notes
     -----
     The output is checked on every call: shape (N, 3), real, finite and non-negative; anything
     else raises :class:`BRDFError` naming ``field``.  A user BRDF has no cache key, so the
     engine never reuses its render (a function may change between calls).
+    :attr:`isotropy_test` is the rotation test's record (the measured change, the tolerance
+    and ``close`` when they are within a factor of 3), which the comparison's
+    reproducibility record carries (``reproducibility["blind_spot"]["isotropy"]``).
     """
 
     def __init__(self, fn: Callable, name: str = "user", field: str = "brdf",
-                 isotropic: bool | None = None):
+                 isotropic: bool | None = None, convention: str = "spherical"):
+        from .brdf.conventions import CONVENTIONS
+
         if isotropic is not None and not isinstance(isotropic, bool | np.bool_):
             raise TypeError(f"{field}: isotropic must be True, False or None, got "
                             f"{type(isotropic).__name__}")
+        if convention not in CONVENTIONS:
+            raise InvalidInput(f"{field}: convention must be one of "
+                               f"{', '.join(map(repr, CONVENTIONS))}, got {convention!r}")
         self._fn = fn
         self.name = name
         self.field = field
+        self.convention = convention
         self._declared = None if isotropic is None else bool(isotropic)
         self._isotropy: tuple[bool, str] | None = None
+        self._test_record: dict | None = None
 
     @property
     def isotropic(self) -> bool:
@@ -95,36 +123,50 @@ class UserBRDF(BRDF):
         """``"declared"`` or ``"rotation test"``."""
         return self._decide()[1]
 
+    @property
+    def isotropy_test(self) -> dict | None:
+        """The record of the rotation test (:meth:`brdfdiff.brdf.isotropy.RotationTest.record`:
+        ``change``, ``tolerance``, ``close``, ...), or None when ``isotropic=False`` was
+        declared (no test runs)."""
+        self._decide()
+        return None if self._test_record is None else dict(self._test_record)
+
     def _decide(self) -> tuple[bool, str]:
         if self._isotropy is None:
             if self._declared is False:
                 self._isotropy = (False, "declared")
             else:
-                from .brdf.isotropy import ROTATION_RTOL, rotation_test
+                from .brdf.isotropy import rotation_test
 
-                test = rotation_test(self.evaluate)
+                test = rotation_test(self._evaluate_native)
+                self._test_record = test.record()
                 if self._declared and not test.isotropic:
                     raise BRDFError(
                         f"{self.field}: {self.name} is declared isotropic=True, but turning "
                         f"both directions about the normal changes its value by up to "
-                        f"{100 * test.worst:.3g} % (tolerance {100 * ROTATION_RTOL:g} %)")
+                        f"{100 * test.worst:.3g} % of its scale (tolerance "
+                        f"{100 * test.tolerance:.3g} %)")
                 self._isotropy = (test.isotropic,
                                   "declared" if self._declared else "rotation test")
         return self._isotropy
 
     def evaluate(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+        return self._evaluate_native(theta_i, phi_i, theta_o, phi_o).astype(np.float32,
+                                                                            copy=False)
+
+    def _evaluate_native(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
+        """The checked output in the dtype ``fn`` computed it in (float16, 32 or 64)."""
+        from .brdf.conventions import convention_arguments
+
         n = len(theta_i)
+        args = convention_arguments(self.convention, self._declared, theta_i, phi_i,
+                                    theta_o, phi_o)
         try:
-            out = self._fn(theta_i, phi_i, theta_o, phi_o)
+            out = self._fn(*args)
         except Exception as exc:  # the user's code: say where it failed
             raise BRDFError(f"{self.field}: {self.name}.evaluate raised "
                             f"{type(exc).__name__}: {exc}") from exc
-        try:
-            arr = np.asarray(out, dtype=np.float64)
-        except (TypeError, ValueError):  # wholesale-ok: np.asarray of the user's output
-            raise BRDFError(f"{self.field}: {self.name}.evaluate returned "
-                            f"{type(out).__name__}, expected a numeric array of shape "
-                            f"({n}, 3)") from None
+        arr = self._as_array(out, n)
         if arr.shape != (n, 3):
             raise BRDFError(f"{self.field}: {self.name}.evaluate returned shape "
                             f"{arr.shape}, expected ({n}, 3)")
@@ -133,10 +175,40 @@ class UserBRDF(BRDF):
         if (arr < 0).any():
             raise BRDFError(f"{self.field}: {self.name}.evaluate returned negative values "
                             f"(a BRDF is >= 0)")
-        return arr.astype(np.float32)
+        return arr
+
+    def _as_array(self, out, n: int) -> np.ndarray:
+        """``out`` as a real floating ndarray: as it is, through DLPack (``np.from_dlpack``,
+        no copy) or ``np.asarray`` (``__array__``, sequences)."""
+        what = f"{self.field}: {self.name}.evaluate returned"
+        if not isinstance(out, np.ndarray) and hasattr(out, "__dlpack__"):
+            try:
+                out = np.from_dlpack(out)
+            except (BufferError, RuntimeError, TypeError, ValueError) as exc:
+                # wholesale-ok: a device array, or a producer numpy cannot read
+                device = getattr(out, "__dlpack_device__", lambda: "?")
+                try:
+                    device = device()
+                except Exception:  # wholesale-ok: only for the message
+                    device = "?"
+                raise BRDFError(f"{what} {type(out).__name__} that numpy cannot read through "
+                                f"DLPack (device {device}): {exc}; return a CPU array "
+                                f"(e.g. tensor.cpu())") from None
+        try:
+            arr = np.asarray(out)
+            if arr.dtype.kind not in "fc":
+                arr = arr.astype(np.float64)
+        except (TypeError, ValueError):  # wholesale-ok: np.asarray of the user's output
+            raise BRDFError(f"{what} {type(out).__name__}, expected a numeric array of shape "
+                            f"({n}, 3)") from None
+        if arr.dtype.kind == "c":
+            raise BRDFError(f"{what} complex values (dtype {arr.dtype}), expected real ones")
+        return arr
 
     def describe(self) -> dict:
-        return {"kind": "user", "name": self.name}
+        if self.convention == "spherical":
+            return {"kind": "user", "name": self.name}
+        return {"kind": "user", "name": self.name, "convention": self.convention}
 
     def __repr__(self) -> str:
         """``<UserBRDF NAME: FIELD, function MODULE.QUALNAME>`` (one line; does not run the
@@ -151,6 +223,8 @@ class UserBRDF(BRDF):
         kind = ("method" if inspect.ismethod(fn) else "function" if inspect.isfunction(fn)
                 else "callable")
         declared = "" if self._declared is None else f", declared isotropic={self._declared}"
+        if self.convention != "spherical":
+            declared += f", convention={self.convention}"
         return clip(f"<UserBRDF {self.name}: {self.field}, {kind} {module}.{what}{declared}>",
                     200)
 
@@ -163,14 +237,58 @@ def _as_brdf(source, field: str) -> BRDF:
         return _load_brdf(dict(source) if isinstance(source, Mapping) else source, field)
     evaluate = getattr(source, "evaluate", None)
     declared = getattr(source, "isotropic", None)
+    convention = getattr(source, "convention", None) or "spherical"
     if callable(evaluate):
         return UserBRDF(evaluate, getattr(source, "name", type(source).__name__), field,
-                        isotropic=declared)
+                        isotropic=declared, convention=convention)
     if callable(source):
-        return UserBRDF(source, getattr(source, "__name__", "user"), field, isotropic=declared)
+        return UserBRDF(source, getattr(source, "__name__", "user"), field, isotropic=declared,
+                        convention=convention)
     raise TypeError(f"{field}: expected a spec dict, a file path, a BRDF, a function or an "
                     f"object with evaluate(theta_i, phi_i, theta_o, phi_o), got "
                     f"{type(source).__name__}")
+
+
+def user_brdf(fn, *, convention: str = "spherical", isotropic: bool | None = None,
+              name: str | None = None) -> UserBRDF:
+    """A user BRDF: a decoder function (or an object with ``evaluate``) and how it is called.
+
+    Parameters
+    ----------
+    fn : callable or object with ``evaluate``
+        Returns ``f_r`` (N, 3) in 1/sr, no cosine factor (:class:`UserBRDF`).
+    convention : {"spherical", "cartesian", "rusinkiewicz"}
+        ``fn(theta_i, phi_i, theta_o, phi_o)``; ``fn(wi, wo)`` with (N, 3) local unit vectors
+        (``z`` normal, ``x`` tangent; ``wi`` toward the light, ``wo`` toward the viewer, both
+        away from the surface); or ``fn(theta_h, theta_d, phi_d)`` (``fn(theta_h, phi_h,
+        theta_d, phi_d)`` with ``isotropic=False``), MERL's Rusinkiewicz (1998) angles; all
+        in radians, float32 (:mod:`brdfdiff.brdf.conventions` states the frames).
+    isotropic : bool, optional
+        As :class:`UserBRDF`: False is taken as said, True is checked by the rotation test,
+        None lets the rotation test decide.
+    name : str, optional
+        Shown in results and errors (default the function's or the object's name).
+
+    Returns
+    -------
+    UserBRDF
+        Pass it to :func:`compare`, :func:`render`, :func:`check`.
+
+    Examples
+    --------
+    >>> brdf = user_brdf(lambda wi, wo: np.full((len(wi), 3), 0.5 / np.pi),
+    ...                  convention="cartesian", name="lambert")
+    """
+    evaluate = getattr(fn, "evaluate", None)
+    if callable(evaluate):
+        default = getattr(fn, "name", type(fn).__name__)
+        fn = evaluate
+    elif callable(fn):
+        default = getattr(fn, "__name__", "user")
+    else:
+        raise TypeError(f"fn: expected a function or an object with evaluate(), got "
+                        f"{type(fn).__name__}")
+    return UserBRDF(fn, name or default, "brdf", isotropic=isotropic, convention=convention)
 
 
 def load_brdf(source) -> BRDF:

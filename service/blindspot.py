@@ -446,9 +446,13 @@ def _sample_chunks(n: int, domain: str = "4d"):
 
 def _isotropy_of(brdf) -> dict:
     iso = getattr(brdf, "isotropic", None)
-    return {"name": getattr(brdf, "name", type(brdf).__name__),
-            "isotropic": None if iso is None else bool(iso),
-            "basis": str(getattr(brdf, "isotropy_basis", "unknown"))}
+    record = {"name": getattr(brdf, "name", type(brdf).__name__),
+              "isotropic": None if iso is None else bool(iso),
+              "basis": str(getattr(brdf, "isotropy_basis", "unknown"))}
+    test = getattr(brdf, "isotropy_test", None)  # a user BRDF's rotation test: change, close
+    if isinstance(test, dict):
+        record["rotation_test"] = test
+    return record
 
 
 def pair_domain(reference, test, requested: str = "auto") -> tuple[str, dict]:
@@ -471,6 +475,9 @@ def pair_domain(reference, test, requested: str = "auto") -> tuple[str, dict]:
         ``{"requested", "domain", "pair_isotropic", "reference": {"name", "isotropic",
         "basis"}, "test": {...}}``; ``pair_isotropic`` is True when both sides are isotropic,
         False when one is not, None when neither is known to be anisotropic and one is unknown.
+        A side decided by a rotation test (a user BRDF's ``isotropy_test``) also carries it as
+        ``"rotation_test"``: ``{"change", "tolerance", "close", ...}``, ``close`` True (with a
+        ``note``) when the change is within a factor of 3 of the tolerance.
     """
     from brdfdiff.request import check_choice  # the one check of a choice
 
