@@ -47,6 +47,8 @@ __all__ = [
     "MAP_NAMES",
     "version",
     "default_store",
+    "missing_pixels",
+    "MISSING_DATA_RULE",
 ]
 
 #: Maps computed when none are named.  (DEFAULT_SURFACES, the surfaces compared when none
@@ -237,6 +239,8 @@ def compare(
 
         tiled = {key: _stack_rows([v[key] for v in per_view])
                  for key in ("ref", "test", "ref_disp", "test_disp")}
+        missing = _missing_record(per_view)
+        metric_records[name]["missing_data"] = missing
         results[name] = SurfaceResult(
             name=name, metrics=values, metric_info=first["metrics"],
             maps={m: _stack_rows([v["maps"][m] for v in per_view]) for m in maps},
@@ -244,6 +248,10 @@ def compare(
             reference_display=tiled["ref_disp"], test_display=tiled["test_disp"],
             timings_ms=timings, table=record,
             views=[v["out"]["values"] for v in per_view] if len(views) > 1 else [],
+            missing_pixels=missing["pixels"],
+            missing_mask=None if not missing["pixels"] else
+            _stack_rows([v["excluded"] if v["excluded"] is not None else
+                         np.zeros(v["ref"].shape[:2], bool) for v in per_view]),
         )
         if blind_spot:
             t0 = time.perf_counter()
@@ -416,8 +424,62 @@ def _reference_key(reference, st: ShadingTable, view: int, display: DisplaySetti
             repr(sorted(display.as_dict().items())), 1.0)
 
 
+#: The rule for samples a measured file does not have (README, "Missing measurements"; in
+#: every result's ``reproducibility.metrics.NAME.missing_data.rule``).
+MISSING_DATA_RULE = (
+    "pixels whose BRDF lookup hits a missing measurement (a negative MERL bin) in the reference "
+    "or the test are left out of every metric, statistic and pixel rule of both images (as "
+    "pixels outside the region), and of the exposure when the reference misses them; both "
+    "renders are 0 there, so a window of ssim, ms_ssim, c_ssim or flip that covers them reads "
+    "0 in both images; the maps hold what those 0 pixels give (as background pixels) and the "
+    "written map files mark them (EXR NaN, PNG no-data grey)")
+
+
+def missing_pixels(brdf, st: ShadingTable) -> np.ndarray | None:
+    """The pixels of a shading table whose lookup in ``brdf`` hits a missing measurement.
+
+    Asks the BRDF's ``missing_samples(theta_i, phi_i, theta_o, phi_o)`` (bool (N,) or None;
+    :meth:`brdfdiff.brdf.MERLBRDF.missing_samples`); a BRDF without that method, or whose file
+    has no missing sample, costs one attribute lookup and gives None.
+
+    Parameters
+    ----------
+    brdf : BRDF or any BRDF form :func:`compare` takes
+    st : ShadingTable
+
+    Returns
+    -------
+    ndarray of bool, shape (H, W), or None
+        True at lit pixels without a measurement; None when there is none.
+    """
+    fn = getattr(brdf, "missing_samples", None)
+    if fn is None or not st.index.size:
+        return None
+    hit = fn(st.theta_i, st.phi_i, st.theta_v, st.phi_v)
+    if hit is None:
+        return None
+    hit = np.asarray(hit, dtype=bool)
+    if not hit.any():
+        return None
+    out = np.zeros(st.shape[0] * st.shape[1], bool)
+    out[st.index[hit]] = True
+    return out.reshape(st.shape)
+
+
+def _missing_record(per_view: list) -> dict:
+    """``{"pixels", "reference_pixels", "test_pixels", "rule"}`` summed over the views."""
+    return {"pixels": int(sum(v["missing"][0] for v in per_view)),
+            "reference_pixels": int(sum(v["missing"][1] for v in per_view)),
+            "test_pixels": int(sum(v["missing"][2] for v in per_view)),
+            "rule": MISSING_DATA_RULE}
+
+
 def _prepare_reference(reference, st: ShadingTable, display: DisplaySettings):
-    prepared = PreparedReference(shade(reference, st), st.lit_mask, display)
+    image = shade(reference, st)
+    missing = missing_pixels(reference, st)
+    if missing is not None:
+        image[missing] = 0.0  # no measurement: 0 (MISSING_DATA_RULE), whatever the BRDF read
+    prepared = PreparedReference(image, st.lit_mask, display, missing=missing)
     prepared.display_lab()  # computed now, so the cached entry's size is final
     return prepared
 
@@ -429,15 +491,28 @@ def _compare_view(reference, test, st, view, metrics, maps, region, display, tim
     t0 = time.perf_counter()
     prepared = cache.get(_reference_key(reference, st, view, display),
                          lambda: _prepare_reference(reference, st, display))
-    ref_img = prepared.linear
     t1 = time.perf_counter()
     test_img = shade(test, st)
+    # no measurement in either BRDF: left out (MISSING_DATA_RULE); None, nothing to do, when
+    # neither BRDF misses a sample (a measured file without missing bins, analytic models)
+    test_missing = missing_pixels(test, st)
+    ref_missing = prepared.missing
+    excluded = ref_missing
+    if test_missing is not None:
+        test_img[test_missing] = 0.0
+        excluded = test_missing if ref_missing is None else ref_missing | test_missing
+        extra = test_missing if ref_missing is None else test_missing & ~ref_missing
+        if extra.any():  # the test misses pixels the reference has: 0 in both images
+            prepared = prepared.blanked(extra)
+    if ref_missing is not None:
+        test_img[ref_missing] = 0.0
+    ref_img = prepared.linear
     t2 = time.perf_counter()
     # "reference": shading and display conversion of the reference (~0 when cached)
     timings["reference"] = timings.get("reference", 0.0) + 1e3 * (t1 - t0)
     timings["shade"] = timings.get("shade", 0.0) + 1e3 * (t2 - t1)
     t0 = time.perf_counter()
-    ctx = MetricContext.from_prepared(prepared, test_img, region)
+    ctx = MetricContext.from_prepared(prepared, test_img, region, excluded)
     if difference is not None:  # the BRDF-domain metric (domain_error) reads it
         ctx.memo(DOMAIN_DIFFERENCE_KEY, lambda: difference)
     out = compute_metrics(ctx, metrics, implementation)
@@ -446,8 +521,11 @@ def _compare_view(reference, test, st, view, metrics, maps, region, display, tim
     map_arrays = difference_maps(ctx, maps, implementation) if maps else {}
     ref_disp, test_disp, _ = ctx.display
     timings["maps"] = timings.get("maps", 0.0) + 1e3 * (time.perf_counter() - t0)
+    counts = (ctx.missing_pixels,
+              0 if ref_missing is None else int(np.count_nonzero(ref_missing)),
+              0 if test_missing is None else int(np.count_nonzero(test_missing)))
     return {"ref": ref_img, "test": test_img, "ref_disp": ref_disp, "test_disp": test_disp,
-            "maps": map_arrays, "out": out}
+            "maps": map_arrays, "out": out, "excluded": ctx.excluded, "missing": counts}
 
 
 def _describe(brdf) -> dict:

@@ -34,6 +34,12 @@ class SurfaceResult(ShortRepr):
     ``reference_linear`` and ``reference_display`` of a single-view surface may be the
     read-only arrays of the reference cache, shared with other results: copy them before
     modifying them.
+
+    ``missing_pixels`` counts the pixels left out because the reference or the test BRDF has
+    no measurement there (a missing bin of a MERL file; all views of a stack together), and
+    ``missing_mask`` (bool, the images' shape, or None when there are none) says which they
+    are: they are in no metric, statistic or pixel rule, both renders are 0 there, and the
+    maps hold what those 0 pixels give (:data:`brdfdiff.engine.MISSING_DATA_RULE`).
     """
 
     name: str
@@ -48,12 +54,15 @@ class SurfaceResult(ShortRepr):
     table: dict
     views: list[dict] = field(default_factory=list)
     blind_spot: object = None  # brdfdiff.blindspot.BlindSpotReport, or None when off
+    missing_pixels: int = 0
+    missing_mask: np.ndarray | None = None
 
     def to_json(self) -> dict:
         out = {
             "metrics": {k: json_float(v) for k, v in self.metrics.items()},
             "table": self.table,
             "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
+            "missing_pixels": int(self.missing_pixels),
         }
         if self.views:
             out["views"] = [{k: json_float(v) for k, v in m.items()} for m in self.views]

@@ -78,7 +78,23 @@ def format_table(result) -> str:
             v = result.surfaces[n].metrics.get(k)
             cells.append(f"{v:12.5g}" if v is not None else f"{'-':>12s}")
         lines.append(f"{k:<{width}s} " + " ".join(cells))
+    lines += [line for n in names if (line := format_missing(result, n))]
     return "\n".join(lines)
+
+
+def format_missing(result, name: str) -> str:
+    """The line that says how many pixels of surface ``name`` were left out because a BRDF has
+    no measurement there ("" when none were: brdfdiff.engine.MISSING_DATA_RULE)."""
+    s = result.surfaces[name]
+    n = int(getattr(s, "missing_pixels", 0) or 0)
+    if not n:
+        return ""
+    rec = (getattr(result, "reproducibility", {}).get("metrics", {}).get(name, {})
+           .get("missing_data", {}))
+    return (f"{name}: {n} pixel{'s' if n != 1 else ''} left out of every metric and map: no "
+            f"measurement there (REF {rec.get('reference_pixels', '?')}, TEST "
+            f"{rec.get('test_pixels', '?')} pixels hit missing bins); the values above, the "
+            "maxima included, come from measured pixels only")
 
 
 def format_blind_spots(result) -> str:
@@ -133,7 +149,7 @@ def _write_result_maps(directory: Path, result) -> None:
     directory.mkdir(parents=True, exist_ok=True)
     for name, s in result.surfaces.items():
         write_maps(directory, s.reference_linear, s.test_linear, s.reference_display,
-                   s.test_display, s.maps, prefix=f"{name}_")
+                   s.test_display, s.maps, prefix=f"{name}_", no_data=s.missing_mask)
         if s.blind_spot is not None and s.blind_spot.visible_fraction is not None:
             write_blindspot_figure(s.blind_spot, directory / f"{name}_blindspot.png",
                                    title=name)

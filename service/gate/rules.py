@@ -19,6 +19,7 @@ __all__ = [
     "evaluate_metrics",
     "evaluate_pixels",
     "evaluate_baseline",
+    "evaluate_missing",
     "status_of",
 ]
 
@@ -31,7 +32,7 @@ class Check:
     ----------
     rule : str
         ``fail_above``, ``fail_below``, ``warn_above``, ``warn_below``, ``pixel_fail``,
-        ``pixel_hardfail``, ``baseline`` or ``baseline_settings``.
+        ``pixel_hardfail``, ``baseline``, ``baseline_settings`` or ``missing_data``.
     metric : str
         Metric value name (``delta_e2000_p95``; ``delta_e2000`` for the pixel rules).
     value : float
@@ -153,6 +154,38 @@ def evaluate_pixels(de_map: np.ndarray, lit: np.ndarray, rules: Rules) -> tuple[
                             f"max lit-pixel ΔE2000 = {_fmt(peak)} {'<=' if ok else '>'} "
                             f"{_fmt(limit)} (pixel_hardfail)"))
     return checks, stats
+
+
+def evaluate_missing(pixels: int, record: dict | None = None) -> list[Check]:
+    """The warning of a surface whose BRDFs lack measurements at some of its pixels.
+
+    Those pixels are left out of every metric and pixel rule
+    (:data:`brdfdiff.engine.MISSING_DATA_RULE`), so no maximum (``delta_e2000_max``,
+    ``pixel_hardfail``, ...) comes from them; the warning says how many were left out.
+
+    Parameters
+    ----------
+    pixels : int
+        ``SurfaceResult.missing_pixels``.
+    record : dict, optional
+        ``reproducibility["metrics"][surface]["missing_data"]`` (the reference's and the
+        test's counts).
+
+    Returns
+    -------
+    list of Check
+        Empty when ``pixels`` is 0; else one ``missing_data`` check, severity ``"warn"``, not
+        passed (the surface warns, never fails, for it), value = ``pixels``, threshold 0.
+    """
+    n = int(pixels)
+    if n <= 0:
+        return []
+    rec = record or {}
+    who = (f" (reference {rec['reference_pixels']}, test {rec['test_pixels']})"
+           if "reference_pixels" in rec and "test_pixels" in rec else "")
+    return [Check("missing_data", "*", float(n), 0.0, "warn", False,
+                  f"{n} pixel{'s' if n != 1 else ''} without a measurement{who} left out of "
+                  "every metric and pixel rule: the maxima come from measured pixels only")]
 
 
 def _worse(value: float, stored: float, better: str, tol: float) -> tuple[bool, float]:

@@ -25,7 +25,8 @@ import numpy as np
 from brdfdiff.reprs import ShortRepr, block, clip, num
 
 from .config import BaselineSettings, GateConfig, PairSpec
-from .rules import Check, evaluate_baseline, evaluate_metrics, evaluate_pixels, status_of
+from .rules import (Check, evaluate_baseline, evaluate_metrics, evaluate_missing,
+                    evaluate_pixels, status_of)
 
 __all__ = ["PairTask", "SurfaceOutcome", "PairOutcome", "GateReport", "GateInputError",
            "GateShared", "run_pair", "run_gate"]
@@ -325,8 +326,14 @@ def run_pair(task: PairTask, shared: GateShared | None = None,
         pixel: dict = {}
         lit = store.shading(name, pair.resolution).lit_mask
         if pair.rules.has_pixel_rules:
-            pchecks, pixel = evaluate_pixels(s.maps["delta_e2000"], lit, pair.rules)
+            counted = lit  # without a measurement: in no pixel rule (MISSING_DATA_RULE)
+            if s.missing_mask is not None and s.missing_mask.shape == lit.shape:
+                counted = lit & ~s.missing_mask
+            pchecks, pixel = evaluate_pixels(s.maps["delta_e2000"], counted, pair.rules)
             checks.extend(pchecks)
+        checks.extend(evaluate_missing(
+            s.missing_pixels,
+            result.reproducibility["metrics"][name].get("missing_data")))
         if task.baseline_settings is not None:
             checks.extend(_baseline_checks(task, name, s.metrics))
         status = status_of(checks)

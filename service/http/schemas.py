@@ -175,6 +175,9 @@ class SurfaceResultOut(BaseModel):
     renders: dict[str, str] = Field(description="reference / test -> PNG URL (.exr: linear).")
     table: dict[str, Any]
     timings_ms: dict[str, float]
+    missing_pixels: int = Field(0, description="pixels left out of every metric and map: the "
+                                "reference or the test has no measurement there (a missing "
+                                "MERL bin; README, Missing measurements)")
     blind_spot: BlindSpot | None = Field(None, description="absent when blind_spot is false")
     blind_spot_image: str | None = Field(
         None, description="PNG URL of the seen and unseen difference on the unfolded cells "

@@ -62,11 +62,28 @@ class PreparedReference:
         Lit pixels.
     display : DisplaySettings
         Display transform settings.
+    missing : ndarray of bool, shape (H, W), optional
+        Pixels whose reference value is no measurement (a lookup of a missing bin of a
+        measured file, :func:`brdfdiff.engine.missing_pixels`).  They are taken out of
+        ``mask``, so the exposure (and HDR-FLIP's exposures) come from measured pixels only;
+        the caller sets their linear value (0).  None (the default): no pixel is missing and
+        nothing changes.
+
+    Attributes
+    ----------
+    missing : ndarray of bool (H, W), or None
+        ``missing`` as given (None when it selects no pixel).
     """
 
-    def __init__(self, ref_linear, mask, display: DisplaySettings = DEFAULT_DISPLAY):
+    def __init__(self, ref_linear, mask, display: DisplaySettings = DEFAULT_DISPLAY,
+                 missing=None):
         ref, _, mask = check_images(ref_linear, ref_linear, mask)
         self.linear = _frozen(ref.astype(np.float32))
+        self.missing = None
+        if missing is not None and np.any(missing):
+            self.missing = _frozen(np.array(missing, dtype=bool))
+            if mask is not None:
+                mask = mask & ~self.missing
         self.mask = None if mask is None else _frozen(mask.copy())
         self.settings = display
         self._lock = threading.Lock()
@@ -92,7 +109,31 @@ class PreparedReference:
         """Bytes held by the arrays (the linear image, plus the display ones once computed)."""
         extra = sum(a.nbytes for a in self._display_lab) if self._display_lab else 0
         mask = self.mask.nbytes if self.mask is not None else 0
-        return int(self.linear.nbytes + mask + extra)
+        missing = self.missing.nbytes if self.missing is not None else 0
+        return int(self.linear.nbytes + mask + missing + extra)
+
+    def blanked(self, pixels: np.ndarray) -> PreparedReference:
+        """A copy whose linear image is 0 at ``pixels`` (those left out because the *test*
+        has no measurement there), with this one's mask, settings and exposure: the exposure
+        depends on the reference alone.  Not meant for the reference cache.
+
+        Parameters
+        ----------
+        pixels : ndarray of bool, shape (H, W)
+
+        Returns
+        -------
+        PreparedReference
+        """
+        out = PreparedReference.__new__(PreparedReference)
+        linear = self.linear.copy()
+        linear[pixels] = 0.0
+        out.linear = _frozen(linear)
+        out.missing, out.mask, out.settings = self.missing, self.mask, self.settings
+        out._lock = threading.Lock()
+        out._exposure = self.exposure()
+        out._display_lab = None
+        return out
 
 
 class MetricContext:
@@ -109,6 +150,19 @@ class MetricContext:
         use all pixels inside each window but average only over masked window centres).
     display : DisplaySettings
         Display transform settings.
+    excluded : ndarray of bool, shape (H, W), optional
+        Pixels left out of the region whichever it is (no measurement in the reference or the
+        test BRDF: :func:`brdfdiff.engine.compare`).  Every statistic skips them, as it skips
+        the pixels outside ``mask`` for ``region="lit"``; a window of SSIM, MS-SSIM, C-SSIM or
+        FLIP still reads their image values (the engine sets them to 0 in both images).  None
+        or no pixel: the region as without it.
+
+    Attributes
+    ----------
+    excluded : ndarray of bool (H, W), or None
+        As given (None when it selects no pixel).
+    missing_pixels : int
+        Number of pixels of ``excluded``.
 
     Raises
     ------
@@ -117,13 +171,14 @@ class MetricContext:
     """
 
     def __init__(self, ref_linear, test_linear, mask, region="image",
-                 display: DisplaySettings = DEFAULT_DISPLAY):
+                 display: DisplaySettings = DEFAULT_DISPLAY, excluded=None):
         check_choice("region", region, REGIONS)  # the one check of a region
-        self._setup(PreparedReference(ref_linear, mask, display), test_linear, region)
+        self._setup(PreparedReference(ref_linear, mask, display), test_linear, region,
+                    excluded)
 
     @classmethod
     def from_prepared(cls, reference: PreparedReference, test_linear,
-                      region: str = "image") -> MetricContext:
+                      region: str = "image", excluded=None) -> MetricContext:
         """A context whose reference-side intermediates come from ``reference``.
 
         ``MetricContext(ref, test, mask, region, display)`` is this with a fresh
@@ -137,10 +192,11 @@ class MetricContext:
             NaN/Inf values.
         """
         ctx = cls.__new__(cls)
-        ctx._setup(reference, test_linear, region)
+        ctx._setup(reference, test_linear, region, excluded)
         return ctx
 
-    def _setup(self, prepared: PreparedReference, test_linear, region: str) -> None:
+    def _setup(self, prepared: PreparedReference, test_linear, region: str,
+               excluded=None) -> None:
         check_choice("region", region, REGIONS)  # the one check of a region
         ref = prepared.linear
         test = np.asarray(test_linear)
@@ -162,11 +218,27 @@ class MetricContext:
         self.settings = prepared.settings
         self._prepared = prepared
         self._memo: dict = {}
+        self.excluded = None
+        self.missing_pixels = 0
+        self._sel = self.mask if region == "lit" else None
+        if excluded is not None:
+            excluded = np.asarray(excluded, dtype=bool)
+            if excluded.shape != ref.shape[:2]:
+                raise InvalidInput(f"excluded pixels: shape {excluded.shape}, expected "
+                                   f"{ref.shape[:2]}")
+            n = int(np.count_nonzero(excluded))
+            if n:
+                self.excluded, self.missing_pixels = excluded, n
+                self._sel = ~excluded if self._sel is None else self._sel & ~excluded
+                if not self._sel.any():
+                    raise InvalidInput(f"region {region!r}: no pixel left once the {n} pixels "
+                                       "without a measurement are left out")
 
     @property
     def sel(self) -> np.ndarray | None:
-        """Pixel selection for statistics (None = whole image)."""
-        return self.mask if self.region == "lit" else None
+        """Pixel selection for statistics (None = whole image): ``mask`` for
+        ``region="lit"``, less the ``excluded`` pixels when there are any."""
+        return self._sel
 
     def memo(self, key, fn):
         """``fn()``, computed once per context under ``key`` (shared intermediates, maps)."""

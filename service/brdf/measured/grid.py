@@ -7,6 +7,10 @@ Theta axes are uniformly spaced within ``[0, pi/2]`` with at least 2 samples; ph
 ``phi0 + k 2 pi / n`` (uniform, periodic). Evaluation: quadrilinear interpolation, phi wraps,
 theta outside an axis is clamped to its end samples; 0 below the horizon.
 Full description: ``tables/BRDF_FORMAT.md``.
+
+Missing measurements: schema version 1 cannot hold any.  ``rgb`` covers the whole grid, and NaN,
+Inf and negative values are rejected when the file is read, so a grid BRDF has no
+``missing_samples`` and never leaves a pixel out (README, "Missing measurements").
 """
 
 from __future__ import annotations

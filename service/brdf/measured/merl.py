@@ -4,8 +4,13 @@ Layout (MERL ``BRDFRead.cpp``, 2005): a header of 3 little-endian int32 ``dims =
 (theta_half, theta_diff, phi_diff), then ``3 n`` float64 (``n = prod(dims)``): the red block,
 the green block, the blue block; as numpy ``data.reshape(3, 90, 90, 180)[c, i_th, i_td, i_pd]``.
 Stored values are multiplied by the channel scales ``R 1/1500, G 1.15/1500, B 1.66/1500`` to give
-``f_r`` in 1/sr. Negative values mark missing samples (below the horizon at measurement) and
-evaluate to 0; NaN and Inf are errors.
+``f_r`` in 1/sr. Negative values mark missing samples (below the horizon at measurement); NaN
+and Inf are errors.  A bin is missing when any of its three channels is negative.  Its lookup
+evaluates to 0 (``evaluate``, ``evaluate_planar``: the values every consumer, e.g. the blind
+spot, reads), and :meth:`MERLBRDF.missing_samples` says which looked-up samples hit a missing
+bin: :func:`brdfdiff.engine.compare` leaves those pixels out of every metric and map (README,
+"Missing measurements").  A file without negative values has no missing bin and that method
+answers None at once.
 
 We also accept ``dims = (90, 90, 360)``: phi_diff over the full ``[0, 2 pi)`` without the
 reciprocity folding, for non-reciprocal data (our own extension; bin ``k`` covers
@@ -139,13 +144,18 @@ class MERLBRDF(MeasuredBRDF):
     """
 
     def __init__(self, raw: np.ndarray, filename: str, data: bytes):
-        n_missing = int((raw < 0).sum())
+        negative = raw < 0
+        n_missing = int(negative.sum())
         super().__init__("merl", filename, data,
                          {"dims": list(raw.shape[1:]), "missing_samples": n_missing})
         self.n_phi_d = raw.shape[3]
         scale = np.asarray(MERL_SCALE).reshape(3, 1, 1, 1)
-        scaled = np.where(raw < 0, 0.0, raw * scale)
+        scaled = np.where(negative, 0.0, raw * scale)
         self.table = np.ascontiguousarray(scaled.reshape(3, -1).T, dtype=np.float32)
+        # per table row: True where any channel is missing; None when no bin is (the common
+        # case: missing_samples then costs nothing)
+        self.missing_bins = negative.reshape(3, -1).any(axis=0) if n_missing else None
+        self.missing_bin_count = 0 if self.missing_bins is None else int(self.missing_bins.sum())
         self.isotropic = True  # the format stores (theta_h, theta_d, phi_d) only
         self.isotropy_basis = "format"
 
@@ -154,6 +164,32 @@ class MERLBRDF(MeasuredBRDF):
         planar = np.empty((3, ti.shape[0]), dtype=np.float32)
         _merl_kernel(ti, pi_, to, po, self.table, self.n_phi_d, planar)
         return planar
+
+    def missing_samples(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray | None:
+        """Which direction pairs look up a missing bin (their value reads 0).
+
+        The same bins as :meth:`evaluate_planar` (the reader's kernel ``_merl_bins``, one
+        pass over the directions); pairs below the horizon are not missing (0 by definition).
+
+        Parameters
+        ----------
+        theta_i, phi_i, theta_o, phi_o : array_like, shape (N,)
+            Local angles, radians.
+
+        Returns
+        -------
+        numpy.ndarray of bool, shape (N,), or None
+            True where the lookup hits a missing bin; None when the file has no missing bin
+            (nothing is computed then).
+        """
+        if self.missing_bins is None:
+            return None
+        ti, pi_, to, po = prepare_angles(theta_i, phi_i, theta_o, phi_o)
+        n = ti.shape[0]
+        bins = np.empty(n, dtype=np.int32)
+        if n:
+            _merl_bins(ti, pi_, to, po, 0, n, self.n_phi_d, bins)
+        return self.missing_bins[np.maximum(bins, 0)] & (bins >= 0)
 
 
 def parse_merl_bytes(data: bytes, filename: str) -> MERLBRDF:

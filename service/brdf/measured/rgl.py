@@ -17,6 +17,12 @@ Evaluation follows ``powitacq_rgb.inl`` (``BRDF::eval``) of rgl-epfl/brdf-loader
     s = vndf.invert(u_wm | phi_i, theta_i)
     f_r = max(0, rgb.eval(s | phi_i, theta_i, c)) * ndf.eval(u_wm) / (4 sigma.eval(u_wi))
 
+Missing measurements: the format has none.  Every field is a complete tensor, NaN and Inf are
+rejected, and so are negative densities (``ndf``, ``sigma``, ``vndf``); negative ``rgb``
+values are the fit's ringing, not a marker, and are clamped to 0 as the authors' loader does.
+So an RGL BRDF has no ``missing_samples`` and never leaves a pixel out (README, "Missing
+measurements").
+
 ``vndf`` is a marginal-conditional warp over a bilinear density ("Marginal2D", Mitsuba 2
 ``warp.h``), conditioned on ``(phi_i, theta_i)`` with linear interpolation between the
 per-parameter slices, each normalised to unit mass; ``ndf``, ``sigma`` and ``rgb`` are plain

@@ -16,6 +16,12 @@ a round trip is exact). ``encoding="srgb"`` applies the inverse sRGB curve per v
 (Fichet's convention) for users who want that interpretation. The absolute scale cancels in a
 reference-vs-test comparison as long as both sides are read the same way. Negative stored values
 (present in some database files) are clamped to 0 and counted in :meth:`describe`.
+
+Missing measurements: the format has no marker for them.  The grid is complete (every
+direction pair of the 6 x 48 x 6 x 48 layout was measured; the file size is fixed), NaN and
+Inf are rejected, and the negative values are measurement noise around 0 (the published
+readers clamp them as we do), not missing samples.  So a UTIA BRDF has no ``missing_samples``
+and never leaves a pixel out (README, "Missing measurements").
 """
 
 from __future__ import annotations
