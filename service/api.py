@@ -184,8 +184,8 @@ class UserBRDF(BRDF):
         if not isinstance(out, np.ndarray) and hasattr(out, "__dlpack__"):
             try:
                 out = np.from_dlpack(out)
-            except (BufferError, RuntimeError, TypeError, ValueError) as exc:
-                # wholesale-ok: a device array, or a producer numpy cannot read
+            # a device array, or a producer numpy cannot read: the user's output, said
+            except (BufferError, RuntimeError, TypeError, ValueError) as exc:  # wholesale-ok
                 device = getattr(out, "__dlpack_device__", lambda: "?")
                 try:
                     device = device()
@@ -375,7 +375,10 @@ def compare(reference, test, surfaces=None, metrics=None, maps=None, resolution=
         ``f(theta_i, phi_i, theta_o, phi_o) -> (N, 3)`` or any object with such an
         ``evaluate`` method (linear RGB, 1/sr, no cosine factor; angles in radians).
     surfaces : str or list of str, optional
-        Table or stack names (:func:`list_tables`); default ``["surface2"]``.
+        Table or stack names (:func:`list_tables`); default: the one that sees most of the
+        pair's domain at about the paper's cost, waves-iso for an isotropic pair, waves
+        otherwise (:mod:`brdfdiff.surface_choice`; ``reproducibility["surface_choice"]``
+        says which and why; ``["surface2"]`` is the paper's).
     metrics : str or list of str, optional
         Metric names (``GET /v1/metrics``); default rmse, psnr, delta_e2000, ssim, c_ssim.
     maps : str or list of str, optional

@@ -26,6 +26,7 @@ from .metrics.domain import DOMAIN_DIFFERENCE_KEY
 from .reference_cache import ReferenceCache
 from .reproducibility import environment
 from .request import DEFAULT_SURFACES, CompareRequest
+from .surface_choice import choose_surfaces, named_choice
 from .results import CompareResult, SurfaceResult
 from .shading import ShadingTable, shade
 from .table_store import StackTable, TableStore, default_store
@@ -51,8 +52,8 @@ __all__ = [
     "MISSING_DATA_RULE",
 ]
 
-#: Maps computed when none are named.  (DEFAULT_SURFACES, the surfaces compared when none
-#: are named, surface2 as the paper recommends for metrics in Sec. 9, is brdfdiff.request's.)
+#: Maps computed when none are named.  (The surfaces compared when none are named are chosen
+#: per pair, brdfdiff.surface_choice: the one that sees most of the pair's domain.)
 DEFAULT_MAPS: tuple[str, ...] = ()
 
 
@@ -117,7 +118,9 @@ def compare(
     reference, test : brdfdiff.brdf.BRDF
         The reference and the approximation.
     surfaces : list of str, optional
-        Table names (default :data:`DEFAULT_SURFACES`).
+        Table names; default: the one that sees most of the pair's domain, waves-iso for an
+        isotropic pair, waves otherwise (:func:`brdfdiff.surface_choice.choose_surfaces`;
+        recorded in ``reproducibility["surface_choice"]``).
     metrics : list of str, optional
         Metric names (default :data:`brdfdiff.metrics.DEFAULT_METRICS`).
     maps : list of str, optional
@@ -195,6 +198,11 @@ def compare(
     from .blindspot import pair_domain
 
     domain, isotropy = pair_domain(reference, test, blind_spot_domain)
+    if surfaces:
+        surface_choice = named_choice(surfaces)
+    else:  # none named: the one that sees most of this pair's domain
+        chosen, surface_choice = choose_surfaces(domain, store.servable_names())
+        surfaces = list(chosen)
     difference = None
     if blind_spot or "domain_error" in metrics:
         t0 = time.perf_counter()
@@ -267,6 +275,7 @@ def compare(
         "implementation": implementation,
         "display": display.as_dict(),
         "shading": "L = f_r cos(theta_i) I / d^2, I = 1 W/sr; 0 at background and dark pixels",
+        "surface_choice": surface_choice,
         "tables": tables_record,
         "metrics": metric_records,
     }

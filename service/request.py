@@ -26,7 +26,9 @@ REGIONS = ("image", "lit")
 #: Which implementation computes the metrics (:mod:`brdfdiff.metrics`).
 IMPLEMENTATION_CHOICES = ("fast", "reference")
 #: The surfaces compared when none are named.
-DEFAULT_SURFACES = ("surface2",)
+#: Surfaces compared when none is named: none here, the engine chooses per pair the one that
+#: sees most of the pair's domain (:mod:`brdfdiff.surface_choice`).
+DEFAULT_SURFACES: tuple[str, ...] = ()
 #: Largest blind-spot density: ``samples_per_axis`` of :mod:`brdfdiff.blindspot` (sub-intervals
 #: per axis and cell), the option ``blind_spot_samples`` of every front end.
 MAX_SAMPLES = 16
@@ -103,7 +105,8 @@ class CompareRequest:
     Attributes
     ----------
     surfaces : tuple of str
-        Table or stack names (default :data:`DEFAULT_SURFACES`).
+        Table or stack names; empty (the default): the engine chooses the one that sees most
+        of the pair (:func:`brdfdiff.surface_choice.choose_surfaces`).
     metrics : tuple of str
         Metric names (default :data:`brdfdiff.metrics.DEFAULT_METRICS`); empty only with
         ``images_only``.
@@ -165,8 +168,8 @@ class CompareRequest:
         from brdfdiff.blindspot import DOMAIN_CHOICES, MEASURES
         from brdfdiff.metrics import DEFAULT_METRICS, MAPS, METRICS
 
-        names = _surface_names(surfaces or DEFAULT_SURFACES)
-        if known_surfaces is not None:
+        names = _surface_names(surfaces) if surfaces else DEFAULT_SURFACES
+        if known_surfaces is not None and names:
             check_surfaces(names, known_surfaces() if callable(known_surfaces)
                            else known_surfaces)
         if not isinstance(blind_spot, bool):

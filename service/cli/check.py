@@ -41,7 +41,9 @@ def register(sub) -> None:
     g.add_argument("--config", metavar="FILE", help="TOML gate configuration ([[pair]] tables)")
     g.add_argument("--name", help="name of the command-line pair (default 'REF vs TEST')")
     g.add_argument("--surface", action="append", metavar="NAME",
-                   help="table name (repeatable; default surface2; overrides the config)")
+                   help="table name (repeatable; default: the one that sees most of the "
+                        "pair, waves-iso for an isotropic pair, waves otherwise; overrides "
+                        "the config)")
     g.add_argument("--metrics", metavar="LIST",
                    help="comma-separated metrics to compute besides those the rules use "
                         "(default rmse,psnr,delta_e2000,ssim,c_ssim)")

@@ -72,6 +72,10 @@ def format_table(result) -> str:
     width = max([len(k) for k in keys] + [6])
     head = f"{'metric':<{width}s} " + " ".join(f"{n:>12s}" for n in names)
     lines = [head, "-" * len(head)]
+    choice = getattr(result, "reproducibility", {}).get("surface_choice") or {}
+    if choice.get("chosen") == "default":  # say which surface was chosen, and why
+        lines.insert(0, f"surface {', '.join(choice['surfaces'])} (the default: "
+                        f"{choice['reason']}; --surface NAME for another)")
     for k in keys:
         cells = []
         for n in names:
@@ -278,7 +282,8 @@ def register(sub) -> None:
     c.add_argument("test", metavar="TEST", nargs="+",
                    help="the approximation(s), same forms as REF; several compare each with REF")
     c.add_argument("--surface", action="append", metavar="NAME",
-                   help="table name (repeatable; default surface2)")
+                   help="table name (repeatable; default: the one that sees most of the pair, "
+                   "waves-iso for an isotropic pair, waves otherwise; the paper's is surface2)")
     c.add_argument("--metrics", metavar="LIST",
                    help="comma-separated metric names (default rmse,psnr,delta_e2000,ssim,c_ssim)")
     c.add_argument("--maps", metavar="DIR",

@@ -76,7 +76,7 @@ class PairSpec:
     test: str
     reference_label: str
     test_label: str
-    surfaces: tuple = ("surface2",)
+    surfaces: tuple = ()  # none named: the engine's per-pair default (surface_choice)
     resolution: tuple | None = None
     region: str = "image"
     metrics: tuple = ()

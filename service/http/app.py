@@ -86,17 +86,23 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
     allowed = service.allowed_resolutions
 
     def run_warmup():
-        # the paper's five tables and the kernels first (then /v1/health is ready); the other
-        # recipes and the view stacks (4-8 renders each) are built after that in this thread,
-        # and a request for one meanwhile waits for that table only (TableStore builds under
-        # a per-table lock).  A stop (service.stopping) ends it between tables and between
-        # the views of a stack; a table being rendered is finished and written whole first.
+        # the paper's five tables, the default ones and the kernels first (then /v1/health
+        # is ready); the other recipes and the view stacks (4-8 renders each) are built
+        # after that in this thread, and a request for one meanwhile waits for that table
+        # only (TableStore builds under a per-table lock).  A stop (service.stopping) ends
+        # it between tables and between the views of a stack; a table being rendered is
+        # finished and written whole first.
         from brdfdiff.precompute.recipes import SHIPPED
         from brdfdiff.precompute.stackfile import BuildStopped
 
         stop = service.stopping
         names = store.names()
-        first = [n for n in names if n in SHIPPED] or names[:1]
+        # ... and the default surfaces (brdfdiff.surface_choice), which a compare naming
+        # none uses
+        from brdfdiff.surface_choice import DEFAULT_BY_DOMAIN
+
+        first = [n for n in names if n in SHIPPED or n in DEFAULT_BY_DOMAIN.values()] \
+            or names[:1]
         try:
             report = warm(store, surfaces=first, resolution=settings.default_resolution,
                           log=log.info, state=service.readiness, stop=stop)

@@ -47,7 +47,9 @@ class CompareOptions(BaseModel):
 
     surfaces: _Names | None = Field(
         None, min_length=1, max_length=16,
-        description="Table names (GET /v1/surfaces); default [\"surface2\"].")
+        description="Table names (GET /v1/surfaces); default: the one that sees most of the "
+                    "pair's domain, waves-iso for an isotropic pair, waves otherwise "
+                    "(reproducibility.surface_choice says which and why).")
     metrics: _Names | None = Field(
         None, min_length=1, max_length=32,
         description="Metric names (GET /v1/metrics); default rmse, psnr, delta_e2000, ssim, "
