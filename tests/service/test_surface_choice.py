@@ -56,7 +56,7 @@ def test_an_anisotropic_pair_is_compared_on_waves(tables):
 
 def test_the_gate_default_does_not_warn_for_an_isotropic_ggx_pair(tables):
     report = brdfdiff.check(ISO_A, ISO_B, fail_above={"delta_e2000": 50.0}, resolution=SIZE)
-    (outcome,) = report.outcomes
+    (outcome,) = report.pairs
     assert [s.surface for s in outcome.surfaces] == ["waves-iso"]
     assert report.exit_code == 0 and report.status == "pass", report.status
 
