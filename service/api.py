@@ -636,7 +636,7 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
     Returns
     -------
     GateReport
-        ``report.exit_code`` (0 pass, 1 fail), ``report.status``, ``report.outcomes``; the
+        ``report.exit_code`` (0 pass, 1 fail), ``report.status``, ``report.pairs``; the
         JSON report is :func:`brdfdiff.gate.reports.report_json`.
     """
     from dataclasses import replace
