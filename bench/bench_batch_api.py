@@ -13,22 +13,30 @@ metrics, blind-spot report on, the engine's default surfaces unless ``--surface`
   ``ReferenceCache(0)`` (a cache that is off, or full of other references);
 * ``compare, default cache``: the same calls with the default cache (256 MiB) emptied once,
   before the first: the first call prepares the reference and the others find it, which is
-  what a loop of ``compare`` in a fresh process gets.
+  what a loop of ``compare`` in a fresh process gets (the issue's baseline: a user's loop);
+* ``compare, default cache, 1 thread``: the same loop with numba held to one thread
+  (``numba.set_num_threads(1)``): against the loop above, the parallel efficiency of one
+  compare on numba's threads; against the batch, what comparing tests side by side adds.
 
-Tables are built and kernels loaded before the first round.  Prints the median seconds of each
-and the ratios; checks that every row of the batch equals the single compare's metrics.
+The four alternate within each round (the machine's load varies between rounds).  Tables are
+built and kernels loaded before the first round.  Prints the median seconds of each, the
+ratios and the load average; checks that every row of the batch equals the single compare's
+metrics.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
 import time
 
+import numba
+
 import brdfdiff
-from brdfdiff.engine import ReferenceCache, TableStore, default_reference_cache
+from brdfdiff.engine import ReferenceCache, TableStore, batch_workers, default_reference_cache
 
 REFERENCE = {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.25, "f0": 0.05}}
 
@@ -68,10 +76,20 @@ def main(argv=None) -> int:
         cache.clear()
         return [brdfdiff.compare(REFERENCE, t, **opts) for t in tests]
 
-    times: dict[str, list[float]] = {"batch": [], "cold": [], "warm": []}
+    def one_thread():
+        threads = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            return warm()
+        finally:
+            numba.set_num_threads(threads)
+
+    times: dict[str, list[float]] = {"batch": [], "cold": [], "warm": [], "warm1": []}
     last: dict = {}
+    load0 = os.getloadavg()[0]
     for _ in range(args.rounds):
-        for name, fn in (("batch", batch), ("cold", cold), ("warm", warm)):
+        for name, fn in (("batch", batch), ("cold", cold), ("warm", warm),
+                         ("warm1", one_thread)):
             t0 = time.perf_counter()
             last[name] = fn()
             times[name].append(time.perf_counter() - t0)
@@ -88,12 +106,17 @@ def main(argv=None) -> int:
             (s.table for s in r.surfaces.values())}
     print(f"one reference, {args.tests} tests, surfaces {', '.join(surfaces)} "
           f"({'/'.join(str(w) for w in sorted(size))} px wide), default metrics, blind spot "
-          f"on; median of {args.rounds} rounds")
-    print(f"  compare_batch (reference prepared once)   {med['batch']:7.3f} s")
+          f"on; median of {args.rounds} rounds; numba {numba.get_num_threads()} threads, "
+          f"{batch_workers()} batch workers; load average "
+          f"{load0:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print(f"  compare_batch (reference once, 2 at once) {med['batch']:7.3f} s")
     print(f"  {args.tests} x compare, cold reference each  {med['cold']:7.3f} s   "
           f"ratio {med['cold'] / med['batch']:.2f}x")
     print(f"  {args.tests} x compare, default cache        {med['warm']:7.3f} s   "
           f"ratio {med['warm'] / med['batch']:.2f}x")
+    print(f"  {args.tests} x compare, default cache, 1 thread {med['warm1']:6.3f} s   "
+          f"ratio {med['warm1'] / med['batch']:.2f}x   (parallel efficiency of compare: "
+          f"{med['warm1'] / med['warm'] / numba.get_num_threads():.2f})")
     return 0
 
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -436,8 +436,10 @@ def compare_batch(reference, tests, surfaces=None, metrics=None, resolution=None
     """Compare one reference with many tests: one table (the Python ``/v1/compare/batch``).
 
     The reference is read, shaded and its display side prepared once and reused for every
-    test (:func:`brdfdiff.engine.compare_many`); each test's result is the one
-    :func:`compare` gives for that pair.
+    test (:func:`brdfdiff.engine.compare_many`), and the other tests are compared two at a
+    time, each on its share of numba's threads (:func:`brdfdiff.engine.batch_workers`; one at
+    a time where numba has one thread); each test's result is the one :func:`compare` gives
+    for that pair.
 
     Parameters
     ----------
@@ -474,6 +476,9 @@ def compare_batch(reference, tests, surfaces=None, metrics=None, resolution=None
         A BRDF could not be read (the message starts with ``reference:`` or ``tests[i]:``).
     TypeError, ValueError, LookupError
         A bad argument, named in the message.
+    Exception
+        A comparison that failed: the first failing test's error, with a note naming it
+        (``tests[i]``); the tests after it are not compared.
 
     Notes
     -----
@@ -500,32 +505,13 @@ def compare_batch(reference, tests, surfaces=None, metrics=None, resolution=None
                "region": region, "store": _store(tables), "implementation": implementation,
                "blind_spot": blind_spot, "blind_spot_domain": blind_spot_domain}
     with Progress("comparing tests", len(loaded), "test", bar=progress) as bar:
-        # one call: compare_many prepares the reference once for all the tests
-        results = engine.compare_many(ref, _Stepping(loaded, bar, labels),
-                                      reference_cache=reference_cache, **options)
-        bar.step("", len(loaded) - bar.done)  # the last test (or all, had it not iterated)
+        # one call: compare_many prepares the reference once for all the tests, then compares
+        # two tests at once (engine.batch_workers); the bar steps per test, in order
+        results = engine.compare_many(
+            ref, loaded, reference_cache=reference_cache, workers=None,
+            on_done=lambda k: bar.step(labels[k] if labels is not None else f"test {k}"),
+            **options)
     return BatchResult(results, labels)
-
-
-class _Stepping(Sequence):
-    """The tests of :func:`compare_batch` as compare_many reads them, in order: handing out
-    test ``k + 1`` means test ``k`` is done, so the progress bar steps then."""
-
-    def __init__(self, tests: list, bar, labels):
-        self._tests, self._bar, self._labels = tests, bar, labels
-
-    def __len__(self) -> int:
-        return len(self._tests)
-
-    def __getitem__(self, k):
-        return self._tests[k]
-
-    def __iter__(self):
-        for k, test in enumerate(self._tests):
-            if k:
-                self._bar.step(self._labels[k - 1] if self._labels is not None
-                               else f"test {k - 1}")
-            yield test
 
 
 def rank_surfaces(reference, test, surfaces=None, resolution=None, *, tables=None,

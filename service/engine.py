@@ -38,6 +38,8 @@ __all__ = [
     "CompareResult",
     "compare",
     "compare_many",
+    "batch_workers",
+    "MAX_BATCH_WORKERS",
     "render",
     "rank_surfaces",
     "ReferenceCache",
@@ -291,8 +293,8 @@ def compare(
     )
 
 
-def compare_many(reference, tests, reference_cache: ReferenceCache | None = None,
-                 **options) -> list[CompareResult]:
+def compare_many(reference, tests, reference_cache: ReferenceCache | None = None, *,
+                 workers: int | None = 1, on_done=None, **options) -> list[CompareResult]:
     """Compare one reference with several tests, in order: :func:`compare` for each test.
 
     The reference side (its render, display, luma and CIELAB images per view, and the
@@ -306,20 +308,107 @@ def compare_many(reference, tests, reference_cache: ReferenceCache | None = None
     tests : sequence of brdfdiff.brdf.BRDF
     reference_cache : ReferenceCache, optional
         As for :func:`compare`.
+    workers : int or None
+        Tests compared at once (default 1: one after the other, on the calling thread).
+        None: :func:`batch_workers` (two where numba may use two threads or more).  With
+        ``w > 1`` the first test is compared alone (it prepares the reference side), then the
+        others on ``w`` threads, each holding numba's kernels to its share of the caller's
+        threads (``numba.get_num_threads() // w``, at least 1); the results do not depend on
+        it (every kernel gives the same values on any number of threads).
+    on_done : callable, optional
+        ``on_done(k)`` is called on the calling thread once test ``k`` and every test before
+        it are done, in the order of ``tests`` (a progress bar steps there).
     **options
         The other keyword arguments of :func:`compare` (surfaces, metrics, maps, resolution,
         region, display, store, blind_spot, blind_spot_measure, blind_spot_samples,
-        blind_spot_domain, implementation).
+        blind_spot_domain, implementation, request).
 
     Returns
     -------
     list of CompareResult
         One per test, in the order of ``tests``.
+
+    Raises
+    ------
+    Exception
+        The first failing test's error (by position), with a note naming it (``tests[k]``);
+        the tests not yet started are not compared.
     """
+    tests = list(tests)
     cache = reference_cache if reference_cache is not None else _DEFAULT_REFERENCE_CACHE
     if cache.max_bytes == 0 and len(tests) > 1:
         cache = ReferenceCache()
-    return [compare(reference, t, reference_cache=cache, **options) for t in tests]
+    workers = batch_workers() if workers is None else int(workers)
+    workers = max(1, min(workers, len(tests) - 1))
+    done = on_done or (lambda k: None)
+
+    def one(k: int, threads: int | None = None) -> CompareResult:
+        try:
+            if threads is None:
+                return compare(reference, tests[k], reference_cache=cache, **options)
+            import numba
+
+            before = numba.get_num_threads()  # per thread: this worker's, restored after
+            numba.set_num_threads(threads)
+            try:
+                return compare(reference, tests[k], reference_cache=cache, **options)
+            finally:
+                numba.set_num_threads(before)
+        except Exception as exc:
+            exc.add_note(f"brdfdiff: while comparing the reference with tests[{k}]")
+            raise
+
+    results: list[CompareResult] = []
+    if workers == 1:
+        for k in range(len(tests)):
+            results.append(one(k))
+            done(k)
+        return results
+    import numba
+    from concurrent.futures import ThreadPoolExecutor
+
+    threads = max(1, numba.get_num_threads() // workers)
+    results.append(one(0))  # alone, with the caller's threads: the reference side is prepared
+    done(0)
+    with ThreadPoolExecutor(workers, thread_name_prefix="brdfdiff-compare") as pool:
+        futures = [pool.submit(one, k, threads) for k in range(1, len(tests))]
+        try:
+            for k, future in enumerate(futures, 1):
+                results.append(future.result())
+                done(k)
+        except BaseException:  # the first failure by position, or an interrupt: stop there
+            for future in futures:
+                future.cancel()
+            raise
+    return results
+
+
+#: Most tests :func:`compare_many` compares at once when asked to choose (``workers=None``).
+MAX_BATCH_WORKERS = 2
+
+
+def batch_workers() -> int:
+    """Tests :func:`compare_many` compares at once by default (``workers=None``).
+
+    Returns
+    -------
+    int
+        ``min(MAX_BATCH_WORKERS, numba.get_num_threads())``: two on a machine of two cores or
+        more, where numba may use them (its count in the calling thread, e.g. a service
+        worker's share), else 1.
+
+    Notes
+    -----
+    On the 2-core reference machine 20 tests at 640x480 two at a time, one numba thread each,
+    take 0.44-0.61 of the time of 20 compares one after the other on two threads
+    (``bench/bench_batch_api.py``): a test's kernels are short (about 50 ms a test) and two
+    threads sharing each one lose more to starting, joining and waiting for each other than
+    they gain, while two tests side by side keep both cores busy (numba's parallel regions
+    release the GIL).
+    """
+    import numba
+
+    return max(1, min(MAX_BATCH_WORKERS, numba.get_num_threads()))
 
 
 #: How each blind-spot domain's cells are defined and seen (the reproducibility record).
