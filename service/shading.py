@@ -61,7 +61,12 @@ class ShadingTable:
         index = np.flatnonzero(lit)
 
         def take(key):
-            return np.ascontiguousarray(np.asarray(data[key], np.float32).ravel()[index])
+            # read-only: the table is shared (the store's cache) and a user BRDF may not
+            # write into its angles; one read-only specialisation of each BRDF kernel then
+            # serves the shading and the blind-spot samples (brdfdiff.precompute.prebuild)
+            a = np.ascontiguousarray(np.asarray(data[key], np.float32).ravel()[index])
+            a.flags.writeable = False
+            return a
 
         th_i = take("theta_i")
         dist = take("light_distance")
