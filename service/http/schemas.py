@@ -192,7 +192,14 @@ class CompareResponse(BaseModel):
     reference: dict[str, Any]
     test: dict[str, Any]
     surfaces: dict[str, SurfaceResultOut]
-    reproducibility: dict[str, Any]
+    reproducibility: dict[str, Any] = Field(
+        description="What reproduces the result: versions and environment, region, display, "
+        "tables (names, sizes, content digests), metrics, blind-spot settings, and "
+        "surface_choice: which surfaces "
+        "were compared and why, {\"chosen\": \"named\", \"surfaces\": [...], \"reason\"} "
+        "when the request named them, else {\"chosen\": \"default\", \"surfaces\": "
+        "[\"waves-iso\"] or [\"waves\"], \"domain\": \"isotropic\" or \"4d\", "
+        "\"reason\"} (brdfdiff.surface_choice: the surface that sees most of the pair)")
 
 
 class BatchResponse(BaseModel):

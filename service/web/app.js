@@ -249,6 +249,7 @@ function showResults(doc) {
               el("td", { class: "range", text: info ? rangeText(info.range) : "–" }));
     body.append(tr);
   }
+  showSurfaceChoice(doc);
   collapseSetup(doc);
   const images = $("#images");
   images.replaceChildren();
@@ -273,6 +274,24 @@ function showResults(doc) {
   if (window.brdfViewer) window.brdfViewer.show(doc);
 }
 
+// The surface the service chose when none was ticked, and why (the result's
+// reproducibility.surface_choice, brdfdiff.surface_choice); hidden for named surfaces.
+function surfaceChoice(doc) {
+  const c = doc.reproducibility && doc.reproducibility.surface_choice;
+  return c && c.chosen === "default" && Array.isArray(c.surfaces) ? c : null;
+}
+
+function showSurfaceChoice(doc) {
+  const box = $("#surface-choice");
+  const c = surfaceChoice(doc);
+  box.hidden = !c;
+  box.replaceChildren();
+  if (!c) return;
+  box.dataset.surfaces = c.surfaces.join(",");
+  box.append("Surface chosen by the service: ", el("b", { class: "chosen", text: c.surfaces.join(", ") }),
+             el("span", { class: "reason", text: ` (${c.domain ? `${c.domain} pair; ` : ""}${c.reason || ""})` }));
+}
+
 // After a result, the settings fold into one line (open it to change them) so that the
 // viewer and the metrics fit the screen.
 function collapseSetup(doc) {
@@ -287,7 +306,8 @@ function collapseSetup(doc) {
     return `${$(`#${role}-model`).value} (${params.join(", ")})`;
   };
   const surfaces = Object.values(doc.surfaces).map((s) => `${s.table.name} ${s.table.width}×${s.table.height}`);
-  $("#setup-summary").textContent = `${what("reference")} vs ${what("test")} on ${surfaces.join(", ")} · settings`;
+  const chosen = surfaceChoice(doc) ? " (chosen by the service)" : "";
+  $("#setup-summary").textContent = `${what("reference")} vs ${what("test")} on ${surfaces.join(", ")}${chosen} · settings`;
   $("#setup").open = false;
 }
 
@@ -305,10 +325,11 @@ async function submit(ev) {
   }
   const surfaces = checked("surface");
   const metrics = checked("metric");
-  if (!surfaces.length) return showError("Choose at least one surface.");
   if (!metrics.length) return showError("Choose at least one metric.");
+  // none ticked: no "surfaces" in the request, and the service picks the surface that sees
+  // most of this pair (waves-iso for an isotropic pair, waves otherwise)
   const options = {
-    surfaces, metrics, maps: checked("map"),
+    ...(surfaces.length ? { surfaces } : {}), metrics, maps: checked("map"),
     resolution: $("#resolution").value.split("x").map(Number),
     region: $("#region").value,
   };
@@ -488,7 +509,7 @@ async function loadDescription(health) {
   buildBRDFForm($("#brdf-reference"), has("ggx") ? "ggx" : fallback, { alpha_x: 0.2, alpha_y: 0.2 });
   buildBRDFForm($("#brdf-test"), has("ggx") ? "ggx" : fallback, { alpha_x: 0.35, alpha_y: 0.35 });
   const names = surfaces.map((s) => s.name);
-  checkboxes($("#surfaces"), "surface", names, names.includes("surface2") ? ["surface2"] : names.slice(0, 1));
+  checkboxes($("#surfaces"), "surface", names, []);  // none: the service's choice per pair
   if (!labelSurfaces(surfaces)) setTimeout(refreshSurfaces, SURFACES_POLL_MS);
   checkboxes($("#metrics"), "metric", metrics.metrics.map((m) => m.name), metrics.default_metrics);
   checkboxes($("#maps"), "map", metrics.maps, metrics.maps);

@@ -75,8 +75,8 @@ def test_compare_one_reference_many_tests(env, tmp_path):
     """``compare REF TEST TEST``: one result per TEST, in order, each as a single compare."""
     js, js1 = tmp_path / "many.json", tmp_path / "one.json"
     ggx3 = '{"model": "ggx", "params": {"alpha_x": 0.3, "alpha_y": 0.3, "f0": 0.04}}'
-    r = run(env, "compare", GGX, GGX2, ggx3, "--resolution", "160x120", "--json", str(js),
-            "--maps", str(tmp_path / "maps"))
+    r = run(env, "compare", GGX, GGX2, ggx3, "--surface", "surface2", "--resolution", "160x120",
+            "--json", str(js), "--maps", str(tmp_path / "maps"))
     assert r.returncode == 0, r.stderr
     assert r.stdout.count("== TEST ") == 2 and "sees" in r.stdout  # blind spot on by default
     data = json.loads(js.read_text())
@@ -84,7 +84,8 @@ def test_compare_one_reference_many_tests(env, tmp_path):
     assert data["results"][0]["test"]["params"]["alpha_x"] == 0.2
     assert data["results"][1]["test"]["params"]["alpha_x"] == 0.3
     assert (tmp_path / "maps" / "test2" / "surface2_flip.png").is_file()
-    r = run(env, "compare", GGX, ggx3, "--resolution", "160x120", "--json", str(js1))
+    r = run(env, "compare", GGX, ggx3, "--surface", "surface2", "--resolution", "160x120",
+            "--json", str(js1))
     assert r.returncode == 0, r.stderr
     one = json.loads(js1.read_text())
     assert data["results"][1]["surfaces"]["surface2"]["metrics"] == \
@@ -100,12 +101,13 @@ def test_blind_spot_domain_flag(env, tmp_path):
     js = tmp_path / "r.json"
     iso_a = '{"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2}}'
     iso_b = '{"model": "ggx", "params": {"alpha_x": 0.3, "alpha_y": 0.3}}'
-    r = run(env, "compare", iso_a, iso_b, "--resolution", "160x120", "--json", str(js))
+    paper = ["--surface", "surface2"]  # about the blind-spot domain: the paper's surface
+    r = run(env, "compare", iso_a, iso_b, *paper, "--resolution", "160x120", "--json", str(js))
     assert r.returncode == 0, r.stderr
     assert "isotropic domain" in r.stdout
     assert json.loads(js.read_text())["surfaces"]["surface2"]["blind_spot"]["domain"] == \
         "isotropic"
-    r = run(env, "compare", iso_a, iso_b, "--resolution", "160x120", "--json", str(js),
+    r = run(env, "compare", iso_a, iso_b, *paper, "--resolution", "160x120", "--json", str(js),
             "--blind-spot-domain", "4d")
     assert r.returncode == 0, r.stderr
     assert json.loads(js.read_text())["surfaces"]["surface2"]["blind_spot"]["domain"] == "4d"

@@ -80,8 +80,10 @@ def test_compare_forms_agree_and_to_json_is_the_cli_document(tables, tmp_path):
 
     spec_file = tmp_path / "b.json"
     spec_file.write_text(json.dumps(GGX_B))
-    a = brdfdiff.compare(GGX_A, GGX_B, resolution=SMALL, tables=tables)
-    b = brdfdiff.compare(brdfdiff.parse_brdf(GGX_A), spec_file, resolution=SMALL, tables=tables)
+    paper = ["surface2"]  # about the input forms, not the default surface: named
+    a = brdfdiff.compare(GGX_A, GGX_B, resolution=SMALL, tables=tables, surfaces=paper)
+    b = brdfdiff.compare(brdfdiff.parse_brdf(GGX_A), spec_file, resolution=SMALL, tables=tables,
+                         surfaces=paper)
     assert a.surfaces["surface2"].metrics == b.surfaces["surface2"].metrics
     out = tmp_path / "cli.json"
     import os
@@ -90,7 +92,7 @@ def test_compare_forms_agree_and_to_json_is_the_cli_document(tables, tmp_path):
     os.environ["BRDFDIFF_TABLES"] = str(tables)
     try:
         assert main(["compare", json.dumps(GGX_A), json.dumps(GGX_B), "--resolution",
-                     "160x120", "--json", str(out)]) == 0
+                     "160x120", "--surface", "surface2", "--json", str(out)]) == 0
     finally:
         if old is None:
             os.environ.pop("BRDFDIFF_TABLES")
@@ -104,14 +106,15 @@ def test_compare_forms_agree_and_to_json_is_the_cli_document(tables, tmp_path):
 
 def test_identical_brdfs_give_zero_difference(tables):
     r = brdfdiff.compare(GGX_A, GGX_A, resolution=SMALL, tables=tables,
-                         metrics=["rmse", "delta_e2000", "ssim"])
+                         metrics=["rmse", "delta_e2000", "ssim"], surfaces=["surface2"])
     m = r.surfaces["surface2"].metrics
     assert m["rmse"] == 0.0 and m["delta_e2000"] == 0.0 and m["ssim"] == pytest.approx(1.0)
 
 
 def test_render_is_the_compare_image(tables):
     img = brdfdiff.render(GGX_A, "surface2", SMALL, tables=tables)
-    r = brdfdiff.compare(GGX_A, GGX_B, resolution=SMALL, tables=tables, metrics=["rmse"])
+    r = brdfdiff.compare(GGX_A, GGX_B, resolution=SMALL, tables=tables, metrics=["rmse"],
+                         surfaces=["surface2"])
     assert img.shape == (120, 160, 3) and img.dtype == np.float32
     np.testing.assert_array_equal(img, r.surfaces["surface2"].reference_linear)
 

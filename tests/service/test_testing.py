@@ -24,6 +24,9 @@ pytest_plugins = ["pytester"]
 RES = (64, 48)
 GGX_02 = {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2}}
 GGX_04 = {"model": "ggx", "params": {"alpha_x": 0.4, "alpha_y": 0.4}}
+#: The tests of the report's words and rules name the paper's surface (the default surface
+#: of a pair is tests/service/test_surface_choice.py's).
+PAPER = ["surface2"]
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +42,7 @@ def store(tables_dir):
 @pytest.fixture(scope="module")
 def rough_delta_e(store):
     """ΔE2000 of GGX alpha 0.2 against 0.4 on surface2 at 64 x 48, from brdfdiff.compare."""
-    r = brdfdiff.compare(GGX_02, GGX_04, resolution=RES, tables=store)
+    r = brdfdiff.compare(GGX_02, GGX_04, resolution=RES, tables=store, surfaces=PAPER)
     return r.surfaces["surface2"].metrics["delta_e2000"]
 
 
@@ -53,7 +56,7 @@ def _plugin_args(request) -> list[str]:
 # ------------------------------------------------------------------------------ the function
 def test_same_brdf_passes_and_returns_the_gate_report(store):
     report = assert_brdf_close(GGX(alpha_x=0.2, alpha_y=0.2), GGX_02, resolution=RES,
-                               store=store, fail_above={"delta_e2000": 0.01})
+                               store=store, fail_above={"delta_e2000": 0.01}, surfaces=PAPER)
     (pair,) = report.pairs
     (surface,) = pair.surfaces
     assert report.status == "pass" and surface.surface == "surface2"
@@ -63,7 +66,8 @@ def test_same_brdf_passes_and_returns_the_gate_report(store):
 def test_failure_names_surface_metric_value_limit_and_blind_spot(store, rough_delta_e):
     with pytest.raises(AssertionError) as info:
         assert_brdf_close(GGX_02, GGX(alpha_x=0.4, alpha_y=0.4), resolution=RES, store=store,
-                          fail_above="delta_e2000=1.0", fail_below={"ssim": 0.5})
+                          fail_above="delta_e2000=1.0", fail_below={"ssim": 0.5},
+                          surfaces=PAPER)
     text = str(info.value)
     lines = text.splitlines()
     row = next(ln for ln in lines if "delta_e2000" in ln and "fail_above" in ln).split()
@@ -79,11 +83,11 @@ def test_failure_names_surface_metric_value_limit_and_blind_spot(store, rough_de
 def test_without_rules_the_default_limit_applies(store, rough_delta_e):
     assert rough_delta_e > testing.DEFAULT_FAIL_ABOVE["delta_e2000"]
     with pytest.raises(AssertionError, match=r"delta_e2000 .*<= 1 .*fail_above"):
-        assert_brdf_close(GGX_02, GGX_04, resolution=RES, store=store)
+        assert_brdf_close(GGX_02, GGX_04, resolution=RES, store=store, surfaces=PAPER)
     # only a warning rule: the default failing rule still applies
     with pytest.raises(AssertionError, match="fail_above"):
         assert_brdf_close(GGX_02, GGX_04, resolution=RES, store=store,
-                          warn_above={"delta_e2000": 0.5})
+                          warn_above={"delta_e2000": 0.5}, surfaces=PAPER)
 
 
 def test_a_pass_with_a_gate_warning_warns(store):
@@ -202,7 +206,8 @@ def test_same(brdfdiff_tables):
 def test_rougher(brdfdiff_tables):
     STORES.append(brdfdiff_tables)
     assert_brdf_close(GGX(alpha_x=0.2, alpha_y=0.2), GGX(alpha_x=0.4, alpha_y=0.4),
-                      fail_above={"delta_e2000": 1.0}, resolution=RES, store=brdfdiff_tables)
+                      fail_above={"delta_e2000": 1.0}, resolution=RES, store=brdfdiff_tables,
+                      surfaces=["surface2"])
 
 
 def test_one_store_per_run(brdfdiff_tables):
@@ -251,7 +256,7 @@ def test_plugin_keeps_the_maps_of_failing_assertions(pytester, request, tables_d
     (sub,) = list(root.iterdir())  # only the failing test's directory
     assert sub.name == "test_inner_brdf.test_rougher"  # the node id, short
     (ref,) = sub.glob("*-ref.png")
-    surface = ref.name.removesuffix("-ref.png")  # the default surface
+    surface = ref.name.removesuffix("-ref.png")  # the surface of the failing test
     pngs = sorted(p.name for p in sub.glob("*.png"))
     assert pngs == sorted(f"{surface}-{m}.png" for m in
                           ("ref", "test", "delta_e2000", "ssim", "flip", "abs_diff", "blindspot"))

@@ -113,6 +113,7 @@ ssim = 0.99
 name = "strong"
 reference = "{d / 'ref' / 'aniso.bin'}"
 test = "{d / 'compressed' / 'aniso_strong.bin'}"
+surfaces = ["surface2"]
 {extra}
 """)
     return cfg
@@ -135,7 +136,8 @@ def test_config_parallel_deterministic_order(run, materials, tmp_path):
 # ---------------------------------------------------------------------------------- baseline
 def test_baseline_detects_regression(run, materials, tmp_path):
     base = tmp_path / "baseline.json"
-    common = ["--name", "aniso", "--resolution", RES, "--quiet", "--baseline", base]
+    common = ["--name", "aniso", "--resolution", RES, "--surface", "surface2", "--quiet",
+              "--baseline", base]
     r = run("check", materials["ref"], materials["mild"], *common, "--update-baseline")
     assert r.returncode == 0, r.stderr
     stored = json.loads(base.read_text())
@@ -257,7 +259,8 @@ def test_blind_spot_domain_of_the_pair(run, tmp_path):
     assert r.returncode == 1 and "visible_fraction" in r.stdout, r.stdout
     cfg = tmp_path / "brdfdiff.toml"
     cfg.write_text(f"[[pair]]\nname = \"p\"\nreference = '{a}'\ntest = '{b}'\n"
-                   f"resolution = \"{RES}\"\nblind_spot_domain = \"4d\"\n")
+                   f"resolution = \"{RES}\"\nsurfaces = [\"surface2\"]\n"
+                   f"blind_spot_domain = \"4d\"\n")
     r = run("check", "--config", cfg, "--json", tmp_path / "cfg.json", "--quiet")
     assert r.returncode == 0, r.stdout + r.stderr
     doc = json.loads((tmp_path / "cfg.json").read_text())["pairs"][0]

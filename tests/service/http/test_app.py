@@ -226,7 +226,8 @@ def test_reference_cache_changes_no_value(http_settings, client):
     """The same compares on a server without the reference cache give the same document."""
     body = {"reference": {"model": "ggx", "params": {"alpha_x": 0.2}},
             "test": {"model": "ggx", "params": {"alpha_x": 0.3}},
-            "metrics": ["rmse", "delta_e2000", "ssim", "c_ssim", "flip"]}
+            "metrics": ["rmse", "delta_e2000", "ssim", "c_ssim", "flip"],
+            "surfaces": ["surface2"]}  # about the cache: the paper's surface, named
     with make_client(http_settings.with_(reference_cache_bytes=0)) as off:
         for ax in (0.3, 0.4):  # the second request reuses the reference on `client`
             body["test"]["params"]["alpha_x"] = ax

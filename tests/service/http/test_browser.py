@@ -40,7 +40,9 @@ def test_viewer_compares_two_materials(page, server_url):
     page.wait_for_selector("#test-alpha_x")
     page.fill("#test-alpha_x", "0.4")
     page.fill("#test-alpha_y", "0.4")
-    assert page.is_checked("#surface-surface2")
+    # none is preselected (the service's choice); this test is about surface2's report
+    assert page.locator('input[name="surface"]:checked').count() == 0
+    page.check("#surface-surface2")
     page.click("#compare")
     page.wait_for_selector('#metric-table tbody tr[data-metric="rmse"]')
     header = page.inner_text("#metric-table thead")
@@ -74,6 +76,45 @@ def test_viewer_compares_two_materials(page, server_url):
     shots = os.environ.get("BRDFDIFF_SCREENSHOTS")  # a directory: keep a picture to look at
     if shots:
         page.screenshot(path=os.path.join(shots, "viewer-blind-spot.png"), full_page=True)
+
+
+def test_no_surface_ticked_shows_the_chosen_surface_and_why(page, server_url):
+    """With no surface ticked the request names none; the service picks the surface that sees
+    most of the pair (both GGX sides isotropic: waves-iso), and the result says which and why
+    (reproducibility.surface_choice)."""
+    page.goto(server_url + "/")
+    page.wait_for_selector("#compare:not([disabled])")
+    assert page.locator('input[name="surface"]').count() > 1
+    assert page.locator('input[name="surface"]:checked').count() == 0
+    note = page.inner_text("#surfaces-default")
+    assert page.is_visible("#surfaces-default")
+    assert note == "none ticked: the surface that sees most of this pair (chosen by the service)"
+    with page.expect_request(lambda r: "/v1/compare" in r.url and r.method == "POST") as req:
+        page.click("#compare")
+    body = req.value.post_data_json
+    assert "surfaces" not in body and body["metrics"], body
+    page.wait_for_selector('#metric-table tbody tr[data-metric="rmse"]')
+    assert page.is_hidden("#error")
+    doc = page.evaluate("brdfViewer.state.doc")
+    choice = doc["reproducibility"]["surface_choice"]
+    assert choice["chosen"] == "default" and choice["surfaces"] == ["waves-iso"], choice
+    assert choice["domain"] == "isotropic"
+    assert list(doc["surfaces"]) == ["waves-iso"]
+    assert "waves-iso" in page.inner_text("#metric-table thead")
+    assert page.is_visible("#surface-choice")
+    assert page.inner_text("#surface-choice .chosen") == "waves-iso"
+    shown = page.inner_text("#surface-choice")
+    assert shown.startswith("Surface chosen by the service: waves-iso")
+    assert choice["reason"] in shown and "isotropic" in shown
+    assert "(chosen by the service)" in page.inner_text("#setup-summary")
+    # ticking a surface names it, and the note of the service's choice goes away
+    page.click("#setup-summary")
+    page.check("#surface-surface2")
+    page.click("#compare")
+    page.wait_for_function(
+        "() => brdfViewer.state.doc && 'surface2' in brdfViewer.state.doc.surfaces")
+    assert page.is_hidden("#surface-choice")
+    assert page.evaluate("brdfViewer.state.doc.reproducibility.surface_choice.chosen") == "named"
 
 
 def test_viewer_shows_errors_in_words(page, server_url):

@@ -82,7 +82,9 @@ def test_viewer_follows_the_warmup_then_compares(tmp_path, browser):
         assert _health(server)["status"] == "ok"
         assert page.evaluate("window.openedOnce === true")
         assert page.is_hidden("#startup")
-        assert page.is_checked("#surface-surface2")
+        # no surface preselected: the compare uses the service's choice for the pair
+        assert page.locator('input[name="surface"]:checked').count() == 0
+        assert page.is_visible("#surfaces-default")
         # tables still being built in the background are labelled with their state
         states = {s["name"]: s["state"] for s in server.get("/v1/surfaces").json()}
         assert states["surface2"] == "ready"
@@ -98,6 +100,9 @@ def test_viewer_follows_the_warmup_then_compares(tmp_path, browser):
         rmse = page.inner_text('#metric-table tbody tr[data-metric="rmse"] td:nth-child(2)')
         assert float(rmse) > 0
         assert page.inner_text("#status").startswith("done in ")
+        # the pair is isotropic: the service chose waves-iso, and the page says so and why
+        assert "waves-iso" in page.inner_text("#surface-choice")
+        assert "isotropic" in page.inner_text("#surface-choice .reason")
         assert page.is_hidden("#error")
         assert "undefined" not in page.inner_text("body")
         assert page.evaluate("window.openedOnce === true")
@@ -147,7 +152,8 @@ def test_surfaces_lists_ready_tables_while_the_next_builds(tmp_path):
 
 @pytest.mark.slow
 def test_job_progress_names_the_table_a_compare_waits_for(tmp_path):
-    # no warm-up and no table: the compare builds surface2 itself, that build held 3 s
+    # no warm-up and no table: the compare builds surface2 itself (named: this is about the
+    # progress, not the default surface), that build held 3 s
     tables = tmp_path / "tables"
     with HookedServer(tmp_path, tables, "build=3", "--no-warmup") as server:
         server.wait_for(lambda: _health(server).get("status") == "ok")
@@ -155,7 +161,8 @@ def test_job_progress_names_the_table_a_compare_waits_for(tmp_path):
 
         def post():
             answer["r"] = httpx.post(f"{server.base}/v1/compare?job=test-job-1", timeout=60,
-                                     json={"reference": GGX_A, "test": GGX_B})
+                                     json={"reference": GGX_A, "test": GGX_B,
+                                           "surfaces": ["surface2"]})
 
         thread = threading.Thread(target=post)
         thread.start()

@@ -42,7 +42,8 @@ def test_live_compare_and_download(live_server):
     base, _ = live_server
     with httpx.Client(base_url=base, timeout=30) as c:
         assert c.get("/v1/health").json()["status"] == "ok"
-        r = c.post("/v1/compare", json={"reference": GGX_A, "test": GGX_B, "maps": ["flip"]})
+        r = c.post("/v1/compare", json={"reference": GGX_A, "test": GGX_B, "maps": ["flip"],
+                                          "surfaces": ["surface2"]})
         assert r.status_code == 200, r.text
         doc = r.json()
         assert doc["surfaces"]["surface2"]["metrics"]["rmse"] > 0

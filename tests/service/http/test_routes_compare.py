@@ -10,11 +10,18 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from _http_support import GGX_A, GGX_B, SMALL, make_client
-from _http_support import compare_request as _compare
+from _http_support import GGX_A, GGX_B, SMALL, compare_request, make_client
 from _http_support import error_detail as _detail
 
 W, H = SMALL
+#: These tests are about the router (results, images, options, uploads), not the default
+#: surface: they name the paper's surface2 (the default per pair is test_surface_choice's).
+PAPER = ["surface2"]
+
+
+def _compare(client, **extra):
+    """POST /v1/compare of the GGX pair on surface2 unless ``extra`` names surfaces."""
+    return compare_request(client, **{"surfaces": PAPER, **extra})
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +100,7 @@ def test_compare_options(client):
     assert set(doc["surfaces"]["blob"]["metrics"]) == {"rmse", "ssim"}
     assert doc["reproducibility"]["region"] == "lit"
     same = client.post("/v1/compare", json={"reference": GGX_A, "test": GGX_A,
-                                            "metrics": ["psnr"]})
+                                            "metrics": ["psnr"], "surfaces": PAPER})
     assert same.json()["surfaces"]["surface2"]["metrics"]["psnr"] == "inf"
 
 
@@ -154,7 +161,8 @@ def _multipart(client, files=None, data=None, url="/v1/compare"):
 
 
 def test_compare_multipart_upload(client, grid_file):
-    options = json.dumps({"metrics": ["rmse", "delta_e2000"], "maps": ["flip"]})
+    options = json.dumps({"metrics": ["rmse", "delta_e2000"], "maps": ["flip"],
+                          "surfaces": PAPER})
     r = _multipart(client, files={"reference": ("ggx.h5", grid_file, "application/x-hdf5")},
                    data={"test": json.dumps(GGX_B), "options": options})
     assert r.status_code == 200, r.text
@@ -168,7 +176,8 @@ def test_compare_multipart_upload(client, grid_file):
 
 def test_compare_multipart_specs_only(client):
     r = _multipart(client, files={"reference": (None, json.dumps(GGX_A)),
-                                  "test": (None, json.dumps(GGX_B))})
+                                  "test": (None, json.dumps(GGX_B)),
+                                  "options": (None, json.dumps({"surfaces": PAPER}))})
     assert r.status_code == 200, r.text
     assert r.json()["surfaces"]["surface2"]["metrics"] == \
         _compare(client).json()["surfaces"]["surface2"]["metrics"]

@@ -69,6 +69,7 @@ def compare(page, url, resolution=SMALL, maps=("delta_e2000",)):
 
     page.goto(url + "/")
     page.wait_for_selector("#compare:not([disabled])")
+    page.check("#surface-surface2")  # none is preselected (the service's choice)
     for box in page.locator('input[name="map"]').all():
         box.set_checked(box.get_attribute("value") in maps)
     page.select_option("#resolution", f"{resolution[0]}x{resolution[1]}")

@@ -20,6 +20,8 @@ from _http_support import GGX_A, GGX_B, free_port, make_client, wait_ready
 
 MERL_BYTES = 34_992_012
 METRICS = ["rmse", "delta_e2000"]
+#: Tests about uploads, batches and processes name the paper's surface (not the default).
+PAPER = ["surface2"]
 
 
 def _start(http_tables, *extra, env_extra=None):
@@ -94,8 +96,15 @@ def test_two_merl_files_compare_over_http_with_default_settings(live, merl_files
     assert r.status_code == 200, r.text
     doc = r.json()
     assert doc["reference"]["format"] == "merl" and doc["reference"]["size_bytes"] == MERL_BYTES
-    assert doc["surfaces"]["surface2"]["metrics"]["rmse"] > 0
-    assert doc["surfaces"]["surface2"]["blind_spot"] is not None  # on by default
+    # no surface named: MERL files are isotropic, so the surface that sees most of the
+    # isotropic domain (brdfdiff.surface_choice), and the result says which and why
+    choice = doc["reproducibility"]["surface_choice"]
+    assert choice["chosen"] == "default" and choice["surfaces"] == ["waves-iso"], choice
+    assert choice["domain"] == "isotropic" and "isotropic" in choice["reason"], choice
+    assert set(doc["surfaces"]) == {"waves-iso"}
+    assert doc["surfaces"]["waves-iso"]["metrics"]["rmse"] > 0
+    blind = doc["surfaces"]["waves-iso"]["blind_spot"]  # on by default
+    assert blind is not None and blind["domain"] == "isotropic"
 
 
 def test_upload_once_then_compare_by_id_matches_multipart(live, merl_files):
@@ -119,9 +128,9 @@ def test_upload_once_then_compare_by_id_matches_multipart(live, merl_files):
         multipart = c.post("/v1/compare", files={
             "reference": ("ref.binary", merl_files["ref.binary"]),
             "test": ("test.binary", merl_files["test.binary"])},
-            data={"options": json.dumps({"metrics": METRICS})}).json()
+            data={"options": json.dumps({"metrics": METRICS, "surfaces": PAPER})}).json()
         body = {"reference": {"id": ids["ref.binary"]}, "test": {"id": ids["test.binary"]},
-                "metrics": METRICS}
+                "metrics": METRICS, "surfaces": PAPER}
         for _ in range(3):
             r = c.post("/v1/compare", json=body)
             assert r.status_code == 200, r.text
@@ -213,13 +222,13 @@ def test_batch_of_20_equals_20_single_compares_in_order(http_settings):
              for k in range(20)]
     with make_client(http_settings, reference_cache_bytes=0) as c:
         r = c.post("/v1/compare/batch", json={"reference": GGX_A, "tests": tests,
-                                              "maps": ["flip"]})
+                                              "maps": ["flip"], "surfaces": PAPER})
         assert r.status_code == 200, r.text
         batch = r.json()
         assert batch["count"] == 20 and len(batch["results"]) == 20
         for k, test in enumerate(tests):
             single = c.post("/v1/compare", json={"reference": GGX_A, "test": test,
-                                                 "maps": ["flip"]}).json()
+                                                 "maps": ["flip"], "surfaces": PAPER}).json()
             got = batch["results"][k]
             assert got["test"] == single["test"]
             assert got["surfaces"]["surface2"]["metrics"] == \
@@ -238,7 +247,8 @@ def test_two_processes_share_results_and_map_urls(http_tables):
     proc, base = _start(http_tables, "--processes", "2")
     try:
         r = httpx.post(f"{base}/v1/compare", json={"reference": GGX_A, "test": GGX_B,
-                                                   "maps": ["flip", "delta_e2000"]}, timeout=60)
+                                                   "maps": ["flip", "delta_e2000"],
+                                                   "surfaces": PAPER}, timeout=60)
         assert r.status_code == 200, r.text
         doc = r.json()
         urls = [*doc["surfaces"]["surface2"]["maps"].values(),
