@@ -9,6 +9,7 @@ kernels then compile on first use, as in an editable install, which never prebui
 """
 
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -32,6 +33,7 @@ class BuildPyWithKernels(build_py):
             return
         lib = Path(self.build_lib).resolve()
         target = lib / "brdfdiff" / "_kernels"
+        shutil.rmtree(target, ignore_errors=True)  # nothing of an earlier build in this wheel
         with tempfile.TemporaryDirectory(prefix="brdfdiff-build-cache-") as cache:
             # the workers import the built copy, and write nothing under the user's home
             env = dict(os.environ, BRDFDIFF_CACHE_DIR=cache,

@@ -1,6 +1,7 @@
 """The first minute of a new user: wheel, fresh venv, empty cache, first results (issue 30).
 
-Builds brdfdiff's wheel from this checkout (once, timed: it compiles the kernels), then, for
+Builds brdfdiff's wheel from a clean copy of this checkout (once, timed: it compiles the
+kernels; a copy, so that no build/ folder of an earlier build speeds it up), then, for
 each round, makes a fresh virtual environment, installs the wheel into it and times, each from
 an empty cache directory (``BRDFDIFF_CACHE_DIR``, an empty ``HOME``) and an empty working
 directory:
@@ -73,10 +74,22 @@ def _fresh_env(base: Path) -> dict:
     return env
 
 
-def build_wheel(out: Path) -> tuple[Path, float]:
-    """``pip wheel --no-deps .`` of the checkout; returns the wheel and the seconds."""
+def clean_source(dest: Path) -> Path:
+    """A copy of the files git tracks or would track (as a fresh clone: no build/ folder of an
+    earlier build can speed the build up)."""
+    listed = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=ROOT,
+                            check=True, capture_output=True, text=True).stdout
+    for rel in filter(None, listed.split("\0")):
+        if (ROOT / rel).is_file():
+            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / rel, dest / rel)
+    return dest
+
+
+def build_wheel(out: Path, src: Path) -> tuple[Path, float]:
+    """``pip wheel --no-deps`` of a clean copy; returns the wheel and the seconds."""
     t = _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out),
-              str(ROOT)])
+              str(src)])
     (wheel,) = out.glob("brdfdiff-*.whl")
     return wheel, t
 
@@ -150,15 +163,15 @@ def one_round(wheel: Path, work: Path) -> dict:
     return row
 
 
-def source_install(work: Path) -> float:
-    """``pip install .`` of the checkout into a fresh venv (the README's first command)."""
+def source_install(work: Path, src: Path) -> float:
+    """``pip install .`` of a clean copy into a fresh venv (the README's first command)."""
     shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True)
     venv = work / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     env = _fresh_env(work)
     return _run([str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "."], env=env,
-                cwd=ROOT)
+                cwd=src)
 
 
 PHASES = ["install_s", "import_s", "first_compare_s", "process_s", "serve_ok_s",
@@ -181,12 +194,14 @@ def main(argv=None) -> int:
         if args.wheel:
             wheel = args.wheel
         else:
-            wheel, doc["wheel_build_s"] = build_wheel(d / "wheel")
+            wheel, doc["wheel_build_s"] = build_wheel(d / "wheel",
+                                                      clean_source(d / "src-wheel"))
             print(f"wheel built in {doc['wheel_build_s']:.1f} s: {wheel.name} "
                   f"({wheel.stat().st_size / 1e6:.1f} MB)", flush=True)
         doc["wheel_mb"] = round(wheel.stat().st_size / 1e6, 2)
         if args.source:
-            doc["pip_install_dot_s"] = source_install(d / "source")
+            doc["pip_install_dot_s"] = source_install(d / "source",
+                                                      clean_source(d / "src-install"))
             print(f"pip install . (fresh venv): {doc['pip_install_dot_s']:.1f} s", flush=True)
         for k in range(args.rounds):
             row = one_round(wheel, d / f"round{k}")
