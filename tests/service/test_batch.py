@@ -166,14 +166,12 @@ def test_to_pandas(batch):
             assert (value is None and pd.isna(row[key])) or row[key] == value
 
 
-def test_to_pandas_without_pandas_names_it(batch):
-    try:
-        import pandas  # noqa: F401
-    except ImportError:
-        with pytest.raises(ImportError, match="pandas"):
-            batch.to_pandas()
-    else:
-        pytest.skip("pandas is installed")
+def test_to_pandas_without_pandas_names_it(batch, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "pandas", None)  # `import pandas` raises ImportError
+    with pytest.raises(ImportError, match="pandas"):
+        batch.to_pandas()
 
 
 def test_bad_input_is_named(store):
