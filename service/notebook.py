@@ -50,6 +50,8 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from .reprs import num, percent
+
 __all__ = [
     "DisplayOptions",
     "options",
@@ -160,24 +162,12 @@ def _e(value) -> str:
 
 
 def _num(value) -> str:
-    """A number as the CLI prints it (4 significant digits; inf, nan as words)."""
-    if value is None:
-        return "–"
-    if isinstance(value, str):
-        return value
-    try:
-        v = float(value)
-    except (TypeError, ValueError):  # not a number: shown as text
-        return str(value)
-    if math.isnan(v):
-        return "nan"
-    if math.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    return f"{v + 0.0:.4g}"  # + 0.0: no "-0"
+    """A number as the CLI prints it (:func:`brdfdiff.reprs.num`), ``–`` for None."""
+    return num(value, missing="–")
 
 
 def _percent(value) -> str:
-    return "–" if value is None else f"{100.0 * float(value):.1f} %"
+    return percent(value, missing="–")
 
 
 def metric_direction(key: str) -> str | None:

@@ -24,20 +24,22 @@ WIDTH = 100
 HEADLINE_METRICS = ("delta_e2000", "ssim", "flip")
 
 
-def num(value) -> str:
-    """A number as the CLI prints it: 4 significant digits, ``inf``/``nan`` as words, ``n/a``
-    for None.
+def num(value, missing: str = "n/a") -> str:
+    """A number as the CLI prints it: 4 significant digits, ``inf``/``nan`` as words,
+    ``missing`` for None (the notebook's tables show ``–``).
 
     Parameters
     ----------
     value : float, int, str or None
+    missing : str
+        What None reads as.
 
     Returns
     -------
     str
     """
     if value is None:
-        return "n/a"
+        return missing
     if isinstance(value, str):
         return value
     try:
@@ -51,9 +53,10 @@ def num(value) -> str:
     return f"{v + 0.0:.4g}"  # + 0.0: no "-0"
 
 
-def percent(value) -> str:
-    """A share in [0, 1] as a percentage with one decimal (``"37.6 %"``), ``n/a`` for None."""
-    return "n/a" if value is None else f"{100.0 * float(value):.1f} %"
+def percent(value, missing: str = "n/a") -> str:
+    """A share in [0, 1] as a percentage with one decimal (``"37.6 %"``), ``missing`` for
+    None."""
+    return missing if value is None else f"{100.0 * float(value):.1f} %"
 
 
 def clip(text, width: int = WIDTH) -> str:
