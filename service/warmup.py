@@ -239,8 +239,9 @@ def kernels_ready(group: str = "compare") -> bool:
     was filled (:func:`ensure_kernels`, :func:`warm_kernels`)."""
     from .precompute.kernel_cache import prebuilt_status
 
-    return (group in _ensured or prebuilt_status()[0] or is_warm()
-            or _marker(group).is_file())
+    # warm_kernels (is_warm) compiles the comparison path only, not the table builder
+    return (group in _ensured or prebuilt_status()[0]
+            or (group == "compare" and is_warm()) or _marker(group).is_file())
 
 
 def ensure_kernels(group: str = "compare", stop=None) -> int:
