@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 SMALL = (160, 120)
 GGX_A = {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2}}
 GGX_B = {"model": "ggx", "params": {"alpha_x": 0.3, "alpha_y": 0.3}}
@@ -77,6 +79,34 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu",
                  "--disable-sync", "--no-first-run"]
 NO_CHROMIUM = ("chromium is not installed (CI installs it via .ci/run: "
                "apt-get install -y chromium)")
+
+
+@contextlib.contextmanager
+def chromium():
+    """Debian's Chromium, headless, through playwright (the test skips without playwright);
+    yields the browser, closed on exit."""
+    import pytest
+
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+@contextlib.contextmanager
+def watched_page(browser, width: int, height: int):
+    """A page of ``width`` x ``height`` CSS pixels (60 s timeouts) whose uncaught script errors
+    fail the test when it closes."""
+    pg = browser.new_page(viewport={"width": width, "height": height})
+    pg.set_default_timeout(60_000)
+    errors = []
+    pg.on("pageerror", errors.append)
+    yield pg
+    pg.close()
+    assert not errors, errors
 
 
 class _InThread:

@@ -22,11 +22,11 @@ import httpx
 import pytest
 from _http_support import (
     CHROMIUM,
-    CHROMIUM_ARGS,
     GGX_A,
     GGX_B,
     NO_CHROMIUM,
     HookedServer,
+    chromium,
     serve_in_thread,
 )
 
@@ -37,13 +37,8 @@ needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
 
 @pytest.fixture
 def browser():
-    sync_api = pytest.importorskip("playwright.sync_api")
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-        try:
-            yield b
-        finally:
-            b.close()
+    with chromium() as b:
+        yield b
 
 
 def _health(server: HookedServer) -> dict:

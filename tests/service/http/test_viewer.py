@@ -18,10 +18,9 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from _http_support import CHROMIUM, CHROMIUM_ARGS, NO_CHROMIUM, SMALL, serve_in_thread
+from _http_support import CHROMIUM, NO_CHROMIUM, SMALL, chromium, serve_in_thread, watched_page
 
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
-ARGS = CHROMIUM_ARGS
 BIG = (1280, 960)
 REPO = Path(__file__).resolve().parents[3]
 #: Readout keys and the table dataset each shows.
@@ -50,24 +49,14 @@ def server_url(http_settings, store):
 
 @pytest.fixture(scope="module")
 def browser():
-    sync_api = pytest.importorskip("playwright.sync_api")
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
-        try:
-            yield b
-        finally:
-            b.close()
+    with chromium() as b:
+        yield b
 
 
 @pytest.fixture
 def page(browser):
-    pg = browser.new_page(viewport={"width": 1400, "height": 1000})
-    pg.set_default_timeout(60_000)
-    errors = []
-    pg.on("pageerror", errors.append)
-    yield pg
-    pg.close()
-    assert not errors, errors
+    with watched_page(browser, 1400, 1000) as pg:
+        yield pg
 
 
 # ------------------------------------------------------------------------ helpers

@@ -15,7 +15,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from _http_support import CHROMIUM, CHROMIUM_ARGS, NO_CHROMIUM, SMALL, serve_in_thread
+from _http_support import CHROMIUM, NO_CHROMIUM, SMALL, chromium, serve_in_thread, watched_page
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)]
 LAPTOP = (640, 480)
@@ -42,24 +42,14 @@ def server_url(http_settings, http_tables, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def browser():
-    sync_api = pytest.importorskip("playwright.sync_api")
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-        try:
-            yield b
-        finally:
-            b.close()
+    with chromium() as b:
+        yield b
 
 
 @pytest.fixture
 def page(browser):
-    pg = browser.new_page(viewport={"width": 1440, "height": 900})
-    pg.set_default_timeout(60_000)
-    errors = []
-    pg.on("pageerror", errors.append)
-    yield pg
-    pg.close()
-    assert not errors, errors
+    with watched_page(browser, 1440, 900) as pg:
+        yield pg
 
 
 def compare(page, url, resolution=SMALL, maps=("delta_e2000",)):
