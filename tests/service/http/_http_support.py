@@ -81,6 +81,20 @@ NO_CHROMIUM = ("chromium is not installed (CI installs it via .ci/run: "
                "apt-get install -y chromium)")
 
 
+def wait_while_alive(proc, output, what, timeout: float) -> None:
+    """Poll ``what()`` every 50 ms until it is true, failing (with ``output()``, the server's
+    log) when the server process ``proc`` exits or ``timeout`` seconds pass."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, output()
+        if what():
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"timed out; server output:\n{output()}")
+
+
 @contextlib.contextmanager
 def chromium():
     """Debian's Chromium, headless, through playwright (the test skips without playwright);
@@ -199,15 +213,7 @@ class HookedServer:
 
     def wait_for(self, what, timeout: float = 120.0) -> None:
         """Wait until ``what()`` is true; the server must stay alive meanwhile."""
-        import time
-
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            assert self.proc.poll() is None, self.output()
-            if what():
-                return
-            time.sleep(0.05)
-        raise AssertionError(f"timed out; server output:\n{self.output()}")
+        wait_while_alive(self.proc, self.output, what, timeout)
 
     def get(self, path: str, **kwargs):
         """``GET`` of ``path`` on the server (httpx)."""

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import httpx
 import pytest
-from _http_support import GGX_A, GGX_B, SMALL, free_port
+from _http_support import GGX_A, GGX_B, SMALL, free_port, wait_while_alive
 
 from brdfdiff.http.server import SHUTDOWN_BOUND_S
 
@@ -54,13 +54,7 @@ class Served:
 
     def wait_for(self, what, timeout: float = 240.0) -> None:
         """Wait until ``what()`` is true (the server must stay alive meanwhile)."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            assert self.proc.poll() is None, self.output()
-            if what():
-                return
-            time.sleep(0.05)
-        raise AssertionError(f"timed out; server output:\n{self.output()}")
+        wait_while_alive(self.proc, self.output, what, timeout)
 
     def marked(self, phase: str) -> bool:
         return any(self.markers.glob(f"{phase}-*"))
