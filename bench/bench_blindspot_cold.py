@@ -69,7 +69,7 @@ def _worker(checkout: Path) -> None:
 
     assert Path(brdfdiff.__file__).resolve().is_relative_to(checkout.resolve()), brdfdiff
     try:  # the service's heap tuning (older code did it inside compare)
-        from brdfdiff.precompute.allocator import tune_allocator
+        from brdfdiff.infra.allocator import tune_allocator
 
         tune_allocator()
     except ImportError:

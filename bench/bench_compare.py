@@ -54,7 +54,7 @@ def main() -> None:
     args = ap.parse_args()
     # the heap tuning of the brdfdiff command and service (a library caller opts in; the code
     # before that change did it inside its first compare), so both measure the service's path
-    from brdfdiff.precompute.allocator import tune_allocator
+    from brdfdiff.infra.allocator import tune_allocator
 
     tune_allocator()
     store = TableStore()

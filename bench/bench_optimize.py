@@ -62,13 +62,13 @@ def main() -> None:
             print(f"{row[0]:10s} {row[1]:>8s} {row[2]:>6s} {row[3]:>8s} {row[4]:>6s}", flush=True)
         return
     if args.stacks is not None:
-        from brdfdiff.precompute.stackfile import read_stack
+        from brdfdiff.tables.stackfile import read_stack
 
         for path in args.stacks:
             views = read_stack(path, load_geometry=False)
             recipes = [v.attrs["recipe"] for v in views]
-            from brdfdiff.precompute.build import Recipe
-            from brdfdiff.precompute.stackfile import stack_coverage
+            from brdfdiff.tables.direction_table import Recipe
+            from brdfdiff.tables.stackfile import stack_coverage
 
             tables = [build_table(Recipe.from_json(r).with_size(1280, 960)) for r in recipes]
             print(f"{path}: K={len(tables)} union coverage_4d at 1280x960 "

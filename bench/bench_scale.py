@@ -52,7 +52,7 @@ def main() -> None:
         os.environ["BRDFDIFF_TABLES"] = str(tmp / "tables")
         from distributed import Client, LocalCluster
 
-        from brdfdiff.precompute.execution import DaskExecutor, default_workers, make_executor
+        from brdfdiff.infra.executors import DaskExecutor, default_workers, make_executor
         from brdfdiff.precompute.optimize import OptimizeConfig, optimize
         from brdfdiff.gate.config import GateConfig, Rules, single_pair
         from brdfdiff.gate.executor import make_executor as gate_executor

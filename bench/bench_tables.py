@@ -20,7 +20,7 @@ import numba
 
 from brdfdiff.precompute.build import build_table
 from brdfdiff.precompute.recipes import shipped_recipes
-from brdfdiff.precompute.tables import write_table
+from brdfdiff.tables.schema import write_table
 
 SIZES = [(320, 240), (640, 480), (1280, 960), (1920, 1440)]
 

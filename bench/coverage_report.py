@@ -34,7 +34,7 @@ import numpy as np
 from brdfdiff.precompute.build import build_table
 from brdfdiff.precompute.coverage import N_NODES
 from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
-from brdfdiff.precompute.stackfile import iso_union_coverage
+from brdfdiff.tables.stackfile import iso_union_coverage
 
 DEFAULT = ("surface2", "surface2-opt", "waves", "waves-stack4", "waves-stack8", "waves-iso",
            "waves-iso-stack2")

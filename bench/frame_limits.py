@@ -24,7 +24,8 @@ import argparse
 
 import numpy as np
 
-from brdfdiff.precompute.build import Recipe, build_table
+from brdfdiff.tables.direction_table import Recipe
+from brdfdiff.precompute.build import build_table
 from brdfdiff.precompute.coverage import N_NODES
 from brdfdiff.precompute.recipes import shipped_recipes
 from brdfdiff.precompute.render import SWIRL_FREQ, SWIRL_TURN

@@ -216,7 +216,7 @@ def drive(run, executor, *, total: int, desc: str, postfix=None, checkpoint=None
     postfix : callable, optional
         ``postfix(annealer) -> str`` shown after the bar once a best state exists.
     checkpoint : pathlib.Path, optional
-        Rewritten atomically (:func:`brdfdiff.precompute.atomic.write_json_atomic`, NaN
+        Rewritten atomically (:func:`brdfdiff.infra.atomic.write_json_atomic`, NaN
         allowed) at the end
         of the round that crosses a multiple of ``checkpoint_every`` evaluations, and at the
         end.
@@ -228,7 +228,7 @@ def drive(run, executor, *, total: int, desc: str, postfix=None, checkpoint=None
     import sys
     import time
 
-    from .atomic import write_json_atomic
+    from brdfdiff.infra.atomic import write_json_atomic
 
     an = run.annealer
     bar = None

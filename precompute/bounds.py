@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 
 import numba
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 from .surfaces import (
@@ -36,7 +38,7 @@ _SAFETY = 1.5  # factor on sampled gradient bounds
 RIM_HMAX = 1e12
 
 
-@numba.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _cell_bounds_kernel(kind, p, lo, size, n, sub, sing_lo, sing_hi, zmin, zmax, gmax, hmax):
     # The parallel loop only hands out rows: its body is one call, so numba's parfor passes
     # (whose cost grows with the size of the loop body) see a few statements, and the row
@@ -48,7 +50,7 @@ def _cell_bounds_kernel(kind, p, lo, size, n, sub, sing_lo, sing_hi, zmin, zmax,
                          zmin, zmax, gmax, hmax)
 
 
-@numba.njit(cache=True)
+@kernel
 def _cell_bounds_row(i, kind, p, lo, size, n, sub, sing_lo, sing_hi, zmin, zmax, gmax, hmax):
     """Bounds of the cells ``[i, :]`` (see :func:`cell_bounds`)."""
     h = size / n
@@ -264,10 +266,3 @@ def pole_bounds(kind: int, packed: np.ndarray, half_size: float, n: int,
     polar[near, 0] = 1.0001 * fr + 1e-9  # > 0: also the walk's mark of a pole cell
     polar[near, 1] = 1.0001 * s * na * (1.0 + r_hi) + 1e-9
     return polar
-
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

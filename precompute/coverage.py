@@ -23,12 +23,13 @@ rotation of it about the normal is seen, which is why the two coverages differ.
 
 from __future__ import annotations
 
-import numba
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 import math
 
-from ._fastmath import atan2_fast
+from brdfdiff.infra.fastmath import atan2_fast
 from .frames import angles_to_local, half_diff_angles
 
 __all__ = [
@@ -81,7 +82,7 @@ def from_onion(alpha: np.ndarray, beta: np.ndarray) -> tuple[np.ndarray, np.ndar
     return theta, phi
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def onion_index(degrees):
     """Bin index 0..12 of an onion angle in degrees: the nearest node of -90, -75, ..., 90,
     ``floor((deg + 90) / 15 + 1/2)`` (a tie goes to the upper node), clipped.  The one binning
@@ -89,7 +90,7 @@ def onion_index(degrees):
     return min(max(int(math.floor((degrees + 90.0) / STEP_DEG + 0.5)), 0), N_NODES - 1)
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def onion_bins_xyz(x, y, z):
     """Onion-slice bins (beta, alpha) of a local unit vector (x, y, z): ``beta = asin(x)``,
     ``alpha = atan2(y, z)``, each by :func:`onion_index`."""
@@ -98,7 +99,7 @@ def onion_bins_xyz(x, y, z):
     return onion_index(beta), onion_index(alpha)
 
 
-@numba.njit(cache=True)
+@kernel
 def _onion_index_loop(degrees, out):
     for k in range(degrees.shape[0]):
         out[k] = onion_index(degrees[k])
@@ -213,7 +214,7 @@ def coverage_iso(theta_i, phi_i, theta_v, phi_v) -> float:
     return float(np.unique(iso_bins(theta_i, phi_i, theta_v, phi_v)).size) / N_ISO_CELLS
 
 
-@numba.njit(cache=True)
+@kernel
 def _lit_iso_counts(theta_i, phi_i, theta_v, phi_v, mask, counts):
     # the arithmetic of iso_bins, in the same order (IEEE float64, truncation of non-negative
     # quotients), so the counts equal iso_histogram's exactly; one pass, no temporaries
@@ -251,9 +252,3 @@ def lit_iso_histogram(theta_i, phi_i, theta_v, phi_v, mask) -> np.ndarray:
                     np.ascontiguousarray(theta_v), np.ascontiguousarray(phi_v),
                     np.ascontiguousarray(mask), counts)
     return counts.reshape((N_ISO_BINS,) * 3)
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import math
 
-import numba
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
-from ._fastmath import atan2_fast
+from brdfdiff.infra.fastmath import atan2_fast
 
 __all__ = ["to_local", "direction_angles", "local_angles", "angles_to_local", "TANGENT_FIELDS",
            "SWIRL_TURN", "SWIRL_FREQ", "tangent_frame", "local_angles_xyz", "half_diff_xyz",
@@ -93,7 +94,7 @@ def local_angles(position, normal, tangent, camera_position, light_position):
     return th_i, ph_i, th_v, ph_v, dist
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def tangent_frame(tangent_field, x, y, nx, ny, nz):
     """Unit tangent (x axis of the local frame) at the surface point (x, y) with unit normal
     (nx, ny, nz): the reference direction of ``tangent_field`` (:data:`TANGENT_FIELDS`: e_r,
@@ -130,7 +131,7 @@ def tangent_frame(tangent_field, x, y, nx, ny, nz):
     return tx / tl, ty / tl, tz / tl
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def local_angles_xyz(vx, vy, vz, tx, ty, tz, bx, by, bz, nx, ny, nz):
     """theta, phi (radians, phi in [0, 2 pi)) and the local (x, y, z) of a world unit vector
     in the frame (t, b, n); the scalar form of :func:`to_local` and :func:`direction_angles`."""
@@ -146,7 +147,7 @@ def local_angles_xyz(vx, vy, vz, tx, ty, tz, bx, by, bz, nx, ny, nz):
     return theta, phi, x, y, z
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def half_diff_xyz(xi, yi, zi, xv, yv, zv):
     """theta_h and theta_d (radians) of two local unit vectors (Rusinkiewicz 1998):
     ``theta_h = acos(h_z / |h|)``, ``theta_d = acos(w_i . h / |h|)`` with ``h = w_i + w_v``,
@@ -162,7 +163,7 @@ def half_diff_xyz(xi, yi, zi, xv, yv, zv):
     return theta_h, theta_d
 
 
-@numba.njit(cache=True)
+@kernel
 def _half_diff_loop(ti, pi_, tv, pv, theta_h, theta_d):
     for k in range(ti.shape[0]):
         sti = math.sin(ti[k])
@@ -193,9 +194,3 @@ def half_diff_angles(theta_i, phi_i, theta_v, phi_v) -> tuple[np.ndarray, np.nda
     theta_d = np.empty(flat[0].size)
     _half_diff_loop(*flat, theta_h, theta_d)
     return theta_h.reshape(shape), theta_d.reshape(shape)
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

@@ -44,9 +44,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from . import atomic
+from brdfdiff.infra import atomic
 from .anneal import AnnealConfig, Annealer, drive
-from .build import Recipe, build_table
+from brdfdiff.tables.direction_table import Recipe
+from brdfdiff.precompute.build import build_table
 from .coverage import N_ISO_CELLS, N_NODES
 from .scene import SCENE_RANGES, Scene
 from .surfaces import resolve_surface_params, surface_spec
@@ -249,10 +250,10 @@ ISO_OBJECTIVES = frozenset({"iso"})
 
 # ----------------------------------------------------------------------------- execution seam
 # The one execution seam (serial, local processes, Dask) lives in
-# brdfdiff.precompute.execution; these
+# brdfdiff.infra.executors; these
 # names are re-exported for existing callers.  evaluate() is pure, so a task rerun after a lost
 # worker gives the same result, and every random number is drawn in the parent.
-from .execution import (  # noqa: E402
+from brdfdiff.infra.executors import (
     DaskExecutor,
     Executor,
     ProcessExecutor,
@@ -402,7 +403,7 @@ TRACE_FIELDS = ["evaluation", "chain", "round", "score", "coverage", "dark", "ac
 
 def write_json_atomic(path: str | os.PathLike, data: Any, indent: int | None = None) -> Path:
     """Write a checkpoint or log as JSON (compact by default; ``-inf`` scores allowed) with
-    :func:`brdfdiff.precompute.atomic.write_json_atomic`."""
+    :func:`brdfdiff.infra.atomic.write_json_atomic`."""
     return atomic.write_json_atomic(path, data, indent=indent, allow_nan=True)
 
 
@@ -724,8 +725,8 @@ def search_and_save(cfg: OptimizeConfig, name: str, out=None, *, workers=None,
         ``result`` (:class:`OptimizeResult`), ``recipe``, ``table`` (at recipe size),
         ``build_s``, ``workers`` and the ``recipe_path``, ``table_path``, ``log_path`` written.
     """
-    from .tablefiles import table_file_name
-    from .tables import write_table
+    from brdfdiff.tables.naming import table_file_name
+    from brdfdiff.tables.schema import write_table
 
     recipe_dir, table_dir, log_dir = output_dirs(out)
     cfg.validate()

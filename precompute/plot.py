@@ -43,12 +43,12 @@ def unfold_iso(hist: np.ndarray) -> np.ndarray:
 
 
 def plot_table(table, out: str | os.PathLike) -> Path:
-    """Write a PNG with the three panels for a :class:`~brdfdiff.precompute.tables.LoadedTable`."""
+    """Write a PNG with the three panels for a :class:`~brdfdiff.tables.schema.LoadedTable`."""
     # matplotlib's object API: no pyplot state, no backend switched in the caller's process
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
 
-    from .atomic import atomic_path
+    from brdfdiff.infra.atomic import atomic_path
 
     onion = table.data.get("onion_histogram")
     hd = table.data.get("half_diff_histogram")

@@ -6,7 +6,7 @@ minute or more for its first result.  Like scikit-image or flip-evaluator, which
 compiled code, brdfdiff now compiles when the wheel is built: ``setup.py`` runs
 :func:`build` on the copy of the package in the build folder, and the wheel carries
 ``brdfdiff/_kernels/`` (about 10 MB of numba cache entries, see
-:mod:`brdfdiff.precompute.kernel_cache` for how they are found and when they are not used).
+:mod:`brdfdiff.infra.kernel_cache` for how they are found and when they are not used).
 
 What to compile is listed in ``kernel_manifest.json`` beside this file: every dispatcher of
 brdfdiff with the signatures it is called with.  It is recorded (:func:`record`) by running
@@ -185,7 +185,7 @@ def _compile_entries(target: Path, entries: list[dict], label: str) -> int:
     """Compile (or load) ``entries`` into the prebuilt layout at ``target``, in this
     process (which must not have imported a kernel module yet).  Prints one line per
     kernel to stderr.  Returns how many signatures were compiled (not found in ``target``)."""
-    from .kernel_cache import build_into
+    from brdfdiff.infra.kernel_cache import build_into
 
     build_into(target)
     n_sigs = sum(len(e["signatures"]) for e in entries)
@@ -259,7 +259,7 @@ def build(target: str | os.PathLike, jobs: int | None = None, manifest: Path = M
     info = json.loads(out.stdout)
     info |= {"kernels": len(entries), "signatures": sum(len(e["signatures"]) for e in entries),
              "seconds": round(time.perf_counter() - t0, 1)}
-    from .atomic import write_bytes_atomic
+    from brdfdiff.infra.atomic import write_bytes_atomic
 
     write_bytes_atomic(target / "BUILD.json", (json.dumps(info, indent=1) + "\n").encode())
     return info
@@ -284,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
         target, part, label = Path(args[0]), Path(args[1]), args[2]
         compiled = _compile_entries(target, json.loads(part.read_text()), label)
         if "--info" in args:
-            from .kernel_cache import target_description
+            from brdfdiff.infra.kernel_cache import target_description
 
             print(json.dumps(target_description() | {"compiled_in_check": compiled}))
     return 0

@@ -1,5 +1,5 @@
 """The shipped table recipes (``tables/recipes/*.json``, package data) and where built
-tables live (:func:`~brdfdiff.precompute.userdirs.tables_dir`)."""
+tables live (:func:`~brdfdiff.infra.userdirs.tables_dir`)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from .build import Recipe
-from .userdirs import tables_dir
+from brdfdiff.tables.direction_table import Recipe
+from brdfdiff.infra.userdirs import tables_dir
 from brdfdiff.errors import InvalidInput
 
 __all__ = [

@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass
 
 import numba
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 from brdfdiff.errors import InvalidInput
@@ -43,7 +45,7 @@ __all__ = ["DirectionImage", "render_directions", "cell_bounds", "pole_bounds", 
 RENDERER_VERSION = 3
 
 
-@numba.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _render_kernel(
     kind, p, lo, n, cells, zlo, zhi, cut, cam, plane_u, plane_v, basis,
     light, tangent_field, th_i, ph_i, th_v, ph_v, ldist, pos, nrm, tan, mask, onion_bin, hd_bin,
@@ -58,7 +60,7 @@ def _render_kernel(
         )
 
 
-@numba.njit(cache=True)
+@kernel
 def _render_row(
     row, kind, p, lo, n, cells, zlo, zhi, cut, cam, plane_u, plane_v, basis,
     light, tangent_field, th_i, ph_i, th_v, ph_v, ldist, pos, nrm, tan, mask, onion_bin, hd_bin,
@@ -275,9 +277,3 @@ def render_directions(
     finally:
         numba.set_parallel_chunksize(previous)
     return DirectionImage(th_i, ph_i, th_v, ph_v, mask, ldist, pos, nrm, tan, onion_bin, hd_bin)
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

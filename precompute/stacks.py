@@ -8,7 +8,7 @@ same execution seam, chains and acceptance rules as :mod:`brdfdiff.precompute.op
 proposal moves one view, so each evaluation renders one image.  A search is resumable from its
 checkpoint, as the single-view search is.
 
-:mod:`brdfdiff.precompute.stackfile` stores and loads the stacked table form documented in
+:mod:`brdfdiff.tables.stackfile` stores and loads the stacked table form documented in
 ``tables/FORMAT.md`` ("Stacked tables").
 """
 
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .anneal import AnnealConfig, Annealer, drive
-from .build import Recipe
+from brdfdiff.tables.direction_table import Recipe
 from .coverage import N_ISO_CELLS
 from .optimize import (
     CHECKPOINT_VERSION,
@@ -41,7 +41,7 @@ from .optimize import (
     write_json_atomic,
 )
 from .scene import SCENE_RANGES, Scene
-from .stackfile import union_count
+from brdfdiff.tables.stackfile import union_count
 from brdfdiff.errors import InvalidInput
 
 __all__ = [
@@ -386,8 +386,8 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
     from .build import build_table
     from .optimize import make_executor, output_dirs
     from .recipes import StackRecipe
-    from .stackfile import iso_union_coverage, stack_coverage, write_stack
-    from .tablefiles import table_file_name
+    from brdfdiff.tables.stackfile import iso_union_coverage, stack_coverage, write_stack
+    from brdfdiff.tables.naming import table_file_name
 
     recipe_dir, table_dir, log_dir = output_dirs(out)
     with make_executor(workers, scheduler=scheduler) as ex:

@@ -59,9 +59,11 @@ import math
 from dataclasses import dataclass, field
 
 import numba
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
-from ._fastmath import atan2_fast, sincos
+from brdfdiff.infra.fastmath import atan2_fast, sincos
 from brdfdiff.errors import InvalidInput
 
 __all__ = [
@@ -281,7 +283,7 @@ def kernel_params(packed) -> tuple[float, ...]:
 # :func:`kernel_params`.
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _hs(r):
     """Appendix ``HS``: hemisphere of radius k with a concave fillet down to -k (m)."""
     k = HS_RADIUS
@@ -297,7 +299,7 @@ def _hs(r):
     return -k, 0.0
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _tx(x, t1, t2):
     """Appendix ``TX``: quintic smoothstep from 0 at ``t1`` to 1 at ``t2``."""
     v = (x - t1) / (t2 - t1)
@@ -310,14 +312,14 @@ def _tx(x, t1, t2):
     return val, dval
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _cap(R, r):
     """Protruding sphere term ``sqrt(R^2 - r^2) - R`` and its r-derivative."""
     q = math.sqrt(R * R - r * r)
     return q - R, -r / q
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _angle(c, s):
     """phi in [0, 2 pi) from (cos phi, sin phi)."""
     phi = atan2_fast(s, c)
@@ -326,7 +328,7 @@ def _angle(c, s):
     return phi
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _sincos_multiple(k, c, s):
     """(sin k phi, cos k phi) from (cos phi, sin phi) = (c, s).
 
@@ -348,7 +350,7 @@ def _sincos_multiple(k, c, s):
     return sincos(k * _angle(c, s))
 
 
-@numba.njit(cache=True)
+@kernel
 def _surface1(p, r, c0, s0):
     s, nr, na, R = p[0], p[1], p[2], p[3]
     a, ca = _sincos_multiple(na, c0, s0)
@@ -362,7 +364,7 @@ def _surface1(p, r, c0, s0):
     return f, fr, fphi
 
 
-@numba.njit(cache=True)
+@kernel
 def _surface2(p, r, c0, s0):
     s, nr, na, R, hs_scaled = p[0], p[1], p[2], p[3], p[4]
     k = HS_RADIUS
@@ -386,7 +388,7 @@ def _surface2(p, r, c0, s0):
     return f, fr, fphi
 
 
-@numba.njit(cache=True)
+@kernel
 def _surface3(p, r, c0, s0):
     s, nr, na, R, thr = p[0], p[1], p[2], p[3], p[4]
     if r <= thr:
@@ -411,7 +413,7 @@ def _surface3(p, r, c0, s0):
     return f, fr, fphi
 
 
-@numba.njit(cache=True)
+@kernel
 def _waves(p, x, y, r):
     s, nu, m, R, hs = p[0], p[1], p[2], p[3], p[4]
     mi = int(m)
@@ -439,7 +441,7 @@ def _waves(p, x, y, r):
     return f, t * wx + gr * x * inv_r, t * wy + gr * y * inv_r
 
 
-@numba.njit(cache=True)
+@kernel
 def _blob_rim(rho0, phi):
     rim = rho0 * (
         1.0 + _BLOB_A3 * math.cos(3.0 * phi) + _BLOB_A2 * math.sin(2.0 * phi + _BLOB_PHASE2)
@@ -450,7 +452,7 @@ def _blob_rim(rho0, phi):
     return rim, drim
 
 
-@numba.njit(cache=True)
+@kernel
 def _blob(p, r, phi):
     """Blob: ``f = rho(phi) sqrt(1 - u^2) (1 + c u^2 cos 2phi)``, ``u = r / rho(phi)``.
 
@@ -472,7 +474,7 @@ def _blob(p, r, phi):
     return f, fr, fphi, True
 
 
-@numba.njit(cache=True)
+@kernel
 def height_and_gradient(kind, p, x, y):
     """Height and Cartesian gradient of a surface at world point (x, y).
 
@@ -534,7 +536,7 @@ def height_and_gradient(kind, p, x, y):
     return f, fx, fy, True
 
 
-@numba.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _evaluate_many(kind, p, x, y, out):
     for i in numba.prange(x.shape[0]):
         f, fx, fy, inside = height_and_gradient(kind, p, x[i], y[i])
@@ -573,9 +575,3 @@ def evaluate_surface(
     _evaluate_many(spec.kind, kernel_params(packed), xa.ravel().copy(), ya.ravel().copy(), out)
     shape = xa.shape
     return out[:, 0].reshape(shape), out[:, 1].reshape(shape), out[:, 2].reshape(shape)
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

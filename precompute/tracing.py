@@ -20,7 +20,8 @@ from __future__ import annotations
 import functools
 import math
 
-import numba
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 from .bounds import RIM_HMAX, SUBSAMPLES, cell_bounds, pole_bounds
@@ -38,7 +39,7 @@ _NEWTON_EPS = 1e-4  # g below which a Newton bracket is tried (m)
 _MAX_STEPS = 200_000  # per ray, guards singular points (surface1's pole)
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _polar_step_bound(ox, oy, dx, dy, t, adz, hxy, lperp, rho, fr_b, fphi_b):
     """(K, longest step) for a step from t in a pole cell (see :func:`pole_bounds`).
 
@@ -60,7 +61,7 @@ def _polar_step_bound(ox, oy, dx, dy, t, adz, hxy, lperp, rho, fr_b, fphi_b):
     return adz + hxy * fr_b + fphi_b * dphi, longest
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _g(kind, p, ox, oy, oz, dx, dy, dz, t):
     f, fx, fy, inside = height_and_gradient(kind, p, ox + t * dx, oy + t * dy)
     g = oz + t * dz - f
@@ -68,7 +69,7 @@ def _g(kind, p, ox, oy, oz, dx, dy, dz, t):
     return g, dg, inside
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _safe_step(g, dg, k, mq):
     """Largest step over which g (> 0, slope dg) provably stays positive.
 
@@ -88,7 +89,7 @@ def _safe_step(g, dg, k, mq):
     return max(lip, quad)
 
 
-@numba.njit(cache=True)
+@kernel
 def _refine(kind, p, ox, oy, oz, dx, dy, dz, a, b, ga, dga):
     """Root of g in [a, b] with g(a) > 0 >= g(b): safeguarded Newton-bisection (rtsafe).
 
@@ -120,7 +121,7 @@ def _refine(kind, p, ox, oy, oz, dx, dy, dz, a, b, ga, dga):
     return t
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _next_circle_crossing(ox, oy, dx, dy, radius, t):
     """Smallest t' > t where the ray's (x, y) crosses the circle of ``radius``; inf if none."""
     a = dx * dx + dy * dy
@@ -141,7 +142,7 @@ def _next_circle_crossing(ox, oy, dx, dy, radius, t):
     return np.inf
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _dda_axis(o, d, lo, h, i):
     """One axis of the cell walk's set-up (Amanatides & Woo 1987) for a ray ``o + t d`` in
     cell ``i`` of the grid starting at ``lo`` with cells of ``h``: the step (-1, 0, 1), the
@@ -153,7 +154,7 @@ def _dda_axis(o, d, lo, h, i):
     return 0, np.inf, np.inf
 
 
-@numba.njit(cache=True)
+@kernel
 def trace_one(
     kind, p, lo, n, cells, zlo, zhi, ox, oy, oz, dx, dy, dz, tmax, shadow, cut
 ):
@@ -372,10 +373,3 @@ def trace_rays(kind, packed, origins, directions, tmax=1e3, grid=256, shadow=Fal
             d[0], d[1], d[2], tmax, shadow, jump_radius(kind, packed),
         )
     return out
-
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

@@ -26,7 +26,7 @@ from __future__ import annotations
 # Importing brdfdiff changes nothing in the importing process: no environment variable, no
 # setting of numba, matplotlib or the C heap.  The brdfdiff command sets its own numba cache
 # directory and heap thresholds (brdfdiff.cli.main); a library caller may opt in to the heap
-# tuning with brdfdiff.precompute.allocator.tune_allocator().
+# tuning with brdfdiff.infra.allocator.tune_allocator().
 
 _API = ("compare", "render", "check", "load_brdf", "parse_brdf", "list_tables", "load_table",
         "build_table", "CompareResult", "BRDFError", "warmup", "rank_surfaces",

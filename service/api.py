@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import validate
+from brdfdiff import validation as validate
 from .brdf import BRDF, BRDFError
 from .brdf import load_brdf as _load_brdf
 from .brdf import parse_material
@@ -706,8 +706,8 @@ def load_table(name_or_path, resolution=None, *, tables=None):
         ``.data`` (``theta_i``, ``phi_i``, ``theta_v``, ``phi_v`` (H, W) float32 radians,
         ``mask`` (H, W) uint8, ...) and ``.attrs`` (``tables/FORMAT.md``).
     """
-    from .precompute.stackfile import read_any_table
-    from .precompute.tables import TableError
+    from brdfdiff.tables.stackfile import read_any_table
+    from brdfdiff.tables.schema import TableError
 
     if isinstance(name_or_path, os.PathLike) or (
             isinstance(name_or_path, str) and name_or_path.endswith((".h5", ".hdf5"))):

@@ -143,7 +143,7 @@ class BatchResult(ShortRepr):
             from pathlib import Path
 
             from .errors import InvalidInput
-            from .precompute.atomic import atomic_path
+            from brdfdiff.infra.atomic import atomic_path
 
             final = Path(path_or_buffer)
             if not (final.parent if str(final.parent) else Path(".")).is_dir():

@@ -101,6 +101,8 @@ import math
 from dataclasses import dataclass, field
 
 import numba as nb
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 from brdfdiff.brdf.base import planar_values
@@ -591,7 +593,7 @@ def _luminance(brdf, s: DomainSamples, measure: str, field_name: str):
     return y, scale
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _luma_kernel(f, w, use_log, eps, weight, out):
     """out[k] = Y_k or log(eps + max(Y_k, 0)); returns sum weight Y^2 (or sum weight)."""
     acc = 0.0
@@ -606,7 +608,7 @@ def _luma_kernel(f, w, use_log, eps, weight, out):
     return acc
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _difference_kernel(f, w, use_log, eps, y_ref, weight, band, spc, cell_d, band_d):
     """Per cell c (``spc`` consecutive samples): cell_d[c] = sum of weight (Y - Y_ref)^2 and
     band_d[c, b] the same sum over the samples of band b."""
@@ -626,7 +628,7 @@ def _difference_kernel(f, w, use_log, eps, y_ref, weight, band, spc, cell_d, ban
         cell_d[c] = acc
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _unseen_band_sum(band_d, unseen):
     """Sum of the rows of ``band_d`` (cells x bands, float32) where ``unseen`` (cells, bool),
     in float64 and in row order: ``band_d[unseen].sum(axis=0, dtype=np.float64)`` to the bit,
@@ -1076,9 +1078,3 @@ def blindspot_image(report: BlindSpotReport, decades: float = 4.0) -> np.ndarray
     unseen_rgb = np.array([1.0, 0.55, 0.1])
     rgb = np.where(seen[..., None], seen_rgb, unseen_rgb) * v[..., None]
     return quantize_uint8(rgb)
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

@@ -5,7 +5,7 @@ one shared log colour scale.  A 4D report is drawn on the unfolded onion-slice l
 :func:`brdfdiff.precompute.plot.unfold_onion` (HFM16 Fig. 10), an isotropic one on that of
 :func:`brdfdiff.precompute.plot.unfold_iso`: one block of theta_lo (rows) by theta_hi
 (columns) per |phi_i - phi_o| bin.  The file is
-written atomically (:func:`brdfdiff.precompute.atomic.atomic_path`: a temporary name, then a
+written atomically (:func:`brdfdiff.infra.atomic.atomic_path`: a temporary name, then a
 rename).
 """
 
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from brdfdiff.blindspot import BlindSpotReport, format_percent
-from brdfdiff.precompute.atomic import atomic_path
+from brdfdiff.infra.atomic import atomic_path
 from brdfdiff.precompute.coverage import N_ISO_BINS, N_NODES
 from brdfdiff.precompute.plot import unfold_iso, unfold_onion
 

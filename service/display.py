@@ -25,6 +25,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numba as nb
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 from brdfdiff.errors import InvalidInput
 from brdfdiff.lut import cbrt_unit
@@ -98,7 +100,7 @@ def luma(rgb: np.ndarray) -> np.ndarray:
     return out
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True)
+@kernel(parallel=True, fastmath=True)
 def _luma(rgb, w, out):
     for p in nb.prange(rgb.shape[0]):
         out[p] = w[0] * rgb[p, 0] + w[1] * rgb[p, 1] + w[2] * rgb[p, 2]
@@ -124,7 +126,7 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     return flat.reshape(np.shape(linear))
 
 
-@nb.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
+@kernel(inline="always", fastmath=True, error_model="numpy")
 def _srgb_enc1(x):
     """sRGB encoding of one clipped linear value x in [0, 1] (float32).
 
@@ -137,12 +139,12 @@ def _srgb_enc1(x):
     return v if x > np.float32(0.0031308) else x * np.float32(12.92)
 
 
-@nb.njit(cache=True, inline="always", fastmath=True)
+@kernel(inline="always", fastmath=True)
 def _clip01(x):
     return min(max(x, np.float32(0.0)), np.float32(1.0))
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def _encode_scaled(src, s, out):
     # out = srgb_encode(clip(s * src, 0, 1)), flat float32 arrays, in chunks
     n = src.shape[0]
@@ -316,7 +318,7 @@ def encode_scaled(linear: np.ndarray, s: float) -> np.ndarray:
 # --- exact order statistics (radix selection) --------------------------------------------
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True)
+@kernel(parallel=True, fastmath=True)
 def _masked_luma(rgb, mask, w, out):
     # Rec.709 luminance of the masked pixels, compacted in pixel order
     # (mask: uint8 (n,) or size 0 = all pixels); returns the count.
@@ -344,7 +346,7 @@ def _masked_luminance(rgb: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
     return out[:k]
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _fkey(b):
     # IEEE-754 float32 bits -> unsigned key with the same order as the floats
     if b & np.uint32(0x80000000):
@@ -352,14 +354,14 @@ def _fkey(b):
     return b | np.uint32(0x80000000)
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _unkey(k):
     if k & np.uint32(0x80000000):
         return k & np.uint32(0x7FFFFFFF)
     return ~k
 
 
-@nb.njit(cache=True)
+@kernel
 def _find_rank(hist, rank):
     # bucket b holding the element of 0-based rank `rank`, and the rank within b
     c = 0
@@ -370,7 +372,7 @@ def _find_rank(hist, rank):
     return hist.shape[0] - 1, 0
 
 
-@nb.njit(cache=True, nogil=True)  # nogil: service worker threads overlap here
+@kernel(nogil=True)  # nogil: service worker threads overlap here
 def order_stats2(vals, k0, k1):
     """The k0-th and k1-th smallest (0-based) of float32 ``vals`` (exact, O(n)).
 
@@ -435,7 +437,7 @@ def percentile_exact(vals: np.ndarray, q: float, dtype=None):
     return dt(a + d * dt(gamma))
 
 
-@nb.njit(parallel=True, cache=True)
+@kernel(parallel=True)
 def _quantize(x, lo, hi, scale, out):
     # lo, hi, scale have x's dtype: float32 input is clipped and scaled in float32, float64
     # in float64, as numpy's expression does
@@ -469,9 +471,3 @@ def quantize_uint8(display: np.ndarray) -> np.ndarray:
     out = np.empty(x.shape, np.uint8)
     _quantize(x.reshape(-1), t(0.0), t(1.0), t(255.0), out.reshape(-1))
     return out
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

@@ -176,7 +176,7 @@ def compare(
     -----
     Nothing in the calling process is changed.  The ``brdfdiff`` command and service set the C
     heap's mmap and trim thresholds at start (image buffers are then reused between compares,
-    not faulted in afresh: :func:`brdfdiff.precompute.allocator.tune_allocator`); a library
+    not faulted in afresh: :func:`brdfdiff.infra.allocator.tune_allocator`); a library
     caller that compares in a loop may call that function itself.
     """
     from .warmup import ensure_kernels  # warmup imports the engine

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from brdfdiff.display import quantize_uint8
-from brdfdiff.precompute import atomic
+from brdfdiff.infra import atomic
 from brdfdiff.errors import InvalidInput
 
 __all__ = ["write_exr", "read_exr", "write_png", "read_png", "atomic_path"]

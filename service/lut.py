@@ -13,7 +13,8 @@ output arrays and vectorises the loops.
 
 from __future__ import annotations
 
-import numba as nb
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 __all__ = ["LUT_N", "SRGB_DECODE_LUT", "CBRT_LUT", "srgb_decode_unit", "cbrt_unit"]
@@ -30,7 +31,7 @@ CBRT_LUT = np.cbrt(_NODES).astype(np.float32)
 del _NODES
 
 
-@nb.njit(cache=True, inline="always", fastmath=True)
+@kernel(inline="always", fastmath=True)
 def srgb_decode_unit(v):
     """Linear value of one sRGB-encoded float32 ``v`` (clipped to [0, 1]), by linear
     interpolation of :data:`SRGB_DECODE_LUT`."""
@@ -40,7 +41,7 @@ def srgb_decode_unit(v):
     return SRGB_DECODE_LUT[i] + (SRGB_DECODE_LUT[i + 1] - SRGB_DECODE_LUT[i]) * f
 
 
-@nb.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
+@kernel(inline="always", fastmath=True, error_model="numpy")
 def cbrt_unit(t):
     """``t^(1/3)`` of one float32 ``t`` in [0, 1]: :data:`CBRT_LUT` interpolated (``t``
     clipped for the lookup), then one Newton step on ``x^3 - t`` (relative error < 1e-7)."""
@@ -49,9 +50,3 @@ def cbrt_unit(t):
     f = u - np.float32(i)
     x = CBRT_LUT[i] + (CBRT_LUT[i + 1] - CBRT_LUT[i]) * f
     return x - (x * x * x - t) / (np.float32(3.0) * x * x + np.float32(1e-30))
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

@@ -665,8 +665,8 @@ def _pixel_counts(mask) -> str:
 
 
 def table_html(table, opts: DisplayOptions | None = None) -> str:
-    """The rich display of a direction table (:class:`~brdfdiff.precompute.tables.LoadedTable`)
-    or a view stack (:class:`~brdfdiff.precompute.stackfile.StackTable`): attributes, coverage
+    """The rich display of a direction table (:class:`~brdfdiff.tables.schema.LoadedTable`)
+    or a view stack (:class:`~brdfdiff.tables.stackfile.StackTable`): attributes, coverage
     figures (onion-slice and isotropic cells) and the mask."""
     a = table.attrs
     views = getattr(table, "views", None)

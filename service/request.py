@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 
 from brdfdiff.errors import InvalidInput, NotFound
-from brdfdiff.validate import MAX_SIDE, parse_resolution
+from brdfdiff.validation import MAX_SIDE, parse_resolution
 
 __all__ = ["CompareRequest", "REGIONS", "IMPLEMENTATION_CHOICES", "DEFAULT_SURFACES",
            "MAX_SIDE", "check_names", "check_surfaces", "check_choice", "check_resolution",
@@ -76,7 +76,7 @@ def check_choice(field: str, value, valid: Sequence[str]) -> str:
 
 def check_resolution(field: str, value) -> tuple[int, int] | None:
     """A table size ``(W, H)`` from ``(W, H)``, ``[W, H]`` or ``"WxH"`` (each side in
-    1..4096: :func:`brdfdiff.validate.parse_resolution`, the one check of a size); None stays
+    1..4096: :func:`brdfdiff.validation.parse_resolution`, the one check of a size); None stays
     None."""
     return None if value is None else parse_resolution(value, field)
 

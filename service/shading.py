@@ -17,6 +17,8 @@ import hashlib
 from dataclasses import dataclass
 
 import numba
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 from brdfdiff.brdf.base import planar_values
@@ -79,7 +81,7 @@ class ShadingTable:
 
     @classmethod
     def from_table(cls, table) -> ShadingTable:
-        """Build from a :class:`brdfdiff.precompute.tables.LoadedTable`."""
+        """Build from a :class:`brdfdiff.tables.schema.LoadedTable`."""
         return cls.from_arrays(table.data, name=table.name, digest=table.digest)
 
     @functools.cached_property
@@ -120,7 +122,7 @@ def shade(brdf, table: ShadingTable, intensity: float = 1.0) -> np.ndarray:
     return image.reshape(h, w, 3)
 
 
-@numba.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _scatter(image, index, f, geometry, intensity):
     """image[index[k]] = f[:, k] * geometry[k] * intensity (``f`` planar, shape (3, N))."""
     for k in numba.prange(index.shape[0]):
@@ -129,9 +131,3 @@ def _scatter(image, index, f, geometry, intensity):
         image[j, 0] = f[0, k] * s
         image[j, 1] = f[1, k] * s
         image[j, 2] = f[2, k] * s
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

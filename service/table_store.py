@@ -3,7 +3,7 @@ shipped recipes on first use, and kept in memory with their shading form.
 
 :class:`TableStore` is what every front end hands the engine (:mod:`brdfdiff.engine`); one
 store per process is :func:`default_store`.  File naming is
-:mod:`brdfdiff.precompute.tablefiles`'s, the HDF5 layout ``tables/FORMAT.md``'s.
+:mod:`brdfdiff.tables.naming`'s, the HDF5 layout ``tables/FORMAT.md``'s.
 """
 
 from __future__ import annotations
@@ -16,12 +16,13 @@ from pathlib import Path
 from brdfdiff.errors import InvalidInput, NotFound
 from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks, tables_dir
 from brdfdiff.precompute.render import RENDERER_VERSION
-from brdfdiff.precompute.stackfile import StackTable, build_to_file, read_stack_table
-from brdfdiff.precompute.tablefiles import mismatch, table_file_name
-from brdfdiff.precompute.tables import LoadedTable, TableError, read_table
+from brdfdiff.tables.stackfile import StackTable, read_stack_table
+from brdfdiff.precompute.build_file import build_to_file
+from brdfdiff.tables.naming import mismatch, table_file_name
+from brdfdiff.tables.schema import LoadedTable, TableError, read_table
 
 from .shading import ShadingTable
-from .validate import MAX_SIDE
+from brdfdiff.validation import MAX_SIDE
 
 _log = logging.getLogger("brdfdiff.tables")
 
@@ -34,9 +35,9 @@ class TableStore:
     Parameters
     ----------
     directory : path, optional
-        Where built tables live (default :func:`brdfdiff.precompute.userdirs.tables_dir`: the
+        Where built tables live (default :func:`brdfdiff.infra.userdirs.tables_dir`: the
         user cache or ``$BRDFDIFF_TABLES``).  The table ``NAME`` at ``W`` x ``H`` is the file
-        ``NAME@WxH.h5`` (:mod:`brdfdiff.precompute.tablefiles`).
+        ``NAME@WxH.h5`` (:mod:`brdfdiff.tables.naming`).
     build_missing : bool
         Build (and write) a table that is not on disk, or whose file does not match (another
         size, renderer version or recipe: reported with a warning, then replaced); otherwise
@@ -71,7 +72,8 @@ class TableStore:
         return name in self._stacks
 
     def recipe(self, name: str):
-        """The :class:`~brdfdiff.precompute.build.Recipe` (or :class:`StackRecipe`) ``name``."""
+        """The recipe ``name``: a :class:`~brdfdiff.tables.direction_table.Recipe` or a
+        :class:`StackRecipe`."""
         if name in self._recipes:
             return self._recipes[name]
         if name in self._stacks:
@@ -87,14 +89,14 @@ class TableStore:
 
     def path(self, name: str, size: tuple[int, int] | None = None) -> Path:
         """File of the table ``name`` at ``size`` (W, H; default the recipe's):
-        ``NAME@WxH.h5`` (:func:`brdfdiff.precompute.tablefiles.table_file_name`, the one
+        ``NAME@WxH.h5`` (:func:`brdfdiff.tables.naming.table_file_name`, the one
         naming rule); names come only from the recipes."""
         r = self.recipe(name)
         w, h = size or (r.width, r.height)
         return self.directory / table_file_name(r.name, w, h)
 
     def add(self, name: str, table, size: tuple[int, int] | None = None) -> None:
-        """Serve ``table`` (a :class:`~brdfdiff.precompute.tables.LoadedTable`, in memory) as
+        """Serve ``table`` (a :class:`~brdfdiff.tables.schema.LoadedTable`, in memory) as
         ``name`` at ``size`` (default: the table's own), instead of reading or building it.
 
         ``name`` may be a recipe's (the table then stands in for that recipe's at that size:
@@ -131,13 +133,13 @@ class TableStore:
     def get(self, name: str, size: tuple[int, int] | None = None,
             stop=None) -> LoadedTable | StackTable:
         """The table ``name`` at ``size``, reading or building it once: a
-        :class:`~brdfdiff.precompute.tables.LoadedTable` for a surface recipe, a
-        :class:`~brdfdiff.precompute.stackfile.StackTable` (its views) for a stack.
+        :class:`~brdfdiff.tables.schema.LoadedTable` for a surface recipe, a
+        :class:`~brdfdiff.tables.stackfile.StackTable` (its views) for a stack.
 
         A build holds only that table's lock: lookups of other tables (and the service's
         requests on them) go on while a stack is built in the background.  ``stop`` (a
         :class:`threading.Event`) is checked between the views of a stack build: once set,
-        :class:`brdfdiff.precompute.stackfile.BuildStopped` is raised and nothing is written.
+        :class:`brdfdiff.precompute.build_file.BuildStopped` is raised and nothing is written.
         """
         key = self._key(name, size)
         with self._lock:
@@ -229,7 +231,7 @@ class TableStore:
         (table, reasons) : (LoadedTable or StackTable or None, list of str)
             ``table`` is None when there is no file or it cannot be read (``reasons`` then
             says why, or is empty for no file).  A table read with reasons does not serve:
-            another size, renderer version or recipe (:func:`~brdfdiff.precompute.tablefiles.
+            another size, renderer version or recipe (:func:`~brdfdiff.tables.naming.
             mismatch`).  A store that may not build accepts a table of another renderer
             version (it has nothing better).
         """

@@ -486,7 +486,7 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
     __tracebackhide__ = True  # pytest shows the caller's line and this message, not our code
     from dataclasses import replace
 
-    from brdfdiff import validate
+    from brdfdiff import validation as validate
     from brdfdiff.api import _as_brdf, _surface_error
     from brdfdiff.engine import DEFAULT_METRICS
     from brdfdiff.errors import InvalidInput, NotFound

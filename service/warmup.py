@@ -1,7 +1,7 @@
 """Warm-up: build the tables and compile the kernels before the first comparison.
 
 brdfdiff's kernels are numba functions compiled on first call and cached on disk
-(:func:`brdfdiff.precompute.userdirs.numba_cache_dir`).  On a fresh install the first
+(:func:`brdfdiff.infra.userdirs.numba_cache_dir`).  On a fresh install the first
 comparison therefore pays for compilation (tens of seconds on two cores), and the first use of
 each table pays for its build.  :func:`warm` does both ahead of time:
 
@@ -26,7 +26,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .precompute.stackfile import BuildStopped
+from brdfdiff.precompute.build_file import BuildStopped
 
 __all__ = ["WarmupState", "warm", "warm_kernels", "synthetic_table", "is_warm",
            "mark_warm", "start_kernel_warmup", "ensure_kernels", "kernels_ready"]
@@ -142,7 +142,7 @@ def synthetic_table(size=KERNEL_TABLE_SIZE, seed: int = 0):
     import numpy as np
 
     from .precompute.coverage import N_ISO_CELLS, lit_iso_histogram, onion_histogram
-    from .precompute.tables import LoadedTable, content_digest
+    from brdfdiff.tables.schema import LoadedTable, content_digest
 
     w, h = size
     rng = np.random.default_rng(seed)
@@ -183,7 +183,7 @@ def warm_kernels(log=None, on_step=None, stop=None) -> int:
         ``on_step(label)`` before each step (progress).
     stop : threading.Event, optional
         Checked before each step; once set,
-        :class:`~brdfdiff.precompute.stackfile.BuildStopped` is raised (the steps already run
+        :class:`~brdfdiff.precompute.build_file.BuildStopped` is raised (the steps already run
         stay in numba's cache, which numba writes atomically).
 
     Returns
@@ -235,9 +235,9 @@ def _group_of(module: str) -> str:
 def kernels_ready(group: str = "compare") -> bool:
     """Whether ``group``'s kernels (``"compare"`` or ``"tables"``) load without compiling:
     the installation's prebuilt kernels serve this process
-    (:func:`~brdfdiff.precompute.kernel_cache.prebuilt_status`), or this machine's cache
+    (:func:`~brdfdiff.infra.kernel_cache.prebuilt_status`), or this machine's cache
     was filled (:func:`ensure_kernels`, :func:`warm_kernels`)."""
-    from .precompute.kernel_cache import prebuilt_status
+    from brdfdiff.infra.kernel_cache import prebuilt_status
 
     # warm_kernels (is_warm) compiles the comparison path only, not the table builder
     return (group in _ensured or prebuilt_status()[0]
@@ -276,7 +276,7 @@ def ensure_kernels(group: str = "compare", stop=None) -> int:
             return 0
         import importlib
 
-        from .precompute.kernel_cache import prebuilt_status
+        from brdfdiff.infra.kernel_cache import prebuilt_status
         from .precompute.prebuild import load_manifest, parse_signature
         from .progress import Progress
 
@@ -301,13 +301,13 @@ def _marker(group: str | None = None) -> Path:
 
     import numba
 
-    from .precompute.kernel_cache import cache_root_for_kernels
+    from brdfdiff.infra.kernel_cache import cache_root_for_kernels
 
     try:
         version = metadata.version("brdfdiff")
     except metadata.PackageNotFoundError:
         version = "source"
-    # beside brdfdiff's kernels (brdfdiff.precompute.kernel_cache)
+    # beside brdfdiff's kernels (brdfdiff.infra.kernel_cache)
     tail = "" if group is None else f"-{group}"
     return (Path(cache_root_for_kernels())
             / f"brdfdiff-{version}-numba-{numba.__version__}{tail}.warm")
@@ -321,7 +321,7 @@ def is_warm() -> bool:
 def mark_warm(group: str | None = None) -> None:
     """Record that numba's cache holds every kernel (see :func:`is_warm`), or those of one
     group (see :func:`kernels_ready`)."""
-    from .precompute.atomic import write_bytes_atomic
+    from brdfdiff.infra.atomic import write_bytes_atomic
 
     marker = _marker(group)
     try:
@@ -345,7 +345,7 @@ def start_kernel_warmup():
 
     import numba
 
-    # the helper compiles into this process's kernel cache (brdfdiff.precompute.kernel_cache:
+    # the helper compiles into this process's kernel cache (brdfdiff.infra.kernel_cache:
     # the user's NUMBA_CACHE_DIR when this process has one, else brdfdiff's directory)
     env = dict(os.environ)
     env["NUMBA_CACHE_DIR"] = str(numba.config.CACHE_DIR or "")

@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from brdfdiff.precompute.userdirs import numba_cache_dir
+from brdfdiff.infra.userdirs import numba_cache_dir
 
 # The test session is a library caller that chooses where numba caches, before any kernel is
 # defined: the directory the brdfdiff command uses, so the kernels compiled here serve the
@@ -14,7 +14,8 @@ from brdfdiff.precompute.userdirs import numba_cache_dir
 # test_polite_library.py checks that).
 os.environ.setdefault("NUMBA_CACHE_DIR", str(numba_cache_dir()))
 
-from brdfdiff.precompute.build import Recipe, build_table  # noqa: E402
+from brdfdiff.tables.direction_table import Recipe  # noqa: E402
+from brdfdiff.precompute.build import build_table  # noqa: E402
 from brdfdiff.precompute.recipes import shipped_recipes
 
 SMALL = (160, 120)

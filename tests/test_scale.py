@@ -19,7 +19,7 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
-from brdfdiff.precompute.execution import DaskExecutor, SerialExecutor, make_executor  # noqa: E402
+from brdfdiff.infra.executors import DaskExecutor, SerialExecutor, make_executor  # noqa: E402
 from brdfdiff.precompute.optimize import OptimizeConfig, optimize  # noqa: E402
 
 RES = "160x120"
@@ -260,7 +260,7 @@ def _add_shared(x, shared):
 
 
 def test_process_executor_ships_shared_once_per_pool_and_renews_it():
-    from brdfdiff.precompute.execution import ProcessExecutor
+    from brdfdiff.infra.executors import ProcessExecutor
 
     with ProcessExecutor(2) as ex:
         done = []

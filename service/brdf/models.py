@@ -18,10 +18,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from brdfdiff.infra.kernel_cache import kernel
 
 from .base import BRDF, HALF_PI, prepare_angles
-from brdfdiff.precompute._fastmath import sincos_vec as sincos
+from brdfdiff.infra.fastmath import sincos_vec as sincos
 
 __all__ = ["ParamSpec", "AnalyticBRDF", "Lambert", "Phong", "BlinnPhong", "Ward", "GGX",
            "Beckmann", "AshikhminShirley", "MODELS"]
@@ -76,7 +78,7 @@ def _roughness(name: str, doc: str) -> ParamSpec:
 # numba helpers
 # ---------------------------------------------------------------------------------------------
 
-@njit(fastmath=True, cache=True, inline="always", error_model="numpy")
+@kernel(fastmath=True, inline="always", error_model="numpy")
 def _direction(theta, phi):
     """Unit vector (x, y, z) of polar angle ``theta`` and azimuth ``phi`` (radians)."""
     st, ct = sincos(theta)
@@ -84,7 +86,7 @@ def _direction(theta, phi):
     return st * cp, st * sp, ct
 
 
-@njit(fastmath=True, cache=True, inline="always", error_model="numpy")
+@kernel(fastmath=True, inline="always", error_model="numpy")
 def _schlick(f0, cos_d):
     """Schlick (1994) Fresnel approximation ``F = f0 + (1 - f0) (1 - cos_d)^5``."""
     m = 1.0 - cos_d
@@ -92,7 +94,7 @@ def _schlick(f0, cos_d):
     return f0 + (1.0 - f0) * (m2 * m2 * m)
 
 
-@njit(fastmath=True, cache=True, inline="always", error_model="numpy")
+@kernel(fastmath=True, inline="always", error_model="numpy")
 def _half_vector(ti, pi_, to, po):
     """Directions and unit half vector of one (w_i, w_o) pair (Walter et al. 2007, Eq. 13).
 
@@ -112,7 +114,7 @@ def _half_vector(ti, pi_, to, po):
     return valid, ix, iy, iz, ox, oy, oz, hx * inv_len, hy * inv_len, hz * inv_len
 
 
-@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def _lambert_kernel(theta_i, theta_o, value, out):
     for k in prange(theta_i.shape[0]):
         if theta_i[k] < HALF_PI and theta_o[k] < HALF_PI:
@@ -125,7 +127,7 @@ def _lambert_kernel(theta_i, theta_o, value, out):
             out[2, k] = 0.0
 
 
-@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def _phong_kernel(theta_i, phi_i, theta_o, phi_o, kd, ks, exponent, blinn, out):
     """Modified Phong (blinn=False) or Blinn-Phong (blinn=True); see the classes."""
     if blinn:
@@ -158,7 +160,7 @@ def _phong_kernel(theta_i, phi_i, theta_o, phi_o, kd, ks, exponent, blinn, out):
         out[2, k] = valid * (kd[2] * INV_PI + ks[2] * lobe)
 
 
-@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def _ward_kernel(theta_i, phi_i, theta_o, phi_o, rho_d, rho_s, alpha_x, alpha_y, out):
     inv_ax2 = 1.0 / (alpha_x * alpha_x)
     inv_ay2 = 1.0 / (alpha_y * alpha_y)
@@ -183,7 +185,7 @@ def _ward_kernel(theta_i, phi_i, theta_o, phi_o, rho_d, rho_s, alpha_x, alpha_y,
         out[2, k] = valid * (rho_d[2] * INV_PI + rho_s[2] * spec)
 
 
-@njit(fastmath=True, cache=True, error_model="numpy")
+@kernel(fastmath=True, error_model="numpy")
 def _beckmann_lambda(wx, wy, wz, ax2, ay2):
     """Smith Lambda of the anisotropic Beckmann NDF (exact erfc form, Heitz 2014 eq. 72)."""
     t = math.sqrt(wx * wx * ax2 + wy * wy * ay2)  # alpha(omega) * sin(theta)
@@ -195,7 +197,7 @@ def _beckmann_lambda(wx, wy, wz, ax2, ay2):
     return 0.5 * (math.exp(-a * a) / (a * math.sqrt(math.pi)) - math.erfc(a))
 
 
-@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def _ggx_kernel(theta_i, phi_i, theta_o, phi_o, alpha_x, alpha_y, f0, out):
     """Cook-Torrance with the anisotropic GGX NDF; see :class:`GGX`."""
     ax2 = alpha_x * alpha_x
@@ -223,7 +225,7 @@ def _ggx_kernel(theta_i, phi_i, theta_o, phi_o, alpha_x, alpha_y, f0, out):
         out[2, k] = _schlick(f0[2], cos_d) * scale
 
 
-@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def _beckmann_kernel(theta_i, phi_i, theta_o, phi_o, alpha_x, alpha_y, f0, out):
     """Cook-Torrance with the anisotropic Beckmann NDF; see :class:`Beckmann`."""
     ax2 = alpha_x * alpha_x
@@ -249,7 +251,7 @@ def _beckmann_kernel(theta_i, phi_i, theta_o, phi_o, alpha_x, alpha_y, f0, out):
         out[2, k] = _schlick(f0[2], cos_d) * scale
 
 
-@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def _ashikhmin_shirley_kernel(theta_i, phi_i, theta_o, phi_o, rd, rs, nu, nv, out):
     spec_norm = math.sqrt((nu + 1.0) * (nv + 1.0)) / (8.0 * math.pi)
     diff_norm = 28.0 / (23.0 * math.pi)
@@ -578,9 +580,3 @@ class AshikhminShirley(AnalyticBRDF):
 MODELS: dict[str, type[AnalyticBRDF]] = {
     cls.model: cls for cls in (Lambert, Phong, BlinnPhong, Ward, GGX, Beckmann, AshikhminShirley)
 }
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

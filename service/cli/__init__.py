@@ -86,11 +86,11 @@ def main(argv: list[str] | None = None) -> int:
     """Run the ``brdfdiff`` command line; returns the exit code.
 
     The command owns its process, so it sets what a library import does not: glibc's heap
-    thresholds (:func:`brdfdiff.precompute.allocator.tune_allocator`).  (brdfdiff's kernels
+    thresholds (:func:`brdfdiff.infra.allocator.tune_allocator`).  (brdfdiff's kernels
     cache in the user cache directory in every process, with no process-wide setting:
-    :mod:`brdfdiff.precompute.kernel_cache`.)
+    :mod:`brdfdiff.infra.kernel_cache`.)
     """
-    from brdfdiff.precompute.allocator import tune_allocator
+    from brdfdiff.infra.allocator import tune_allocator
 
     tune_allocator()  # before the first large buffer: image buffers stay in the heap
     parser = build_parser()

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from brdfdiff.precompute.atomic import write_json_atomic
+from brdfdiff.infra.atomic import write_json_atomic
 
 from .types import positive_int, resolution
 from brdfdiff.errors import InvalidInput

@@ -31,9 +31,9 @@ def _cmd_build(args) -> int:
         shipped_stacks,
         tables_dir,
     )
-    from brdfdiff.precompute.stackfile import build_to_file
-    from brdfdiff.precompute.tablefiles import table_file_name
-    from brdfdiff.precompute.tables import TableError
+    from brdfdiff.precompute.build_file import build_to_file
+    from brdfdiff.tables.naming import table_file_name
+    from brdfdiff.tables.schema import TableError
 
     recipes = shipped_recipes()
     for path in args.recipe or []:
@@ -87,9 +87,9 @@ def _cmd_build(args) -> int:
 def _why_replaced(path: Path, recipe) -> str:
     """In words: what the file at ``path`` holds compared with ``recipe`` (being rebuilt)."""
     from brdfdiff.precompute.render import RENDERER_VERSION
-    from brdfdiff.precompute.stackfile import read_any_table
-    from brdfdiff.precompute.tablefiles import mismatch
-    from brdfdiff.precompute.tables import TableError
+    from brdfdiff.tables.stackfile import read_any_table
+    from brdfdiff.tables.naming import mismatch
+    from brdfdiff.tables.schema import TableError
 
     try:
         table = read_any_table(path, load_geometry=False)
@@ -101,9 +101,9 @@ def _why_replaced(path: Path, recipe) -> str:
 
 def _cmd_list(args) -> int:
     from brdfdiff.engine import TableStore
-    from brdfdiff.precompute.stackfile import read_any_table
-    from brdfdiff.precompute.tablefiles import file_recipe_digest, parse_table_file_name
-    from brdfdiff.precompute.tables import TableError
+    from brdfdiff.tables.stackfile import read_any_table
+    from brdfdiff.tables.naming import file_recipe_digest, parse_table_file_name
+    from brdfdiff.tables.schema import TableError
 
     store = TableStore(args.tables, build_missing=True)
     directory = store.directory
@@ -153,8 +153,8 @@ def _cmd_list(args) -> int:
 
 
 def _cmd_info(args) -> int:
-    from brdfdiff.precompute.stackfile import is_stack_file, stack_info
-    from brdfdiff.precompute.tables import table_info
+    from brdfdiff.tables.stackfile import is_stack_file, stack_info
+    from brdfdiff.tables.schema import table_info
 
     info = stack_info(args.file) if is_stack_file(args.file) else table_info(args.file)
     print(json.dumps(info, indent=2))
@@ -162,7 +162,7 @@ def _cmd_info(args) -> int:
 
 
 def _cmd_export(args) -> int:
-    from brdfdiff.precompute.stackfile import read_any_table, write_direction_csv
+    from brdfdiff.tables.stackfile import read_any_table, write_direction_csv
 
     out = Path(args.csv)
     if not out.parent.is_dir():
@@ -174,7 +174,7 @@ def _cmd_export(args) -> int:
 
 def _cmd_plot(args) -> int:
     from brdfdiff.precompute.plot import plot_table
-    from brdfdiff.precompute.stackfile import read_any_table
+    from brdfdiff.tables.stackfile import read_any_table
 
     out = Path(args.out)
     if not out.parent.is_dir():

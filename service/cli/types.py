@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from brdfdiff.validate import parse_resolution as _resolution
+from brdfdiff.validation import parse_resolution as _resolution
 
 __all__ = ["positive_int", "nonneg_float", "fraction", "percent", "resolution", "comma_list"]
 
@@ -57,7 +57,7 @@ def percent(text: str) -> float:
 
 
 def resolution(text: str) -> tuple[int, int]:
-    """``"640x480"`` -> (640, 480) (:func:`brdfdiff.validate.parse_resolution`)."""
+    """``"640x480"`` -> (640, 480) (:func:`brdfdiff.validation.parse_resolution`)."""
     try:
         return _resolution(text, "resolution")
     except ValueError as exc:

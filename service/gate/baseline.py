@@ -131,7 +131,7 @@ def write_baseline(path, entries: dict, keep: dict | None = None) -> Path:
     -------
     pathlib.Path
     """
-    from brdfdiff.precompute.atomic import write_json_atomic
+    from brdfdiff.infra.atomic import write_json_atomic
     from brdfdiff.engine import version
 
     pairs = dict(keep or {})

@@ -1,16 +1,16 @@
-"""The gate's view of the one execution seam, :mod:`brdfdiff.precompute.execution`.
+"""The gate's view of the one execution seam, :mod:`brdfdiff.infra.executors`.
 
 Only the defaults differ: each local worker process imports the gate (and so the engine and
 numba) when it starts.  ``--scheduler tcp://HOST:PORT`` runs the same pairs on a Dask
-cluster (:class:`~brdfdiff.precompute.execution.DaskExecutor`).
+cluster (:class:`~brdfdiff.infra.executors.DaskExecutor`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-from brdfdiff.precompute import execution as _execution
-from brdfdiff.precompute.execution import DaskExecutor, Executor, SerialExecutor, default_workers
+from brdfdiff.infra import executors as _execution
+from brdfdiff.infra.executors import DaskExecutor, Executor, SerialExecutor, default_workers
 
 __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor",
            "default_workers", "PRELOAD"]
@@ -20,7 +20,7 @@ PRELOAD = ("brdfdiff.gate.runner",)
 
 
 class ProcessExecutor(_execution.ProcessExecutor):
-    """:class:`brdfdiff.precompute.execution.ProcessExecutor` preloading the gate."""
+    """:class:`brdfdiff.infra.executors.ProcessExecutor` preloading the gate."""
 
     def __init__(self, workers: int, start_method: str | None = None,
                  preload: Sequence[str] = PRELOAD, threads_per_worker: int | None = None):
@@ -29,5 +29,5 @@ class ProcessExecutor(_execution.ProcessExecutor):
 
 def make_executor(workers: int | None = None, n_tasks: int | None = None,
                   scheduler: str | None = None) -> Executor:
-    """:func:`brdfdiff.precompute.execution.make_executor` with the gate's preload."""
+    """:func:`brdfdiff.infra.executors.make_executor` with the gate's preload."""
     return _execution.make_executor(workers, n_tasks, scheduler=scheduler, preload=PRELOAD)

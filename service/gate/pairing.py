@@ -29,7 +29,7 @@ from pathlib import Path
 
 from brdfdiff.errors import InvalidInput, NotFound
 from brdfdiff.request import IMPLEMENTATION_CHOICES, REGIONS
-from brdfdiff.validate import parse_resolution
+from brdfdiff.validation import parse_resolution
 
 from .thresholds import PIXEL_KEYS, RULE_KINDS, Rules, rules_from_table
 

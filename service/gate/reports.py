@@ -140,7 +140,7 @@ def report_json(report) -> dict:
 
 def write_json(path, report) -> Path:
     """Write :func:`report_json` atomically (strict JSON)."""
-    from brdfdiff.precompute.atomic import write_json_atomic
+    from brdfdiff.infra.atomic import write_json_atomic
 
     return write_json_atomic(path, report_json(report))
 

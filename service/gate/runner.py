@@ -1,5 +1,5 @@
 """Run a gate: compare every pair (through the execution seam,
-:mod:`brdfdiff.precompute.execution`), apply the rules and the baseline, and collect a
+:mod:`brdfdiff.infra.executors`), apply the rules and the baseline, and collect a
 :class:`GateReport`.
 
 The worker function :func:`run_pair` is picklable and pure: it takes both BRDFs and the
@@ -456,8 +456,8 @@ def run_gate(config: GateConfig, executor=None, *, no_fail: bool = False,
     ----------
     config : GateConfig
     executor : Executor, optional
-        :mod:`brdfdiff.precompute.execution` executor (serial, local processes, Dask); default
-        :class:`~brdfdiff.precompute.execution.SerialExecutor`.
+        :mod:`brdfdiff.infra.executors` executor (serial, local processes, Dask); default
+        :class:`~brdfdiff.infra.executors.SerialExecutor`.
     no_fail : bool
         Report failures but give exit code 0.
     want_images : bool
@@ -483,7 +483,7 @@ def run_gate(config: GateConfig, executor=None, *, no_fail: bool = False,
     from brdfdiff.engine import DEFAULT_METRICS
 
     from .baseline import baseline_entry, load_baseline, read_raw_pairs, write_baseline
-    from brdfdiff.precompute.execution import SerialExecutor
+    from brdfdiff.infra.executors import SerialExecutor
 
     t0 = time.perf_counter()
     executor = executor or SerialExecutor()

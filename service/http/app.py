@@ -93,7 +93,7 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
         # it between tables and between the views of a stack; a table being rendered is
         # finished and written whole first.
         from brdfdiff.precompute.recipes import SHIPPED
-        from brdfdiff.precompute.stackfile import BuildStopped
+        from brdfdiff.precompute.build_file import BuildStopped
 
         stop = service.stopping
         names = store.names()
@@ -262,7 +262,7 @@ def app_from_env() -> FastAPI:
     """
     import os
 
-    from brdfdiff.precompute.allocator import tune_allocator
+    from brdfdiff.infra.allocator import tune_allocator
 
     tune_allocator()
     return create_app(Settings.from_env(),

@@ -54,7 +54,7 @@ def directions_csv(table) -> bytes:
 
     Parameters
     ----------
-    table : brdfdiff.precompute.tables.LoadedTable
+    table : brdfdiff.tables.schema.LoadedTable
 
     Returns
     -------

@@ -41,7 +41,7 @@ import os
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
-from brdfdiff.validate import parse_resolution
+from brdfdiff.validation import parse_resolution
 from brdfdiff.errors import InvalidInput
 
 __all__ = ["Settings", "RESOLUTIONS"]

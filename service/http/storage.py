@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from brdfdiff.precompute.atomic import write_bytes_atomic
+from brdfdiff.infra.atomic import write_bytes_atomic
 from brdfdiff.errors import InvalidInput
 from brdfdiff.lru import ByteLRU
 
@@ -48,7 +48,7 @@ def evicted_message(brdf_id: str) -> str:
 
 def _write_small(path: Path, data: bytes) -> None:
     """Write a rebuildable record atomically, without fsync
-    (:func:`brdfdiff.precompute.atomic.write_bytes_atomic` with ``durable=False``)."""
+    (:func:`brdfdiff.infra.atomic.write_bytes_atomic` with ``durable=False``)."""
     write_bytes_atomic(path, data, durable=False)
 
 

@@ -16,13 +16,15 @@ with ``r = (len(k) - 1) // 2``.
 from __future__ import annotations
 
 import numba as nb
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 REFLECT = 0
 NEAREST = 1
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _idx(i, n, mode):
     if mode == NEAREST:
         if i < 0:
@@ -40,7 +42,7 @@ def _idx(i, n, mode):
     return i
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True)
+@kernel(parallel=True, fastmath=True)
 def _hpass(src, kx, mode, out):
     n_img, h, w = src.shape
     r = (kx.shape[0] - 1) // 2
@@ -62,7 +64,7 @@ def _hpass(src, kx, mode, out):
                 o[j] += kt * b[j]
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True)
+@kernel(parallel=True, fastmath=True)
 def _vpass(src, ky, mode, out):
     n_img, h, w = src.shape
     r = (ky.shape[0] - 1) // 2
@@ -146,9 +148,3 @@ def gaussian_kernel(sigma: float, truncate: float = 3.5) -> np.ndarray:
     x = np.arange(-r, r + 1, dtype=np.float64)
     k = np.exp(-0.5 * x * x / (sigma * sigma))
     return k / k.sum()
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

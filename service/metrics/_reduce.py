@@ -11,6 +11,8 @@ number of threads.
 from __future__ import annotations
 
 import numba as nb
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 from brdfdiff.errors import InvalidInput
 
@@ -20,7 +22,7 @@ __all__ = ["mean_squared_difference"]
 _BLOCK = 4096  # pixels per partial sum
 
 
-@nb.njit(cache=True, parallel=True, nogil=True, fastmath={"reassoc", "contract"})
+@kernel(parallel=True, nogil=True, fastmath={"reassoc", "contract"})
 def _sum_sq_diff(a, b, sel, channels):
     # a, b: flat float32 (P * channels,); sel: flat bool (P,) or empty (= all pixels).
     # Fixed blocks summed in a fixed order: the result does not depend on the thread count
@@ -87,9 +89,3 @@ def mean_squared_difference(a: np.ndarray, b: np.ndarray,
         sel = np.ascontiguousarray(selection, np.bool_).reshape(-1)
     total, count = _sum_sq_diff(fa, fb, sel, channels)
     return float(total / count) if count else float("nan")
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

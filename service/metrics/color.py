@@ -30,9 +30,11 @@ from __future__ import annotations
 import math
 
 import numba as nb
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
-from brdfdiff.precompute._fastmath import atan2_vec as _atan2
+from brdfdiff.infra.fastmath import atan2_vec as _atan2
 from brdfdiff.display import REC709_LUMA, _clip01, _srgb_enc1
 from brdfdiff.errors import InvalidInput
 from brdfdiff.lut import cbrt_unit, srgb_decode_unit
@@ -72,7 +74,7 @@ _MZ0, _MZ1, _MZ2 = _MW[2]
 _W_R, _W_G, _W_B = (float(v) for v in REC709_LUMA)
 
 
-@nb.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
+@kernel(inline="always", fastmath=True, error_model="numpy")
 def _flab(t):
     # CIE 15:2004 eq. 8.3: f(t) = t^(1/3) if t > (6/29)^3 else t/(3 (6/29)^2) + 4/29
     x = cbrt_unit(t)
@@ -80,7 +82,7 @@ def _flab(t):
     return x if t > np.float32(_EPS_LAB) else lin
 
 
-@nb.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
+@kernel(inline="always", fastmath=True, error_model="numpy")
 def _lab_px(r, g, b):
     # sRGB-encoded (r, g, b) -> (L*, a*, b*); shared by every CIELAB kernel so that
     # the fused display pass and srgb_to_lab give identical values
@@ -97,7 +99,7 @@ def _lab_px(r, g, b):
 _CHUNK = 1024
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def _srgb_to_lab(rgb, out):
     # flat arrays, pixel p at 3p .. 3p + 2; per chunk: de-interleave, convert planar
     # (table gathers vectorise there, not on stride-3 data), interleave
@@ -123,7 +125,7 @@ def _srgb_to_lab(rgb, out):
             out[q + 2] = b[k]
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def _display_lab(img, s, srgb, luma, lab):
     # one pass: srgb = encode(clip(s img)), luma = Rec.709 weights . srgb, lab = CIELAB(srgb)
     # (flat arrays, pixel p at 3p .. 3p + 2; chunked as in _srgb_to_lab)
@@ -237,7 +239,7 @@ _C63, _S63 = float(np.cos(63 * _DEG)), float(np.sin(63 * _DEG))
 
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _hue_t(wx, wy):
     """cos/sin of the mean hue h̄' from the direction (wx, wy), and T of Sharma et al. (2005),
     eq. (15), from multiple-angle identities (no trigonometric calls)."""
@@ -260,7 +262,7 @@ def _hue_t(wx, wy):
     return ch, sh, t
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _exp_neg(x):
     """exp(x) for x <= 0 (x clamped at -25.6, where exp < 8e-12), branch-free.
 
@@ -282,7 +284,7 @@ def _exp_neg(x):
 _INV_FACT = tuple(1.0 / math.factorial(k) for k in range(16))
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _sin_small(z):
     # sin(z) for |z| <= pi/3: odd Taylor polynomial to degree 19 (error < 1e-17)
     z2 = z * z
@@ -298,7 +300,7 @@ def _sin_small(z):
     return z + z * z2 * p
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _de2000_vec(L1, a1, b1, L2, a2, b2):
     """CIEDE2000 of one pair, Sharma, Wu, Dalal (2005) eqs. (1)-(22), kL=kC=kH=1, branch-free
     (vectorisable).
@@ -377,7 +379,7 @@ def _de2000_vec(L1, a1, b1, L2, a2, b2):
     return math.sqrt(max(xl * xl + xc * xc + xh * xh + rt * xc * xh, 0.0))  # eq. (22)
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy")
+@kernel(parallel=True, error_model="numpy")
 def _de2000_flat(lab1, lab2, out):
     # flat (3n,) inputs, out (n,).  One kernel, not a prange over a row kernel: split, LLVM
     # must assume that out may alias the inputs and the loop runs 2.5x slower (measured,
@@ -482,9 +484,3 @@ def delta_e_itp_map(
     i1 = _display_to_ictcp(display1, white_cd_m2)
     i2 = _display_to_ictcp(display2, white_cd_m2)
     return np.asarray(colour.difference.delta_E_ITP(i1, i2), dtype=np.float32)
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

@@ -42,6 +42,8 @@ from __future__ import annotations
 import math
 
 import numba as nb
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 from ._filters import NEAREST, hpass, sep_filter, vpass
@@ -132,7 +134,7 @@ def _kernels(ppd: float):
     return _CACHE[key]
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True)
+@kernel(parallel=True, fastmath=True)
 def _to_ycxcz(img, srgb, exposure_scale, tonemap, m, white_inv, out):
     # img (H, W, 3) -> out (3, H, W) = Y, Cx, Cz
     h, w = img.shape[:2]
@@ -161,14 +163,14 @@ def _to_ycxcz(img, srgb, exposure_scale, tonemap, m, white_inv, out):
             out[2, i, j] = 200.0 * (y - z)
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _flab(t):
     # CIE f(t) with the FLIP reference's limit (6/29)^3; the cube root from a table plus one
     # Newton step (relative error < 1e-7, see .color); inputs are clamped RGB, so t <= ~1.
     return _flab_lut(np.float32(t))
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _opp_to_hunt_lab(Y, Cx, Cz, white, xyz2rgb, rgb2xyz):
     # YCxCz -> XYZ -> linear RGB, clamp to [0, 1] -> XYZ -> CIELAB -> Hunt adjustment
     yy = (Y + 16.0) / 116.0
@@ -189,7 +191,7 @@ def _opp_to_hunt_lab(Y, Cx, Cz, white, xyz2rgb, rgb2xyz):
     return L, 0.01 * L * a, 0.01 * L * bb
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy")
+@kernel(parallel=True, error_model="numpy")
 def _combine(fr, ft, er, et, white, xyz2rgb, rgb2xyz, cmax, out):
     # fr/ft: (3, H, W) CSF-filtered YCxCz; er/et: (4, H, W) edge x, edge y, point x, point y
     h, w = out.shape
@@ -385,9 +387,3 @@ def flip_hdr(
         m = _ldr_from(r, t, ppd, srgb=False, scale=2.0**c, tonemap=True)
         out = m if out is None else np.maximum(out, m)
     return out
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

@@ -23,6 +23,8 @@ All functions are pure numeric; images are float arrays of shape (H, W).
 from __future__ import annotations
 
 import numba as nb
+
+from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 from ._filters import gaussian_kernel
@@ -50,7 +52,7 @@ CID_CONSTANTS = (0.002, 0.1, 0.1, 0.002, 0.008)
 _KF = _K.astype(np.float32)
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _reflect(i, n):
     # scipy "reflect" (half-sample symmetric) index, any overshoot
     period = 2 * n
@@ -62,14 +64,14 @@ def _reflect(i, n):
     return i
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _col(j, r, w):
     # padded column j -> image column (reflect); branch-free inside the image
     jj = j - r
     return jj if (jj >= 0) & (jj < w) else _reflect(jj, w)
 
 
-@nb.njit(cache=True, inline="always", fastmath=True)
+@kernel(inline="always", fastmath=True)
 def _hrow(buf, k, out, i):
     # out[c, i, j] = sum_t k[t] buf[c, j + t]  (taps accumulated in order, as
     # _filters._hpass; out[c, i] keeps the C layout, so the loops vectorise)
@@ -96,7 +98,7 @@ def _hrow(buf, k, out, i):
                 oc[j] += kt * bc[j + t]
 
 
-@nb.njit(cache=True, inline="always", fastmath=True)
+@kernel(inline="always", fastmath=True)
 def _vrows(src, i, k, acc):
     # acc[c, j] = sum_t k[t] src[c, reflect(i + t - r), j]  (as _filters._vpass)
     nc, h, w = src.shape
@@ -150,7 +152,7 @@ def _vrows(src, i, k, acc):
                 a[j] += kt * s[j]
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True)
+@kernel(parallel=True, fastmath=True)
 def _ssim_h(x, y, k, tmp):
     # horizontal pass of the five moment images x, y, x^2, y^2, x y (products per pixel
     # in float32, then filtered, as sep_filter(np.stack([x, y, x*x, y*y, x*y])))
@@ -170,7 +172,7 @@ def _ssim_h(x, y, k, tmp):
         _hrow(buf, k, tmp, i)
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy")
+@kernel(parallel=True, error_model="numpy")
 def _ssim_v(tmp, k, c1, c2, s_out, cs_out, want_cs):
     # vertical pass of the moments and the SSIM / contrast-structure maps, a row per task.
     # The parallel loop's body is one call of a row kernel compiled with the same flags:
@@ -180,7 +182,7 @@ def _ssim_v(tmp, k, c1, c2, s_out, cs_out, want_cs):
         _ssim_v_row(tmp, k, c1, c2, s_out, cs_out, want_cs, np.int64(i))
 
 
-@nb.njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _ssim_v_row(tmp, k, c1, c2, s_out, cs_out, want_cs, i):
     # row i of _ssim_v (no fastmath: reassociating the variances breaks SSIM(x, x) = 1)
     w = tmp.shape[2]
@@ -232,7 +234,7 @@ def ssim_map(x: np.ndarray, y: np.ndarray, data_range: float = 1.0, return_cs: b
     return (s, cs) if return_cs else s
 
 
-@nb.njit(cache=True, nogil=True)  # nogil: service worker threads overlap here
+@kernel(nogil=True)  # nogil: service worker threads overlap here
 def _masked_sum(m, sel, pad):
     h, w = m.shape
     s = 0.0
@@ -404,7 +406,7 @@ def cid(
     return (value, full) if return_maps else value
 
 
-@nb.njit(cache=True, inline="always", fastmath=True)
+@kernel(inline="always", fastmath=True)
 def _cid_px(lab1, lab2, i, jj, buf, j):
     L1 = lab1[i, jj, 0]
     a1 = lab1[i, jj, 1]
@@ -427,14 +429,14 @@ def _cid_px(lab1, lab2, i, jj, buf, j):
     buf[7, j] = np.sqrt(max(da * da + db * db - dc * dc, np.float32(0.0)))
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True)
+@kernel(parallel=True, fastmath=True)
 def _cid_h(lab1, lab2, k, tmp):
     # per pixel L1, L2, L1^2, L2^2, L1 L2, C1, C2, ΔH (float32), horizontal pass
     for i in nb.prange(lab1.shape[0]):
         _cid_h_row(lab1, lab2, k, tmp, np.int64(i))  # one call per row: see _ssim_v
 
 
-@nb.njit(cache=True, fastmath=True)
+@kernel(fastmath=True)
 def _cid_h_row(lab1, lab2, k, tmp, i):
     # row i of _cid_h
     w = lab1.shape[1]
@@ -451,7 +453,7 @@ def _cid_h_row(lab1, lab2, k, tmp, i):
 _C0, _C1, _C2, _C3, _C4 = CID_CONSTANTS
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def _cid_v(tmp, k, sel, full):
     # vertical pass, the five IDF maps (float64) at the selected window centres, their
     # per-row sums (returned, shape (h, 5)) and the map 1 - prod IDF_i (0 outside sel);
@@ -464,7 +466,7 @@ def _cid_v(tmp, k, sel, full):
     return rows
 
 
-@nb.njit(cache=True, fastmath=True, error_model="numpy")
+@kernel(fastmath=True, error_model="numpy")
 def _cid_v_row(tmp, k, sel, full, rows, i):
     # row i of _cid_v
     w = tmp.shape[2]
@@ -503,9 +505,3 @@ def _cid_v_row(tmp, k, sel, full, rows, i):
     rows[i, 2] = s2
     rows[i, 3] = s3
     rows[i, 4] = s4
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

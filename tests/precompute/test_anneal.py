@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from brdfdiff.precompute.anneal import AnnealConfig, Annealer
-from brdfdiff.precompute.execution import SerialExecutor
+from brdfdiff.infra.executors import SerialExecutor
 
 
 def test_schedule_endpoints_and_step_floor():

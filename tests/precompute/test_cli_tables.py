@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from brdfdiff.precompute.tables import read_table
+from brdfdiff.tables.schema import read_table
 
 
 def run(*args, cwd=None):
@@ -111,7 +111,7 @@ def test_recipe_outside_ranges_writes_nothing(tmp_path):
 
 def test_stack_build_info_plot_export(tmp_path):
     """Stacks go through every `tables` command, like single tables."""
-    from brdfdiff.precompute.stackfile import read_stack_table
+    from brdfdiff.tables.stackfile import read_stack_table
 
     r = run("tables", "build", "--surface", "surface2-stack2", "--width", "48", "--height",
             "36", "--out", str(tmp_path))

@@ -152,7 +152,7 @@ def test_iso_bin_rule_closed_form():
 @pytest.mark.parametrize("name", ["surface2", "waves"])
 def test_tables_record_coverage_iso(small_tables, name, tmp_path):
     from brdfdiff.precompute.coverage import N_ISO_CELLS, iso_histogram
-    from brdfdiff.precompute.tables import read_table, table_info, write_table
+    from brdfdiff.tables.schema import read_table, table_info, write_table
 
     t = small_tables[name]
     path = write_table(tmp_path / "t.h5", t)

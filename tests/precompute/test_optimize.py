@@ -244,7 +244,7 @@ def test_other_objectives_run(objective):
 # ------------------------------------------------------------------ CLI
 def test_cli_writes_recipe_table_and_log(tmp_path, capsys):
     from brdfdiff.precompute.recipes import load_recipe
-    from brdfdiff.precompute.tables import read_table
+    from brdfdiff.tables.schema import read_table
     from brdfdiff.cli import main
 
     rc = main(["tables", "optimize", "--family", "surface3", "--evaluations", "6", "--seed",
@@ -272,8 +272,8 @@ def test_cli_bad_input_exits_2(tmp_path, capsys):
 
 # ------------------------------------------------------------------ stacks
 def test_stack_write_read_roundtrip(tmp_path):
-    from brdfdiff.precompute.stackfile import read_stack, stack_coverage, write_stack
-    from brdfdiff.precompute.tables import TableError, read_table, write_table
+    from brdfdiff.tables.stackfile import read_stack, stack_coverage, write_stack
+    from brdfdiff.tables.schema import TableError, read_table, write_table
 
     base = shipped_recipes()["surface2"].with_size(40, 30)
     other = type(base)(**{**base.__dict__, "scene": type(base.scene)(
@@ -383,7 +383,7 @@ def test_stack_with_per_view_surfaces_and_a_theta_d_span():
     recipes = a.recipes("t", 40, 30)
     assert [r.surface_params for r in recipes] == a.surfaces
     tables = [build_table(r) for r in recipes]
-    from brdfdiff.precompute.stackfile import stack_coverage
+    from brdfdiff.tables.stackfile import stack_coverage
 
     assert stack_coverage(tables) == pytest.approx(a.coverage_union)
     with pytest.raises(ValueError, match="theta_d spanning"):
@@ -425,7 +425,7 @@ def test_stack_search_can_start_from_a_given_stack():
 
 # ------------------------------------------------------------------ the isotropic objective
 def test_iso_objective_scores_coverage_iso():
-    from brdfdiff.precompute.build import Recipe
+    from brdfdiff.tables.direction_table import Recipe
     from brdfdiff.precompute.coverage import N_ISO_CELLS
 
     base = shipped_recipes()["waves"].with_size(48, 36)
@@ -450,7 +450,7 @@ def test_iso_search_keeps_its_objective_and_fov():
 
 
 def test_stack_search_on_the_isotropic_domain():
-    from brdfdiff.precompute.stackfile import iso_union_coverage
+    from brdfdiff.tables.stackfile import iso_union_coverage
     from brdfdiff.precompute.stacks import StackConfig, optimize_stack
 
     base = shipped_recipes()["waves"]

@@ -96,7 +96,7 @@ def test_build_compiles_a_manifest_into_the_prebuilt_layout(tmp_path):
     assert info["compiled_in_check"] == 0  # the workers left nothing for the check to do
     on_disk = json.loads((target / "BUILD.json").read_text())
     assert on_disk == info
-    from brdfdiff.precompute.kernel_cache import target_description
+    from brdfdiff.infra.kernel_cache import target_description
 
     assert {k: on_disk[k] for k in target_description()} == target_description()
     # one folder per package, whatever the path the package is installed at

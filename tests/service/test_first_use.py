@@ -1,7 +1,7 @@
 """First use on a machine without prebuilt kernels: every phase is said (issue 30).
 
 A source checkout (the editable install the tests run in) has no prebuilt kernels
-(``brdfdiff.precompute.kernel_cache.prebuilt_status``), so its first comparison compiles the
+(``brdfdiff.infra.kernel_cache.prebuilt_status``), so its first comparison compiles the
 kernels listed in the manifest, then builds its table, and says so on ``brdfdiff`` loggers.
 The subprocess below gets a kernel cache with this session's compiled kernels but none of the
 markers that say a group is complete, so it goes through the first-use path for real (each
@@ -26,7 +26,7 @@ class Keep(logging.Handler):
 logging.getLogger("brdfdiff").addHandler(Keep())
 logging.getLogger("brdfdiff").setLevel(logging.INFO)
 import brdfdiff
-from brdfdiff.precompute.kernel_cache import prebuilt_status
+from brdfdiff.infra.kernel_cache import prebuilt_status
 r = brdfdiff.compare({"model": "ggx", "params": {"alpha_x": 0.2}},
                      {"model": "ggx", "params": {"alpha_x": 0.3}},
                      surfaces=["surface2"], resolution=(96, 72))
@@ -40,7 +40,7 @@ print(json.dumps({"records": records, "after_first": again, "prebuilt": prebuilt
 
 
 def _warm_kernels_without_markers(dest: Path) -> None:
-    from brdfdiff.precompute.kernel_cache import cache_root_for_kernels
+    from brdfdiff.infra.kernel_cache import cache_root_for_kernels
     from brdfdiff.warmup import warm_kernels
 
     warm_kernels()  # this session's cache holds every comparison kernel (quick when warm)

@@ -94,7 +94,7 @@ def test_every_kernel_module_uses_brdfdiffs_cache():
 
     from numba.core.dispatcher import Dispatcher
 
-    from brdfdiff.precompute.kernel_cache import _cache_class
+    from brdfdiff.infra.kernel_cache import _cache_class
 
     repo = Path(__file__).resolve().parents[2]
     modules = []
@@ -120,7 +120,7 @@ def test_a_worker_pool_leaves_the_fork_servers_preload_list_alone():
     # import their modules in each worker instead (and the work still runs there)
     import multiprocessing.forkserver as fs
 
-    from brdfdiff.precompute.execution import ProcessExecutor
+    from brdfdiff.infra.executors import ProcessExecutor
 
     before = list(fs._forkserver._preload_modules)
     with ProcessExecutor(1, preload=("brdfdiff.gate.runner",)) as pool:

@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 
-from brdfdiff.precompute import atomic
+from brdfdiff.infra import atomic
 
 from ..base import BRDF, BRDFError, sha256_hex
 
@@ -62,7 +62,7 @@ class MeasuredBRDF(BRDF):
 
 def atomic_writer(path):
     """Context manager giving a temporary path next to ``path``; renamed onto it on success
-    (:func:`brdfdiff.precompute.atomic.atomic_path`); on error ``path`` is left untouched."""
+    (:func:`brdfdiff.infra.atomic.atomic_path`); on error ``path`` is left untouched."""
     return atomic.atomic_path(path)
 
 

@@ -8,14 +8,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from brdfdiff.infra.kernel_cache import kernel
 
 from ..base import HALF_PI
 
 TWO_PI = 2.0 * math.pi
 
 
-@njit(fastmath=True, cache=True, inline="always", error_model="numpy")
+@kernel(fastmath=True, inline="always", error_model="numpy")
 def _theta_coord(theta, t0, dt, n, extrapolate):
     """Lower index and weight along a theta axis ``t0 + k dt, k < n``.
 
@@ -29,7 +31,7 @@ def _theta_coord(theta, t0, dt, n, extrapolate):
     return int(i0), t - i0
 
 
-@njit(fastmath=True, cache=True, inline="always", error_model="numpy")
+@kernel(fastmath=True, inline="always", error_model="numpy")
 def _phi_coord(phi, p0, n):
     """Lower index, upper index and weight along a periodic phi axis ``p0 + k 2pi/n``."""
     p = (phi - p0) * (n / TWO_PI)
@@ -48,7 +50,7 @@ def _phi_coord(phi, p0, n):
 BLOCK = 1024
 
 
-@njit(fastmath=True, cache=True, inline="always", error_model="numpy")
+@kernel(fastmath=True, inline="always", error_model="numpy")
 def _corner4(flat, base, o0, o1, o2, o3, v0, v1, v2, v3):
     """RGB bilinear combination of the 4 outgoing-direction corners at one incident corner."""
     one = np.uint64(1)
@@ -62,7 +64,7 @@ def _corner4(flat, base, o0, o1, o2, o3, v0, v1, v2, v3):
     return r, g, b
 
 
-@njit(fastmath=True, cache=True, error_model="numpy")
+@kernel(fastmath=True, error_model="numpy")
 def _grid4_coords(theta_i, phi_i, theta_o, phi_o, start, stop, n_ti, n_pi, n_to, n_po,
                   t0_i, dt_i, p0_i, t0_o, dt_o, p0_o, extrapolate, idx, wts):
     """Lower/upper indices (idx, (6, BLOCK) int32: a0, b0, b1, c0, d0, d1) and weights
@@ -89,7 +91,7 @@ def _grid4_coords(theta_i, phi_i, theta_o, phi_o, start, stop, n_ti, n_pi, n_to,
         wts[4, j] = 1.0 if (ti < HALF_PI and to < HALF_PI) else 0.0
 
 
-@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def grid4_kernel(theta_i, phi_i, theta_o, phi_o, table, t0_i, dt_i, p0_i, t0_o, dt_o, p0_o,
                  extrapolate, out):
     """Quadrilinear interpolation of ``table`` at N direction pairs.
@@ -151,9 +153,3 @@ def grid4_kernel(theta_i, phi_i, theta_o, phi_o, table, t0_i, dt_i, p0_i, t0_o, 
             out[0, k] = valid * max(u0 * r0 + u1 * r1 + u2 * r2 + u3 * r3, 0.0)
             out[1, k] = valid * max(u0 * g0 + u1 * g1 + u2 * g2 + u3 * g3, 0.0)
             out[2, k] = valid * max(u0 * b0 + u1 * b1 + u2 * b2 + u3 * b3, 0.0)
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

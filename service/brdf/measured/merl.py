@@ -30,11 +30,13 @@ import math
 from pathlib import Path
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from brdfdiff.infra.kernel_cache import kernel
 
 from ..base import BRDF, HALF_PI, BRDFError, prepare_angles
-from brdfdiff.precompute._fastmath import atan2_vec as atan2
-from brdfdiff.precompute._fastmath import sincos_vec as sincos
+from brdfdiff.infra.fastmath import atan2_vec as atan2
+from brdfdiff.infra.fastmath import sincos_vec as sincos
 from .common import MeasuredBRDF, atomic_write_bytes, check_finite
 
 __all__ = ["MERL_SCALE", "MERLBRDF", "read_merl", "parse_merl_bytes", "write_merl",
@@ -54,7 +56,7 @@ def merl_expected_size(dims) -> int:
 BLOCK = 1024
 
 
-@njit(fastmath=True, cache=True, error_model="numpy")
+@kernel(fastmath=True, error_model="numpy")
 def _merl_bins(theta_i, phi_i, theta_o, phi_o, start, stop, n_phi_d, bins):
     """Table row of each direction pair in ``[start, stop)`` (-1 below the horizon).
 
@@ -108,7 +110,7 @@ def _merl_bins(theta_i, phi_i, theta_o, phi_o, start, stop, n_phi_d, bins):
         bins[k - start] = np.int32(row) if valid else np.int32(-1)
 
 
-@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def _merl_kernel(theta_i, phi_i, theta_o, phi_o, table, n_phi_d, out):
     """Nearest-bin MERL lookup; ``table`` has shape (90 * 90 * n_phi_d, 3) float32,
     ``out`` shape (3, N) float32."""
@@ -281,9 +283,3 @@ def write_merl(path, brdf: BRDF, n_phi_d: int = 180) -> None:
     values[below] = -1.0
     header = np.array([N_THETA_H, N_THETA_D, n_phi_d], dtype="<i4").tobytes()
     atomic_write_bytes(path, header + np.ascontiguousarray(values.T).astype("<f8").tobytes())
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

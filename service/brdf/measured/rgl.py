@@ -40,7 +40,9 @@ import struct
 from pathlib import Path
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from brdfdiff.infra.kernel_cache import kernel
 
 from ..base import HALF_PI, BRDFError, prepare_angles
 from .common import MeasuredBRDF, atomic_write_bytes, check_finite
@@ -165,7 +167,7 @@ def build_warp(density: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return d * norm, cond * norm, marg * norm[..., 0]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _param(values, p):
     """Interval (i0, i1) and weight of ``p`` on the sorted parameter axis ``values``."""
     n = values.shape[0]
@@ -178,19 +180,19 @@ def _param(values, p):
     return i, i + 1, min(max(w, 0.0), 1.0)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _at4(arr, a0, a1, wa, b0, b1, wb, y, x):
     return ((1.0 - wa) * ((1.0 - wb) * arr[a0, b0, y, x] + wb * arr[a0, b1, y, x])
             + wa * ((1.0 - wb) * arr[a1, b0, y, x] + wb * arr[a1, b1, y, x]))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _at3(arr, a0, a1, wa, b0, b1, wb, y):
     return ((1.0 - wa) * ((1.0 - wb) * arr[a0, b0, y] + wb * arr[a0, b1, y])
             + wa * ((1.0 - wb) * arr[a1, b0, y] + wb * arr[a1, b1, y]))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _invert(data, cond, marg, a0, a1, wa, b0, b1, wb, ux, uy):
     h, w = data.shape[2], data.shape[3]
     x = ux * (w - 1)
@@ -215,7 +217,7 @@ def _invert(data, cond, marg, a0, a1, wa, b0, b1, wb, ux, uy):
     return sx, sy
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _sample(data, cond, marg, a0, a1, wa, b0, b1, wb, sx, sy):
     h, w = data.shape[2], data.shape[3]
     sx = min(max(sx, 1.0 - ONE_MINUS_EPS), ONE_MINUS_EPS)
@@ -250,7 +252,7 @@ def _sample(data, cond, marg, a0, a1, wa, b0, b1, wb, sx, sy):
     return (col + fx) / (w - 1), (row + fy) / (h - 1)
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@kernel(parallel=True, error_model="numpy")
 def _warp_many(data, cond, marg, p0_values, p1_values, p0, p1, u, inverse, out):
     for k in prange(u.shape[0]):
         a0, a1, wa = _param(p0_values, p0[k])
@@ -285,7 +287,7 @@ def marginal_sample(warp, p0_values, p1_values, p0, p1, s) -> np.ndarray:
 
 # ------------------------------------------------------------------------------- evaluation
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _bilinear(grid, ux, uy):
     h, w = grid.shape
     x = ux * (w - 1)
@@ -298,7 +300,7 @@ def _bilinear(grid, ux, uy):
             + fy * ((1.0 - fx) * grid[py + 1, px] + fx * grid[py + 1, px + 1]))
 
 
-@njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
+@kernel(parallel=True, fastmath=True, error_model="numpy")
 def _rgl_kernel(theta_i, phi_i, theta_o, phi_o, vdata, vcond, vmarg, rgb, ndf, sigma,
                 phi_values, theta_values, isotropic, out):
     two_pi = 2.0 * math.pi
@@ -544,9 +546,3 @@ def tabulate_microfacet_rgl(path, brdf, alpha_x: float, alpha_y: float, n_theta_
         "rgb": rgb.astype(np.float32),
     }
     write_tensor(path, fields)
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from brdfdiff.json_safe import json_safe
-from brdfdiff.precompute.atomic import atomic_path
+from brdfdiff.infra.atomic import atomic_path
 from .analysis import _main_rows, visible_fraction_medians
 from .definitions import BASELINE_SURFACE, CSV_FIELDS, FILTER_LEVELS, MATERIALS
 

@@ -1,5 +1,5 @@
 """Running the experiment: one task per (material, filter, level), in this process or in worker
-processes behind :mod:`brdfdiff.precompute.execution`'s executor seam.
+processes behind :mod:`brdfdiff.infra.executors`'s executor seam.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from brdfdiff.errors import InvalidInput
-from brdfdiff.precompute.execution import ProcessExecutor, SerialExecutor
+from brdfdiff.infra.executors import ProcessExecutor, SerialExecutor
 from brdfdiff.request import REGIONS, check_choice
 from .definitions import (
     ISOTROPIC_DOMAIN,

@@ -7,8 +7,8 @@ import pytest
 from numba import njit
 
 from brdfdiff.brdf import MODELS, parse_material
-from brdfdiff.precompute._fastmath import atan2_vec as atan2
-from brdfdiff.precompute._fastmath import sincos_vec as sincos
+from brdfdiff.infra.fastmath import atan2_vec as atan2
+from brdfdiff.infra.fastmath import sincos_vec as sincos
 
 RNG = np.random.default_rng(20160601)
 

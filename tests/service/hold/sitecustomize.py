@@ -32,7 +32,7 @@ def _install() -> None:
         return wrapper
 
     if "build" in holds:  # every table build goes through build_to_file
-        import brdfdiff.precompute.stackfile as stackfile
+        import brdfdiff.tables.stackfile as stackfile
 
         stackfile.build_table = held("build", stackfile.build_table)
     if "pair" in holds:

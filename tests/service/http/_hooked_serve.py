@@ -31,7 +31,7 @@ def _mark(phase: str) -> None:
 
 def _install(holds: dict[str, float]) -> None:
     if "build" in holds:  # every table build goes through build_to_file
-        import brdfdiff.precompute.stackfile as stackfile
+        import brdfdiff.tables.stackfile as stackfile
 
         real_build = stackfile.build_table
 

@@ -103,7 +103,7 @@ def _assert_stopped_cleanly(served: Served, sig, tables: Path, rc: int, took: fl
 
 
 def _assert_tables_whole(tables: Path) -> None:
-    from brdfdiff.precompute.stackfile import read_any_table
+    from brdfdiff.tables.stackfile import read_any_table
 
     leftovers = [p.name for p in tables.iterdir() if p.name.startswith(".")]
     assert not leftovers, leftovers

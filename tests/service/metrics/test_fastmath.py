@@ -1,9 +1,9 @@
-"""Accuracy of the fast-math functions (brdfdiff.precompute._fastmath) against numpy."""
+"""Accuracy of the fast-math functions (brdfdiff.infra.fastmath) against numpy."""
 
 import numpy as np
 from numba import njit
 
-from brdfdiff.precompute._fastmath import atan2_fast, atan2_vec, sincos, sincos_vec
+from brdfdiff.infra.fastmath import atan2_fast, atan2_vec, sincos, sincos_vec
 
 RNG = np.random.default_rng(12)
 # documented bounds (module docstring): absolute error

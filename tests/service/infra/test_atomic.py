@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from brdfdiff.precompute.atomic import atomic_path, write_bytes_atomic, write_json_atomic
+from brdfdiff.infra.atomic import atomic_path, write_bytes_atomic, write_json_atomic
 
 
 def _umask() -> int:

@@ -2,7 +2,7 @@
 and nowhere else, plus the readers that accept either a single table or a stack.
 
 A stack is one HDF5 file with one group ``view{k}`` per view holding exactly the datasets and
-attributes of a single table (:mod:`brdfdiff.precompute.tables`), and root attributes
+attributes of a single table (:mod:`brdfdiff.tables.schema`), and root attributes
 ``stack_size``, ``coverage_4d_union`` and friends.  I/O module.
 """
 
@@ -18,11 +18,11 @@ import numpy as np
 
 from brdfdiff.reprs import ShortRepr
 
-from .atomic import atomic_path, commit
-from .build import DirectionTable, build_table
-from .coverage import N_ISO_CELLS, N_NODES
-from .tablefiles import recipe_digest
-from .tables import (
+from brdfdiff.infra.atomic import atomic_path, commit
+from brdfdiff.tables.direction_table import DirectionTable
+from brdfdiff.precompute.coverage import N_ISO_CELLS, N_NODES
+from brdfdiff.tables.naming import recipe_digest
+from brdfdiff.tables.schema import (
     GENERATOR,
     RENDERER_VERSION,
     SCHEMA_VERSION,
@@ -45,7 +45,6 @@ from .tables import (
 from brdfdiff.errors import InvalidInput
 
 __all__ = [
-    "BuildStopped",
     "STACK_SCHEMA_VERSION",
     "stack_coverage",
     "write_stack",
@@ -55,7 +54,6 @@ __all__ = [
     "is_stack_file",
     "read_any_table",
     "stack_info",
-    "build_to_file",
     "write_direction_csv",
 ]
 
@@ -77,7 +75,7 @@ def write_stack(path: str | os.PathLike, tables: list[DirectionTable],
                 extra_attrs: dict | None = None) -> Path:
     """Write ``tables`` as one stacked table file (atomically; temp file + rename).
 
-    Each view is first written with :func:`brdfdiff.precompute.tables.write_table` to a
+    Each view is first written with :func:`brdfdiff.tables.schema.write_table` to a
     temporary file and copied into group ``view{k}`` (datasets and attributes unchanged).
     """
     final = Path(path)
@@ -140,10 +138,10 @@ def write_stack(path: str | os.PathLike, tables: list[DirectionTable],
 
 
 def read_stack(path: str | os.PathLike, load_geometry: bool = True) -> list[LoadedTable]:
-    """Per-view :class:`brdfdiff.precompute.tables.LoadedTable` objects of a stacked table file.
+    """Per-view :class:`brdfdiff.tables.schema.LoadedTable` objects of a stacked table file.
 
     Each view's ``path`` is the stack file; its ``attrs`` are the view group's attributes
-    (decoded as :func:`brdfdiff.precompute.tables.read_table` does) plus ``stack_view`` and
+    (decoded as :func:`brdfdiff.tables.schema.read_table` does) plus ``stack_view`` and
     ``stack_size``.
 
     Raises
@@ -199,7 +197,7 @@ _TILED_KEYS = ("theta_i", "phi_i", "theta_v", "phi_v", "mask", "light_distance")
 class StackTable(ShortRepr):
     """A view stack read from disk (``tables/FORMAT.md``, "Stacked tables").
 
-    Offers what a :class:`~brdfdiff.precompute.tables.LoadedTable` offers (``name``, ``width``,
+    Offers what a :class:`~brdfdiff.tables.schema.LoadedTable` offers (``name``, ``width``,
     ``height`` of one view, ``attrs``, ``digest``, ``path``, ``data``) so that listings and
     downloads treat stacks like tables.  ``data`` holds the views stacked vertically (view k
     occupies rows ``k H .. (k + 1) H - 1``); ``attrs["coverage_4d"]`` is the union coverage and
@@ -309,7 +307,7 @@ def is_stack_file(path: str | os.PathLike) -> bool:
 
 
 def read_any_table(path: str | os.PathLike, load_geometry: bool = True):
-    """A single table (:class:`~brdfdiff.precompute.tables.LoadedTable`) or a stack
+    """A single table (:class:`~brdfdiff.tables.schema.LoadedTable`) or a stack
     (:class:`StackTable`), whichever the file holds.
 
     Raises
@@ -327,7 +325,7 @@ def read_any_table(path: str | os.PathLike, load_geometry: bool = True):
 
 def stack_info(path: str | os.PathLike) -> dict:
     """JSON-able summary of a stack file: union coverage and each view's
-    :func:`~brdfdiff.precompute.tables.table_info`-style record."""
+    :func:`~brdfdiff.tables.schema.table_info`-style record."""
     stack = read_stack_table(path, load_geometry=False)
     views = []
     for k, v in enumerate(stack.views):
@@ -359,48 +357,6 @@ def iso_union_coverage(histograms) -> float:
     the sum of the views' ``iso_histogram`` arrays."""
     total = np.sum([np.asarray(h, np.uint64) for h in histograms], axis=0)
     return float(np.count_nonzero(total)) / N_ISO_CELLS
-
-
-class BuildStopped(Exception):
-    """A build was asked to stop (:func:`build_to_file`'s ``stop``); nothing was written."""
-
-
-def build_to_file(recipe, path: str | os.PathLike, stop=None) -> dict:
-    """Build a table recipe or a stack recipe and write it to ``path`` (atomically).
-
-    Parameters
-    ----------
-    recipe : Recipe or StackRecipe
-        A single table (:class:`~brdfdiff.precompute.build.Recipe`) or a view stack
-        (:class:`~brdfdiff.precompute.recipes.StackRecipe`, anything with ``views``).
-    path : path-like
-        The ``.h5`` file to write (:func:`brdfdiff.precompute.tablefiles.table_file_name`
-        names it in a table directory).
-    stop : threading.Event, optional
-        Checked before each view of a stack: once set, :class:`BuildStopped` is raised and
-        nothing is written.
-
-    Returns
-    -------
-    dict
-        ``{"path", "views", "coverage_4d", "dark_fraction"}``: for a stack the union coverage
-        and the mean dark fraction over the views.
-    """
-    views = getattr(recipe, "views", None)
-    if views is None:
-        table = build_table(recipe)
-        final = write_table(path, table)
-        return {"path": final, "views": 1, "coverage_4d": float(table.coverage_4d),
-                "dark_fraction": float(table.dark_fraction)}
-    tables = []
-    for view in views:
-        if stop is not None and stop.is_set():
-            raise BuildStopped(f"build of stack {recipe.name} stopped; nothing written")
-        tables.append(build_table(view))
-    final = write_stack(path, tables, extra_attrs={"stack_name": recipe.name,
-                                                   "recipes": [v.to_json() for v in views]})
-    return {"path": final, "views": len(tables), "coverage_4d": stack_coverage(tables),
-            "dark_fraction": float(np.mean([t.dark_fraction for t in tables]))}
 
 
 def write_direction_csv(table, path: str | os.PathLike) -> int:

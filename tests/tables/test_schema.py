@@ -10,9 +10,7 @@ import numpy as np
 import pytest
 
 from brdfdiff.precompute.build import build_table
-from brdfdiff.precompute.tables import (
-    TableError, content_digest, read_table, table_info, write_table,
-)
+from brdfdiff.tables.schema import TableError, content_digest, read_table, table_info, write_table
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +65,7 @@ def test_info_summary(tmp_path, small_surface2):
 
 def test_exception_mid_write_leaves_nothing(tmp_path, small_surface2, monkeypatch):
     """An error while writing leaves no file under the final name and no temporary file."""
-    import brdfdiff.precompute.tables as tables
+    import brdfdiff.tables.schema as tables
 
     calls = {"n": 0}
     real = tables.content_digest
@@ -87,7 +85,7 @@ def test_exception_mid_write_leaves_nothing(tmp_path, small_surface2, monkeypatc
 def test_kill_mid_write_leaves_no_final_file(tmp_path):
     """SIGKILL during a large write: the final name never appears (only a temporary may)."""
     script = f"""
-import time, numpy as np, brdfdiff.precompute.tables as T
+import time, numpy as np, brdfdiff.tables.schema as T
 from brdfdiff.precompute.build import build_table
 from brdfdiff.precompute.recipes import shipped_recipes
 t = build_table(shipped_recipes()["surface1"].with_size(64, 48))

@@ -17,7 +17,7 @@ pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
 _CHILD = r"""
 import json, resource, sys
 import numpy as np
-from brdfdiff.precompute.allocator import tune_allocator
+from brdfdiff.infra.allocator import tune_allocator
 tuned = tune_allocator()
 def step():
     bufs = [np.ones((480, 640, 3)) for _ in range(3)]  # above the default mmap threshold
@@ -67,7 +67,7 @@ def test_opt_out_keeps_glibc_defaults():
 
 
 def test_idempotent_in_this_process():
-    from brdfdiff.precompute.allocator import tune_allocator
+    from brdfdiff.infra.allocator import tune_allocator
 
     first = tune_allocator()
     assert tune_allocator() is first

@@ -18,11 +18,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .atomic import commit, temp_path
-from .build import DirectionTable
-from .coverage import N_ISO_CELLS, lit_iso_histogram
-from .render import RENDERER_VERSION
-from .tablefiles import recipe_digest
+from brdfdiff.infra.atomic import commit, temp_path
+from brdfdiff.tables.direction_table import DirectionTable
+from brdfdiff.precompute.coverage import N_ISO_CELLS, lit_iso_histogram
+from brdfdiff.precompute.render import RENDERER_VERSION
+from brdfdiff.tables.naming import recipe_digest
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -147,8 +147,8 @@ def _iso_of(table) -> np.ndarray:
 
 
 def atomic_path(final: Path) -> Path:
-    """A fresh temporary file beside ``final`` (:func:`brdfdiff.precompute.atomic.temp_path`);
-    move it into place with :func:`brdfdiff.precompute.atomic.commit`."""
+    """A fresh temporary file beside ``final`` (:func:`brdfdiff.infra.atomic.temp_path`);
+    move it into place with :func:`brdfdiff.infra.atomic.commit`."""
     return temp_path(final)
 
 

@@ -6,7 +6,7 @@ install .``, ``pip wheel .``) compiles them while the wheel is built
 (:mod:`brdfdiff.precompute.prebuild`, run by ``setup.py``) and ships them in
 ``brdfdiff/_kernels/``: the first comparison then loads them (a few hundred milliseconds).
 
-Each of brdfdiff's dispatchers gets a two-level cache (:func:`use_brdfdiff_cache`):
+Each of brdfdiff's dispatchers (made by the :func:`kernel` decorator) gets a two-level cache:
 
 1. **prebuilt** (read only): ``brdfdiff/_kernels/<package>/``, filled when the wheel was
    built.  numba's own index rules decide whether an entry serves this process: the same
@@ -15,7 +15,7 @@ Each of brdfdiff's dispatchers gets a two-level cache (:func:`use_brdfdiff_cache
    beside another numba, therefore finds no entry, and the kernels compile on first use as
    before (:func:`prebuilt_status` says why, and :mod:`brdfdiff.warmup` reports the
    compiling).
-2. **user cache** (read and written): :func:`brdfdiff.precompute.userdirs.numba_cache_dir`
+2. **user cache** (read and written): :func:`brdfdiff.infra.userdirs.numba_cache_dir`
    (the user cache directory, or ``BRDFDIFF_CACHE_DIR``), or ``NUMBA_CACHE_DIR`` when the
    user set it.  Kernels compiled here are saved here.
 
@@ -34,7 +34,7 @@ import json
 import os
 from pathlib import Path
 
-__all__ = ["use_brdfdiff_cache", "cache_root_for_kernels", "prebuilt_root", "prebuilt_status",
+__all__ = ["kernel", "cache_root_for_kernels", "prebuilt_root", "prebuilt_status",
            "build_into", "target_description", "BUILD_INFO"]
 
 #: File in the prebuilt folder that records what the kernels were built for.
@@ -51,10 +51,10 @@ def prebuilt_root() -> Path:
 
 def cache_root_for_kernels() -> str:
     """Where brdfdiff's kernels compiled on this machine are cached: ``NUMBA_CACHE_DIR``
-    when set (numba's config), else :func:`~brdfdiff.precompute.userdirs.numba_cache_dir`."""
+    when set (numba's config), else :func:`~brdfdiff.infra.userdirs.numba_cache_dir`."""
     from numba.core import config
 
-    from .userdirs import numba_cache_dir
+    from brdfdiff.infra.userdirs import numba_cache_dir
 
     return config.CACHE_DIR or str(numba_cache_dir())
 
@@ -191,24 +191,32 @@ def _cache_class():
     return BrdfdiffFunctionCache
 
 
-def use_brdfdiff_cache(namespace: dict) -> int:
-    """Give every caching numba dispatcher in ``namespace`` (a module's ``globals()``)
-    brdfdiff's two-level cache (the prebuilt kernels, then the user cache).
+def kernel(function=None, /, **options):
+    """Compile ``function`` with numba, cached in brdfdiff's two-level cache.
+
+    ``@kernel`` or ``@kernel(parallel=True, fastmath=True, ...)``: :func:`numba.njit` with
+    ``cache=True`` and the given options, whose dispatcher loads the prebuilt kernels of this
+    installation first, then the user cache (and saves what it compiles there).
+
+    Parameters
+    ----------
+    function : callable, optional
+        The Python function (when used as ``@kernel`` without arguments).
+    **options
+        numba's ``njit`` options (``parallel``, ``fastmath``, ``inline``, ``error_model``,
+        ``nogil``); ``cache`` is always ``True``.
 
     Returns
     -------
-    int
-        How many dispatchers now use it (0 with an unsupported numba: numba's default stays).
+    numba dispatcher, or a decorator making one
     """
-    from numba.core.caching import NullCache
-    from numba.core.dispatcher import Dispatcher
+    import numba
 
-    cache_class = _cache_class()
-    if cache_class is None:  # pragma: no cover
-        return 0
-    n = 0
-    for obj in list(namespace.values()):
-        if isinstance(obj, Dispatcher) and not isinstance(obj._cache, (NullCache, cache_class)):
-            obj._cache = cache_class(obj.py_func)
-            n += 1
-    return n
+    def compile_with_cache(py_func):
+        dispatcher = numba.njit(cache=True, **options)(py_func)
+        cache_class = _cache_class()
+        if cache_class is not None:  # an unsupported numba keeps numba's own cache
+            dispatcher._cache = cache_class(dispatcher.py_func)
+        return dispatcher
+
+    return compile_with_cache if function is None else compile_with_cache(function)

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from brdfdiff.precompute.tablefiles import (
+from brdfdiff.tables.naming import (
     file_recipe_digest,
     parse_table_file_name,
     recipe_digest,
@@ -48,7 +48,7 @@ def test_recipe_digest_ignores_the_description_only(recipes):
 
 
 def test_built_table_records_its_recipe_digest(tmp_path, recipes, small_tables):
-    from brdfdiff.precompute.tables import read_table, table_info, write_table
+    from brdfdiff.tables.schema import read_table, table_info, write_table
 
     path = write_table(tmp_path / "t.h5", small_tables["surface2"])
     t = read_table(path, load_geometry=False)
@@ -60,7 +60,7 @@ def test_built_table_records_its_recipe_digest(tmp_path, recipes, small_tables):
 def test_tables_build_then_compare_reuses_and_never_overwrites(tmp_path):
     # issue 25's scenario: a table built on purpose at 160x120 is what the store reads at
     # 160x120, and a compare at 640x480 builds its own file beside it
-    from brdfdiff.precompute.tables import read_table
+    from brdfdiff.tables.schema import read_table
 
     d = tmp_path / "tables"
     r = run("tables", "build", "--surface", "surface2", "--width", "160", "--height", "120",
@@ -87,7 +87,7 @@ def test_tables_build_then_compare_reuses_and_never_overwrites(tmp_path):
 
 def test_store_reports_a_file_of_another_size_and_replaces_it(tmp_path, small_tables, caplog):
     from brdfdiff.engine import TableStore
-    from brdfdiff.precompute.tables import write_table
+    from brdfdiff.tables.schema import write_table
 
     d = tmp_path / "t"
     d.mkdir()
@@ -108,7 +108,7 @@ def test_store_reports_a_file_of_another_size_and_replaces_it(tmp_path, small_ta
 def test_store_reports_a_file_of_another_recipe(tmp_path, recipes, small_tables):
     from brdfdiff.engine import TableStore
     from brdfdiff.precompute.build import build_table
-    from brdfdiff.precompute.tables import write_table
+    from brdfdiff.tables.schema import write_table
 
     d = tmp_path / "t"
     d.mkdir()
@@ -120,7 +120,7 @@ def test_store_reports_a_file_of_another_recipe(tmp_path, recipes, small_tables)
 
 
 def test_tables_list_says_what_the_store_uses(tmp_path, small_tables):
-    from brdfdiff.precompute.tables import write_table
+    from brdfdiff.tables.schema import write_table
 
     d = tmp_path / "t"
     d.mkdir()

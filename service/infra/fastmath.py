@@ -32,7 +32,8 @@ from __future__ import annotations
 
 import math
 
-import numba
+
+from brdfdiff.infra.kernel_cache import kernel
 
 __all__ = ["sincos", "atan2_fast", "sincos_vec", "atan2_vec"]
 
@@ -44,7 +45,7 @@ _TAN_PI_12 = 2.0 - math.sqrt(3.0)
 _INV_SQRT3 = 1.0 / math.sqrt(3.0)
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def sincos(x):
     """(sin x, cos x) for float64 x in radians, |error| < 1e-13 for |x| < 1e4."""
     k = math.floor(x * _TWO_OVER_PI + 0.5)
@@ -64,7 +65,7 @@ def sincos(x):
     return -c, s
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _atan_unit(t):
     """atan(t) for 0 <= t <= 1."""
     offset = 0.0
@@ -79,7 +80,7 @@ def _atan_unit(t):
     return offset + p
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def atan2_fast(y, x):
     """atan2(y, x) in (-pi, pi]; 0 for (0, 0)."""
     ax = abs(x)
@@ -106,7 +107,7 @@ def atan2_fast(y, x):
 # a degree-23 odd Taylor polynomial (truncation error < 1e-11), not to ``tan(pi/12)``.
 
 
-@numba.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
+@kernel(fastmath=True, inline="always", error_model="numpy")
 def sincos_vec(x):
     """Return ``(sin(x), cos(x))`` for a float64 ``x`` (radians), vectorisable.
 
@@ -141,7 +142,7 @@ def sincos_vec(x):
 _TAN_PI_8 = 0.41421356237309503
 
 
-@numba.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
+@kernel(fastmath=True, inline="always", error_model="numpy")
 def atan2_vec(y, x):
     """Return ``atan2(y, x)`` in ``(-pi, pi]`` (float64), vectorisable.
 
@@ -164,9 +165,3 @@ def atan2_vec(y, x):
     a = 0.5 * math.pi - a if ay > ax else a
     a = math.pi - a if x < 0.0 else a
     return -a if y < 0.0 else a
-
-# every kernel above caches in brdfdiff's directory, not beside this file and without a
-# process-wide NUMBA_CACHE_DIR (brdfdiff.precompute.kernel_cache)
-from brdfdiff.precompute.kernel_cache import use_brdfdiff_cache  # noqa: E402
-
-use_brdfdiff_cache(globals())

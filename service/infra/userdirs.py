@@ -43,7 +43,7 @@ def tables_dir() -> Path:
 
 def numba_cache_dir() -> Path:
     """Where brdfdiff's compiled kernels go: ``$NUMBA_CACHE_DIR`` or ``cache_root()/numba``
-    (:mod:`brdfdiff.precompute.kernel_cache`, for brdfdiff's own kernels only)."""
+    (:mod:`brdfdiff.infra.kernel_cache`, for brdfdiff's own kernels only)."""
     env = os.environ.get("NUMBA_CACHE_DIR")
     if env:
         return Path(env).expanduser()
