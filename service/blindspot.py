@@ -378,14 +378,14 @@ def _build_iso_samples(n: int, theta_i_bins) -> DomainSamples:
 
 
 def _check_domain(domain) -> str:
-    from brdfdiff.request import check_choice  # the one check of a choice
+    from brdfdiff.validation import check_choice  # the one check of a choice
 
     return check_choice("domain", domain, DOMAINS)
 
 
 def _check_n(samples_per_axis) -> int:
-    """The request's check of a blind-spot density (:func:`brdfdiff.request.check_samples`)."""
-    from brdfdiff.request import check_samples
+    """The request's check of a blind-spot density (:func:`brdfdiff.validation.check_samples`)."""
+    from brdfdiff.validation import check_samples
 
     return check_samples("samples_per_axis", samples_per_axis)
 
@@ -481,7 +481,7 @@ def pair_domain(reference, test, requested: str = "auto") -> tuple[str, dict]:
         ``"rotation_test"``: ``{"change", "tolerance", "close", ...}``, ``close`` True (with a
         ``note``) when the change is within a factor of 3 of the tolerance.
     """
-    from brdfdiff.request import check_choice  # the one check of a choice
+    from brdfdiff.validation import check_choice  # the one check of a choice
 
     check_choice("blind_spot_domain", requested, DOMAIN_CHOICES)
     sides = {"reference": _isotropy_of(reference), "test": _isotropy_of(test)}

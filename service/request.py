@@ -4,22 +4,25 @@ The Python API, the ``brdfdiff`` command, the HTTP service and the gate all desc
 comparison with the same fields; :meth:`CompareRequest.build` checks each of them once, with
 one wording per mistake (``"metrics: unknown metric 'bogus'; valid: rmse, ..."``), and
 :func:`brdfdiff.engine.compare` takes the result without checking again.  The checks of the
-single fields (:func:`check_names`, :func:`check_choice`, :func:`check_resolution`,
-:func:`check_samples`) are the ones the gate's configuration and the metric functions use too.
+single fields live in :mod:`brdfdiff.validation`, the floor below every front end.
 Pure: no I/O (the known surface names are passed in).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 
-from brdfdiff.errors import InvalidInput, NotFound
-from brdfdiff.validation import MAX_SIDE, parse_resolution
+from brdfdiff.errors import InvalidInput
+from brdfdiff.validation import (
+    check_choice,
+    check_names,
+    check_resolution,
+    check_samples,
+    check_surfaces,
+)
 
-__all__ = ["CompareRequest", "REGIONS", "IMPLEMENTATION_CHOICES", "DEFAULT_SURFACES",
-           "MAX_SIDE", "check_names", "check_surfaces", "check_choice", "check_resolution",
-           "check_samples"]
+__all__ = ["CompareRequest", "REGIONS", "IMPLEMENTATION_CHOICES", "DEFAULT_SURFACES"]
 
 #: Where the image metrics are computed: the whole image (as the paper) or the lit pixels.
 REGIONS = ("image", "lit")
@@ -29,73 +32,6 @@ IMPLEMENTATION_CHOICES = ("fast", "reference")
 #: Surfaces compared when none is named: none here, the engine chooses per pair the one that
 #: sees most of the pair's domain (:mod:`brdfdiff.surface_choice`).
 DEFAULT_SURFACES: tuple[str, ...] = ()
-#: Largest blind-spot density: ``samples_per_axis`` of :mod:`brdfdiff.blindspot` (sub-intervals
-#: per axis and cell), the option ``blind_spot_samples`` of every front end.
-MAX_SAMPLES = 16
-
-
-def check_names(field: str, names, valid: Sequence[str], what: str) -> tuple[str, ...]:
-    """``names`` as a tuple without repeats (first occurrence kept), each one of ``valid``.
-
-    Raises
-    ------
-    InvalidInput
-        ``"{field}: unknown {what} 'x'; valid: a, b"`` (the first unknown name), or
-        ``"{field}: expected a list of names, got the string 'x'"``.
-    """
-    if isinstance(names, str):
-        raise InvalidInput(f"{field}: expected a list of names, got the string {names!r}",
-                           field)
-    out = []
-    for name in names:
-        if name not in valid:
-            raise InvalidInput(f"{field}: unknown {what} {name!r}; valid: {', '.join(valid)}",
-                               field)
-        if name not in out:
-            out.append(name)
-    return tuple(out)
-
-
-def check_surfaces(names, known: Iterable[str]) -> None:
-    """Every name of ``names`` is one of ``known``, else ``NotFound`` ``"surfaces: unknown
-    surface 'x'; available: a, b"`` (``kind="surface"``)."""
-    known = list(known)
-    for n in names:
-        if n not in known:
-            raise NotFound(f"surfaces: unknown surface {n!r}; available: {', '.join(known)}",
-                           kind="surface")
-
-
-def check_choice(field: str, value, valid: Sequence[str]) -> str:
-    """``value`` if it is one of ``valid``, else ``InvalidInput`` ``"{field}: expected one of
-    a, b, got 'x'"``."""
-    if not isinstance(value, str) or value not in valid:
-        raise InvalidInput(f"{field}: expected one of {', '.join(valid)}, got {value!r}", field)
-    return value
-
-
-def check_resolution(field: str, value) -> tuple[int, int] | None:
-    """A table size ``(W, H)`` from ``(W, H)``, ``[W, H]`` or ``"WxH"`` (each side in
-    1..4096: :func:`brdfdiff.validation.parse_resolution`, the one check of a size); None stays
-    None."""
-    return None if value is None else parse_resolution(value, field)
-
-
-def _is_integer(v) -> bool:
-    import numpy as np
-
-    return isinstance(v, np.integer)
-
-
-def check_samples(field: str, value) -> int:
-    """A blind-spot density (``samples_per_axis``): an integer in 1..16, else ``InvalidInput``."""
-    if isinstance(value, bool) or not (isinstance(value, int) or _is_integer(value)) \
-            or not 1 <= int(value) <= MAX_SAMPLES:
-        raise InvalidInput(f"{field}: expected an integer in 1..{MAX_SAMPLES}, got {value!r}",
-                           field)
-    return int(value)
-
-
 @dataclass(frozen=True)
 class CompareRequest:
     """A checked comparison: what to compare on, with which metrics, maps and options.

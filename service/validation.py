@@ -6,12 +6,14 @@ at fault, e.g. ``"resolution: 0x10 outside 1..4096"``.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 import numpy as np
-from brdfdiff.errors import InvalidInput
 
-__all__ = ["MAX_SIDE", "parse_resolution", "names"]
+from brdfdiff.errors import InvalidInput, NotFound
+
+__all__ = ["MAX_SIDE", "MAX_SAMPLES", "parse_resolution", "names", "check_names",
+           "check_surfaces", "check_choice", "check_resolution", "check_samples"]
 
 #: Largest image side accepted for on-demand tables (pixels).
 MAX_SIDE = 4096
@@ -57,3 +59,64 @@ def names(value, field: str) -> list[str] | None:
     if not out:
         raise InvalidInput(f"{field}: empty list")
     return out
+
+
+#: Largest blind-spot density: ``samples_per_axis`` of :mod:`brdfdiff.blindspot` (sub-intervals
+#: per axis and cell), the option ``blind_spot_samples`` of every front end.
+MAX_SAMPLES = 16
+
+
+def check_names(field: str, names, valid: Sequence[str], what: str) -> tuple[str, ...]:
+    """``names`` as a tuple without repeats (first occurrence kept), each one of ``valid``.
+
+    Raises
+    ------
+    InvalidInput
+        ``"{field}: unknown {what} 'x'; valid: a, b"`` (the first unknown name), or
+        ``"{field}: expected a list of names, got the string 'x'"``.
+    """
+    if isinstance(names, str):
+        raise InvalidInput(f"{field}: expected a list of names, got the string {names!r}",
+                           field)
+    out = []
+    for name in names:
+        if name not in valid:
+            raise InvalidInput(f"{field}: unknown {what} {name!r}; valid: {', '.join(valid)}",
+                               field)
+        if name not in out:
+            out.append(name)
+    return tuple(out)
+
+
+def check_surfaces(names, known: Iterable[str]) -> None:
+    """Every name of ``names`` is one of ``known``, else ``NotFound`` ``"surfaces: unknown
+    surface 'x'; available: a, b"`` (``kind="surface"``)."""
+    known = list(known)
+    for n in names:
+        if n not in known:
+            raise NotFound(f"surfaces: unknown surface {n!r}; available: {', '.join(known)}",
+                           kind="surface")
+
+
+def check_choice(field: str, value, valid: Sequence[str]) -> str:
+    """``value`` if it is one of ``valid``, else ``InvalidInput`` ``"{field}: expected one of
+    a, b, got 'x'"``."""
+    if not isinstance(value, str) or value not in valid:
+        raise InvalidInput(f"{field}: expected one of {', '.join(valid)}, got {value!r}", field)
+    return value
+
+
+def check_resolution(field: str, value) -> tuple[int, int] | None:
+    """A table size ``(W, H)`` from ``(W, H)``, ``[W, H]`` or ``"WxH"`` (each side in
+    1..4096: :func:`parse_resolution`, the one check of a size); None stays
+    None."""
+    return None if value is None else parse_resolution(value, field)
+
+
+def check_samples(field: str, value) -> int:
+    """A blind-spot density (``samples_per_axis``): an integer in 1..16, else ``InvalidInput``."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) \
+            or not 1 <= int(value) <= MAX_SAMPLES:
+        raise InvalidInput(f"{field}: expected an integer in 1..{MAX_SAMPLES}, got {value!r}",
+                           field)
+    return int(value)

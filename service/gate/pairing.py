@@ -102,7 +102,7 @@ def str_list(value, where: str, key: str) -> tuple[str, ...]:
 def _check_surfaces(surfaces, where: str) -> None:
     from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
 
-    from brdfdiff.request import check_surfaces
+    from brdfdiff.validation import check_surfaces
 
     known = [*shipped_recipes(), *shipped_stacks()]  # a view stack gates like a surface
     try:
@@ -113,7 +113,7 @@ def _check_surfaces(surfaces, where: str) -> None:
 
 def _choice(table: dict, key: str, valid, where: str) -> str:
     """``table[key]`` checked as the request checks it, the message after ``where``."""
-    from brdfdiff.request import check_choice
+    from brdfdiff.validation import check_choice
 
     try:
         return check_choice(key, table[key], valid)
@@ -123,7 +123,7 @@ def _choice(table: dict, key: str, valid, where: str) -> str:
 
 def _check_metrics(metrics, where: str) -> None:
     from brdfdiff.metrics import METRICS
-    from brdfdiff.request import check_names
+    from brdfdiff.validation import check_names
 
     try:
         check_names("metrics", metrics, list(METRICS), "metric")

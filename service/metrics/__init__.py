@@ -99,7 +99,7 @@ MAPS: dict[str, DifferenceMap] = {
 
 
 def _check_names(metrics) -> list[str]:
-    from brdfdiff.request import check_names  # the one check of metric names
+    from brdfdiff.validation import check_names  # the one check of metric names
 
     return list(check_names("metrics", metrics, list(METRICS), "metric"))
 
@@ -186,7 +186,7 @@ def difference_maps(ctx: MetricContext, names: Iterable[str] = tuple(MAPS),
     ValueError
         Unknown map or implementation name.
     """
-    from brdfdiff.request import check_names  # the one check of map names
+    from brdfdiff.validation import check_names  # the one check of map names
 
     check_implementation(implementation)
     names = list(check_names("maps", list(names), list(MAPS), "map"))

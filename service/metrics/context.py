@@ -23,7 +23,8 @@ from brdfdiff.display import (
     luma,
 )
 
-from brdfdiff.request import REGIONS, check_choice
+from brdfdiff.request import REGIONS
+from brdfdiff.validation import check_choice
 
 from . import color
 from brdfdiff.errors import InvalidInput

@@ -115,7 +115,7 @@ def available_metrics(names=None, size=None) -> tuple[list[str], dict[str, str]]
     """
     from brdfdiff.metrics import METRICS
 
-    from brdfdiff.request import check_names
+    from brdfdiff.validation import check_names
 
     names = list(METRICS) if names is None else list(check_names("metrics", names,
                                                                  list(METRICS), "metric"))
