@@ -13,7 +13,7 @@ the world directions to the light and to the camera are kept and the local frame
 * ``shuffled radial``: each pixel's own normal, its tangent built from the radial direction of
   another (randomly chosen) lit pixel;
 * ``swirl``: each pixel's own normal with the swirl field's tangent
-  (:data:`brdfdiff.precompute.render.SWIRL_TURN`, ``SWIRL_FREQ``).
+  (:data:`brdfdiff.precompute.frames.SWIRL_TURN`, ``SWIRL_FREQ``).
 
 Printed: coverage_4d (%) of each variant; seeded, so the figures repeat.
 """
@@ -28,7 +28,7 @@ from brdfdiff.tables.direction_table import Recipe
 from brdfdiff.precompute.build import build_table
 from brdfdiff.precompute.coverage import N_NODES
 from brdfdiff.precompute.recipes import shipped_recipes
-from brdfdiff.precompute.render import SWIRL_FREQ, SWIRL_TURN
+from brdfdiff.precompute.frames import SWIRL_FREQ, SWIRL_TURN
 
 
 def _bins(v: np.ndarray) -> np.ndarray:

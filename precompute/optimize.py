@@ -344,7 +344,7 @@ class OptimizeConfig(AnnealConfig):
             raise InvalidInput("width and height must be positive")
         if self.start not in ("baseline", "random"):
             raise InvalidInput(f"start {self.start!r} not one of baseline, random")
-        from .render import TANGENT_FIELDS
+        from brdfdiff.precompute.frames import TANGENT_FIELDS
 
         if self.tangent_field not in TANGENT_FIELDS:
             raise InvalidInput(f"tangent_field {self.tangent_field!r} not one of "

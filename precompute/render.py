@@ -15,17 +15,13 @@ import math
 from dataclasses import dataclass
 
 import numba
-
-from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.kernel_cache import kernel
 
-from .bounds import cell_bounds, pole_bounds
 from .coverage import onion_bins_xyz
 from .frames import (
-    SWIRL_FREQ,
-    SWIRL_TURN,
     TANGENT_FIELDS,
     half_diff_xyz,
     local_angles_xyz,
@@ -33,10 +29,9 @@ from .frames import (
 )
 from .scene import Camera, PointLight
 from .surfaces import height_and_gradient, kernel_params
-from .tracing import jump_radius, prepare_grid, trace_one, trace_rays
+from .tracing import jump_radius, prepare_grid, trace_one
 
-__all__ = ["DirectionImage", "render_directions", "cell_bounds", "pole_bounds", "trace_rays",
-           "TANGENT_FIELDS", "SWIRL_TURN", "SWIRL_FREQ", "RENDERER_VERSION"]
+__all__ = ["DirectionImage", "render_directions", "RENDERER_VERSION"]
 
 #: Version of the ray caster's results, stored in every table (``renderer_version``); a table
 #: store rebuilds tables written by another version.  2: rigorous bounds at surface1's pole.

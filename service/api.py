@@ -628,7 +628,7 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
     from dataclasses import replace
 
     from .blindspot import DOMAIN_CHOICES
-    from brdfdiff.request import IMPLEMENTATION_CHOICES
+    from brdfdiff.metrics.base import IMPLEMENTATION_CHOICES
     from brdfdiff.validation import check_choice
     from .gate.config import GateConfig, Rules, load_config, single_pair
     from .gate.thresholds import limits_from

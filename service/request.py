@@ -14,6 +14,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 
 from brdfdiff.errors import InvalidInput
+from brdfdiff.metrics.base import IMPLEMENTATION_CHOICES
+from brdfdiff.metrics.context import REGIONS
 from brdfdiff.validation import (
     check_choice,
     check_names,
@@ -22,12 +24,8 @@ from brdfdiff.validation import (
     check_surfaces,
 )
 
-__all__ = ["CompareRequest", "REGIONS", "IMPLEMENTATION_CHOICES", "DEFAULT_SURFACES"]
+__all__ = ["CompareRequest", "DEFAULT_SURFACES"]
 
-#: Where the image metrics are computed: the whole image (as the paper) or the lit pixels.
-REGIONS = ("image", "lit")
-#: Which implementation computes the metrics (:mod:`brdfdiff.metrics`).
-IMPLEMENTATION_CHOICES = ("fast", "reference")
 #: The surfaces compared when none are named.
 #: Surfaces compared when none is named: none here, the engine chooses per pair the one that
 #: sees most of the pair's domain (:mod:`brdfdiff.surface_choice`).

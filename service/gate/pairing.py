@@ -28,7 +28,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from brdfdiff.errors import InvalidInput, NotFound
-from brdfdiff.request import IMPLEMENTATION_CHOICES, REGIONS
+from brdfdiff.metrics.base import IMPLEMENTATION_CHOICES
+from brdfdiff.metrics.context import REGIONS
 from brdfdiff.validation import parse_resolution
 
 from .thresholds import PIXEL_KEYS, RULE_KINDS, Rules, rules_from_table

@@ -35,6 +35,9 @@ from brdfdiff.errors import InvalidInput
 if TYPE_CHECKING:
     from .context import MetricContext
 
+#: Which implementation computes the metrics: brdfdiff's own (fast) or the reference one.
+IMPLEMENTATION_CHOICES = ("fast", "reference")
+
 __all__ = [
     "IMPLEMENTATIONS",
     "Implementation",

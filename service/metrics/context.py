@@ -23,11 +23,13 @@ from brdfdiff.display import (
     luma,
 )
 
-from brdfdiff.request import REGIONS
 from brdfdiff.validation import check_choice
 
 from . import color
 from brdfdiff.errors import InvalidInput
+
+#: Where the image metrics are computed: the whole image (as the paper) or the lit pixels.
+REGIONS = ("image", "lit")
 
 __all__ = ["MetricContext", "PreparedReference", "DEFAULT_DISPLAY"]
 

@@ -4,7 +4,8 @@ import pytest
 from brdfdiff.tables.direction_table import Recipe
 from brdfdiff.precompute.build import build_table
 from brdfdiff.precompute.frames import local_angles
-from brdfdiff.precompute.render import render_directions, trace_rays
+from brdfdiff.precompute.render import render_directions
+from brdfdiff.precompute.tracing import trace_rays
 from brdfdiff.precompute.scene import Scene
 from brdfdiff.precompute.surfaces import evaluate_surface, resolve_surface_params, surface_spec
 

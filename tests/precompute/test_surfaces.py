@@ -170,7 +170,7 @@ def test_waves_match_their_formula(params):
 def test_waves_cell_bounds_hold_between_samples():
     """The renderer's safe steps rest on the cell bounds: dense samples of f and |grad f|
     inside every cell stay within [zmin, zmax] and below G (the analytic widening)."""
-    from brdfdiff.precompute.render import cell_bounds
+    from brdfdiff.precompute.bounds import cell_bounds
     from brdfdiff.precompute.surfaces import SURFACES
 
     params = {"s": 0.03, "nu": 60.0, "m": 3.0, "R": 2.0, "hs": 0.0}

@@ -11,7 +11,7 @@ import numpy as np
 
 from brdfdiff.errors import InvalidInput
 from brdfdiff.infra.executors import ProcessExecutor, SerialExecutor
-from brdfdiff.request import REGIONS
+from brdfdiff.metrics.context import REGIONS
 from brdfdiff.validation import check_choice
 from .definitions import (
     ISOTROPIC_DOMAIN,
