@@ -6,16 +6,13 @@ import os
 
 import numpy as np
 
+from brdfdiff.errors import BuildStopped
 from brdfdiff.tables.schema import write_table
 from brdfdiff.tables.stackfile import stack_coverage, write_stack
 
 from .build import build_table
 
-__all__ = ["BuildStopped", "build_to_file"]
-
-
-class BuildStopped(Exception):
-    """A build was asked to stop (:func:`build_to_file`'s ``stop``); nothing was written."""
+__all__ = ["build_to_file"]
 
 
 def build_to_file(recipe, path: str | os.PathLike, stop=None) -> dict:

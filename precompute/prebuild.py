@@ -34,42 +34,10 @@ import tempfile
 import time
 from pathlib import Path
 
-__all__ = ["MANIFEST", "record", "build", "load_manifest", "parse_signature", "main"]
+from brdfdiff.infra import kernels as first_use
+from brdfdiff.infra.kernels import MANIFEST, load_manifest, parse_signature
 
-#: The list of kernels and signatures to prebuild (written by :func:`record`).
-MANIFEST = Path(__file__).with_name("kernel_manifest.json")
-
-
-def parse_signature(text: str) -> tuple:
-    """A numba signature from its ``repr`` (as :func:`record` writes it).
-
-    Parameters
-    ----------
-    text : str
-        ``repr`` of a tuple of numba types, e.g.
-        ``"(Array(float32, 1, 'C', False, aligned=True), int64)"``.
-
-    Returns
-    -------
-    tuple of numba.core.types.Type
-    """
-    from numba.core import types
-
-    class _Literal:  # ``Literal[int](3)``, numba's repr of a literal argument
-        def __getitem__(self, _kind):
-            return types.literal
-
-    # numba's names first (``bool`` is numba's boolean type); Python's only where numba has
-    # none (the kind in ``Literal[int]``)
-    names = ({"int": int, "str": str, "float": float, "True": True, "False": False}
-             | dict(vars(types)) | {"Literal": _Literal()})
-    sig = eval(text, {"__builtins__": {}}, names)  # noqa: S307 - our own file
-    return sig if isinstance(sig, tuple) else (sig,)
-
-
-def load_manifest(path: Path = MANIFEST) -> list[dict]:
-    """The manifest's entries: ``{"module", "name", "signatures": [str], "seconds"}``."""
-    return json.loads(Path(path).read_text())["kernels"]
+__all__ = ["record", "build", "main"]
 
 
 def _dispatchers():
@@ -147,10 +115,8 @@ def record(out: Path = MANIFEST, log=print) -> int:
                 d = id(ev.data["dispatcher"])
                 seconds[d] = seconds.get(d, 0.0) + time.perf_counter() - t0
 
-    warmup = importlib.import_module("brdfdiff.warmup")  # not brdfdiff.warmup, the API call
-
     # what the workload itself calls is recorded, not what an older manifest lists
-    warmup._ensured.update(warmup.KERNEL_GROUPS)
+    first_use._ensured.update(first_use.KERNEL_GROUPS)
     with event.install_listener("numba:compile", _Timer()):
         _record_workload(log)
     from numba.core.dispatcher import Dispatcher

@@ -29,7 +29,7 @@ from a missing dictionary entry, say, is therefore never reported as an unknown 
 
 from __future__ import annotations
 
-__all__ = ["BrdfdiffError", "InvalidInput", "NotFound", "Busy", "Unavailable"]
+__all__ = ["BrdfdiffError", "InvalidInput", "NotFound", "Busy", "Unavailable", "BuildStopped"]
 
 
 class BrdfdiffError(Exception):
@@ -83,3 +83,8 @@ class Unavailable(BrdfdiffError):
     def __init__(self, message: str = "service unavailable", retry_after: int = 1):
         super().__init__(message)
         self.retry_after = retry_after
+
+
+class BuildStopped(Exception):
+    """A long job (a table build, the warm-up) was asked to stop (its ``stop`` event was set);
+    nothing was written.  Not a :class:`BrdfdiffError`: a requested stop, not a mistake."""

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from brdfdiff.errors import InvalidInput, NotFound
 from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks, tables_dir
+from brdfdiff.infra.kernels import ensure_kernels
 from brdfdiff.precompute.render import RENDERER_VERSION
 from brdfdiff.tables.stackfile import StackTable, read_stack_table
 from brdfdiff.precompute.build_file import build_to_file
@@ -139,7 +140,7 @@ class TableStore:
         A build holds only that table's lock: lookups of other tables (and the service's
         requests on them) go on while a stack is built in the background.  ``stop`` (a
         :class:`threading.Event`) is checked between the views of a stack build: once set,
-        :class:`brdfdiff.precompute.build_file.BuildStopped` is raised and nothing is written.
+        :class:`brdfdiff.errors.BuildStopped` is raised and nothing is written.
         """
         key = self._key(name, size)
         with self._lock:
@@ -262,8 +263,6 @@ class TableStore:
         elif not self.build_missing:
             raise NotFound(f"{what} {name} {w}x{h} is not built ({path})")
         recipe = self.recipe(name).with_size(w, h)
-        from .warmup import ensure_kernels  # warmup imports this module
-
         ensure_kernels("tables", stop=stop)  # on a machine without prebuilt kernels: said
         _log.info("building %s %s %dx%d (first use; written to %s)", what, name, w, h, path)
         t0 = time.perf_counter()

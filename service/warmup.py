@@ -26,17 +26,13 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from brdfdiff.precompute.build_file import BuildStopped
+from brdfdiff.errors import BuildStopped
+from brdfdiff.infra.kernels import _check, kernels_ready, mark_warm
 
-__all__ = ["WarmupState", "warm", "warm_kernels", "synthetic_table", "is_warm",
-           "mark_warm", "start_kernel_warmup", "ensure_kernels", "kernels_ready"]
+__all__ = ["WarmupState", "warm", "warm_kernels", "synthetic_table", "start_kernel_warmup",
+           "stop_helper"]
 
 _log = logging.getLogger("brdfdiff.kernels")
-
-
-def _check(stop) -> None:
-    if stop is not None and stop.is_set():
-        raise BuildStopped("warm-up stopped")
 
 
 #: Size of the throw-away table the kernels are compiled on (pixels).
@@ -183,7 +179,7 @@ def warm_kernels(log=None, on_step=None, stop=None) -> int:
         ``on_step(label)`` before each step (progress).
     stop : threading.Event, optional
         Checked before each step; once set,
-        :class:`~brdfdiff.precompute.build_file.BuildStopped` is raised (the steps already run
+        :class:`~brdfdiff.errors.BuildStopped` is raised (the steps already run
         stay in numba's cache, which numba writes atomically).
 
     Returns
@@ -217,118 +213,6 @@ def warm_kernels(log=None, on_step=None, stop=None) -> int:
         _warm_encoders(result.surfaces["synthetic"])
     mark_warm()
     return n
-
-
-#: Modules whose kernels only the table builds use (the offline stage's ray caster); every
-#: other kernel is on the comparison path.
-TABLE_MODULES = ("brdfdiff.precompute.render", "brdfdiff.precompute.tracing",
-                 "brdfdiff.precompute.bounds", "brdfdiff.precompute.surfaces")
-KERNEL_GROUPS = ("compare", "tables")
-_ensured: set[str] = set()
-_ensure_lock = threading.Lock()
-
-
-def _group_of(module: str) -> str:
-    return "tables" if module in TABLE_MODULES else "compare"
-
-
-def kernels_ready(group: str = "compare") -> bool:
-    """Whether ``group``'s kernels (``"compare"`` or ``"tables"``) load without compiling:
-    the installation's prebuilt kernels serve this process
-    (:func:`~brdfdiff.infra.kernel_cache.prebuilt_status`), or this machine's cache
-    was filled (:func:`ensure_kernels`, :func:`warm_kernels`)."""
-    from brdfdiff.infra.kernel_cache import prebuilt_status
-
-    # warm_kernels (is_warm) compiles the comparison path only, not the table builder
-    return (group in _ensured or prebuilt_status()[0]
-            or (group == "compare" and is_warm()) or _marker(group).is_file())
-
-
-def ensure_kernels(group: str = "compare", stop=None) -> int:
-    """Make sure ``group``'s kernels are compiled, saying so while they compile.
-
-    With prebuilt kernels for this machine (a wheel built here) this does nothing.  Else,
-    once per machine, it compiles (or loads from this machine's cache) every kernel of the
-    group listed in :data:`brdfdiff.precompute.prebuild.MANIFEST`, one by one, logging the
-    phase on ``brdfdiff.kernels`` and drawing a bar where one can be seen
-    (:class:`brdfdiff.progress.Progress`), instead of compiling them silently, one at a
-    time, inside the first comparison.  Thread-safe: a second caller waits for the first.
-
-    Parameters
-    ----------
-    group : {"compare", "tables"}
-        The comparison path's kernels, or the table builder's.
-    stop : threading.Event, optional
-        Checked between kernels (raises :class:`BuildStopped`).
-
-    Returns
-    -------
-    int
-        Signatures compiled or loaded (0 when nothing was to do).
-    """
-    if group not in KERNEL_GROUPS:
-        raise ValueError(f"group must be one of {KERNEL_GROUPS}, got {group!r}")
-    if group in _ensured:
-        return 0
-    with _ensure_lock:
-        if kernels_ready(group):
-            _ensured.add(group)
-            return 0
-        import importlib
-
-        from brdfdiff.infra.kernel_cache import prebuilt_status
-        from .precompute.prebuild import load_manifest, parse_signature
-        from .progress import Progress
-
-        entries = [e for e in load_manifest() if _group_of(e["module"]) == group]
-        n = sum(len(e["signatures"]) for e in entries)
-        _log.info("kernels: first use on this machine, %s; compiling the %s kernels once "
-                  "(cached in %s)", prebuilt_status()[1], group, _marker(group).parent)
-        with Progress(f"compiling {group} kernels", n, "kernel", logger=_log) as bar:
-            for e in entries:
-                disp = getattr(importlib.import_module(e["module"]), e["name"])
-                for text in e["signatures"]:
-                    _check(stop)
-                    disp.compile(parse_signature(text))
-                    bar.step(e["name"])
-        mark_warm(group)
-        _ensured.add(group)
-        return n
-
-
-def _marker(group: str | None = None) -> Path:
-    from importlib import metadata
-
-    import numba
-
-    from brdfdiff.infra.kernel_cache import cache_root_for_kernels
-
-    try:
-        version = metadata.version("brdfdiff")
-    except metadata.PackageNotFoundError:
-        version = "source"
-    # beside brdfdiff's kernels (brdfdiff.infra.kernel_cache)
-    tail = "" if group is None else f"-{group}"
-    return (Path(cache_root_for_kernels())
-            / f"brdfdiff-{version}-numba-{numba.__version__}{tail}.warm")
-
-
-def is_warm() -> bool:
-    """Whether :func:`warm_kernels` has filled numba's cache for this installation."""
-    return _marker().is_file()
-
-
-def mark_warm(group: str | None = None) -> None:
-    """Record that numba's cache holds every kernel (see :func:`is_warm`), or those of one
-    group (see :func:`kernels_ready`)."""
-    from brdfdiff.infra.atomic import write_bytes_atomic
-
-    marker = _marker(group)
-    try:
-        marker.parent.mkdir(parents=True, exist_ok=True)
-        write_bytes_atomic(marker, b"")
-    except OSError:
-        pass  # a read-only cache: only a speed hint is lost
 
 
 def start_kernel_warmup():

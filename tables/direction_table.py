@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from brdfdiff.errors import InvalidInput
-from brdfdiff.precompute.render import TANGENT_FIELDS, DirectionImage
+from brdfdiff.precompute.frames import TANGENT_FIELDS
+from brdfdiff.precompute.render import DirectionImage
 from brdfdiff.precompute.scene import Scene
 from brdfdiff.precompute.surfaces import resolve_surface_params, surface_spec
 

@@ -197,7 +197,7 @@ def _cmd_compare(args) -> int:
         Path(args.maps).mkdir(parents=True, exist_ok=True)
     # one reference, every test: its render and display side are prepared once (on a
     # machine without prebuilt kernels, the first use compiles them, with progress on stderr:
-    # brdfdiff.warmup.ensure_kernels)
+    # brdfdiff.infra.kernels.ensure_kernels)
     results = compare_many(ref, loaded, surfaces=args.surface, metrics=metrics, maps=maps,
                            resolution=args.resolution, region=args.region, store=_store(),
                            blind_spot=not args.no_blind_spot,

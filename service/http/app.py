@@ -93,7 +93,7 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
         # it between tables and between the views of a stack; a table being rendered is
         # finished and written whole first.
         from brdfdiff.precompute.recipes import SHIPPED
-        from brdfdiff.precompute.build_file import BuildStopped
+        from brdfdiff.errors import BuildStopped
 
         stop = service.stopping
         names = store.names()

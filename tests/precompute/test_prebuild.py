@@ -14,8 +14,8 @@ import sys
 import pytest
 from numba.core import types
 
-from brdfdiff.precompute.prebuild import (MANIFEST, _partition, build, load_manifest,
-                                          parse_signature)
+from brdfdiff.infra.kernels import MANIFEST, load_manifest, parse_signature
+from brdfdiff.precompute.prebuild import _partition, build
 
 
 @pytest.mark.parametrize("sig", [
@@ -56,15 +56,14 @@ import json, numpy as np
 import brdfdiff
 from brdfdiff.precompute import prebuild
 from brdfdiff.warmup import warm_kernels
-import importlib
-warmup = importlib.import_module("brdfdiff.warmup")
-warmup._ensured.update(warmup.KERNEL_GROUPS)  # what the paths call, not the manifest
+from brdfdiff.infra import kernels
+kernels._ensured.update(kernels.KERNEL_GROUPS)  # what the paths call, not the manifest
 warm_kernels()
 def user(ti, pi, to, po):
     return (np.ones((len(ti), 3)) * 0.1).astype(np.float32)
 brdfdiff.compare({"model": "ggx", "params": {"alpha_x": 0.2}}, user, surfaces=["waves-iso"],
                  resolution=(64, 48))
-listed = {(e["module"], e["name"], s) for e in prebuild.load_manifest()
+listed = {(e["module"], e["name"], s) for e in kernels.load_manifest()
           for s in e["signatures"]}
 used = {(m, n, repr(tuple(s))) for m, n, d in prebuild._dispatchers() for s in d.signatures}
 print(json.dumps(sorted(used - listed)))

@@ -61,7 +61,9 @@ def _install(holds: dict[str, float]) -> None:
             return 0
 
         warmup.warm_kernels = held_kernels
-        warmup.is_warm = lambda: True  # no compiling helper process
+        import brdfdiff.infra.kernels as kernels
+
+        kernels.is_warm = lambda: True  # no compiling helper process
 
 
 if __name__ == "__main__":

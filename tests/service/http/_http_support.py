@@ -155,39 +155,70 @@ def serve_in_thread(app):
     return running()
 
 
-# ----------------------------------------------------------- the hooked `brdfdiff serve`
-class HookedServer:
-    """``brdfdiff serve`` run by ``_hooked_serve.py`` on a free loopback port, in its own
-    session, with the phases named by ``hold`` held open (``BRDFDIFF_TEST_HOLD``) and
-    announced by marker files; the output goes to a log file in ``tmp``.
+# ------------------------------------------------------ `brdfdiff serve` as a real process
+#: The ``BRDFDIFF_*`` settings of the environment that a test server never inherits.
+_DROPPED_SETTINGS = ("BRDFDIFF_TOKEN", "BRDFDIFF_MAX_UPLOAD_MB", "BRDFDIFF_MAX_BODY_MB",
+                     "BRDFDIFF_DATA_DIR", "BRDFDIFF_PROCESSES")
 
-    Use as a context manager: on exit the server gets SIGTERM (SIGKILL after 30 s).
+
+class ServeProcess:
+    """``brdfdiff serve`` as a real process on a free loopback port, in its own session (so
+    that a test can signal it and check its whole session is gone), its stdout and stderr in
+    the log file ``log`` in ``tmp``.
+
+    Parameters
+    ----------
+    tmp : path-like
+        A directory of the test's: the log file, and the marker directory with ``hold``.
+    tables : path-like
+        The table directory (``--tables``).
+    *extra : str
+        More ``serve`` arguments.
+    hold : str or None
+        None: the real command (``brdfdiff`` on ``PATH``, else ``python -m brdfdiff.cli``).
+        A string: the command run by ``_hooked_serve.py`` with the phases it names held open
+        (``BRDFDIFF_TEST_HOLD``, e.g. ``"build=2,kernels=0"``; ``""`` holds none) and
+        announced by marker files in ``tmp/markers``.
+    env : dict or None
+        Environment variables over the defaults (160x120 tables, 2 workers, none of
+        ``_DROPPED_SETTINGS``); a value of None removes that variable.
+
+    Use as a context manager: the process starts on entry; on exit, if still running, it
+    gets SIGINT, and its session SIGKILL after 30 s.
     """
 
-    def __init__(self, tmp, tables, hold: str, *extra: str, env: dict | None = None):
+    def __init__(self, tmp, tables, *extra: str, hold: str | None = None,
+                 env: dict | None = None):
         import os
+        import shutil
         import sys
         from pathlib import Path
 
-        self.markers = Path(tmp) / "markers"
-        self.markers.mkdir(exist_ok=True)
         self.port = free_port()
         self.base = f"http://127.0.0.1:{self.port}"
         self.log = Path(tmp) / f"serve-{self.port}.log"
-        self._env = {**os.environ, "BRDFDIFF_DEFAULT_RESOLUTION": "160x120",
-                     "BRDFDIFF_WORKERS": "2", "BRDFDIFF_TEST_HOLD": hold,
-                     "BRDFDIFF_TEST_MARKERS": str(self.markers), **(env or {})}
-        self._env.pop("BRDFDIFF_TOKEN", None)
-        self._args = [sys.executable, str(Path(__file__).with_name("_hooked_serve.py")),
-                      "--port", str(self.port), "--tables", str(tables), *extra]
+        self.markers = Path(tmp) / "markers"
+        environ = {k: v for k, v in os.environ.items() if k not in _DROPPED_SETTINGS}
+        environ.update(BRDFDIFF_DEFAULT_RESOLUTION="160x120", BRDFDIFF_WORKERS="2")
+        if hold is None:
+            exe = shutil.which("brdfdiff")
+            command = [exe] if exe else [sys.executable, "-m", "brdfdiff.cli"]
+            command.append("serve")
+        else:
+            self.markers.mkdir(exist_ok=True)
+            environ.update(BRDFDIFF_TEST_HOLD=hold, BRDFDIFF_TEST_MARKERS=str(self.markers))
+            command = [sys.executable, str(Path(__file__).with_name("_hooked_serve.py"))]
+        environ.update(env or {})
+        self._env = {k: v for k, v in environ.items() if v is not None}
+        self._args = [*command, "--port", str(self.port), "--tables", str(tables), *extra]
         self.proc = None
 
     def __enter__(self):
         import subprocess
 
-        self._out = self.log.open("w")
-        self.proc = subprocess.Popen(self._args, env=self._env, stdout=self._out,
-                                     stderr=subprocess.STDOUT, start_new_session=True)
+        with self.log.open("w") as out:  # the child writes to its own copy of the file
+            self.proc = subprocess.Popen(self._args, env=self._env, stdout=out,
+                                         stderr=subprocess.STDOUT, start_new_session=True)
         return self
 
     def __exit__(self, *exc):
@@ -196,24 +227,61 @@ class HookedServer:
         import subprocess
 
         if self.proc.poll() is None:
-            self.proc.terminate()
+            self.proc.send_signal(signal.SIGINT)
             try:
                 self.proc.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 os.killpg(self.proc.pid, signal.SIGKILL)
                 self.proc.wait()
-        self._out.close()
 
     def output(self) -> str:
+        """What the server has written so far (stdout and stderr)."""
         return self.log.read_text()
 
     def marks(self, phase: str) -> int:
-        """How many times the phase ``phase`` has been entered."""
+        """How many times the held phase ``phase`` has been entered."""
         return sum(1 for _ in self.markers.glob(f"{phase}-*"))
 
-    def wait_for(self, what, timeout: float = 120.0) -> None:
+    def wait_for(self, what, timeout: float = 240.0) -> None:
         """Wait until ``what()`` is true; the server must stay alive meanwhile."""
         wait_while_alive(self.proc, self.output, what, timeout)
+
+    def ready(self) -> bool:
+        """Whether ``GET /v1/health`` answers 200 (ready) now."""
+        import httpx
+
+        try:
+            return self.get("/v1/health", timeout=2).status_code == 200
+        except httpx.HTTPError:
+            return False
+
+    def health(self, timeout: float = 5.0) -> dict | None:
+        """The body of ``GET /v1/health`` (ready or starting), None while nothing answers
+        within ``timeout`` s."""
+        import httpx
+
+        try:
+            return self.get("/v1/health", timeout=timeout).json()
+        except (httpx.HTTPError, ValueError):
+            return None
+
+    def stop(self, sig, timeout: float) -> tuple[int, float]:
+        """Send ``sig``; return the exit status and the seconds it took, failing (after
+        SIGKILL to the session) when the process is still running after ``timeout`` s."""
+        import os
+        import signal
+        import subprocess
+        import time
+
+        t0 = time.monotonic()
+        self.proc.send_signal(sig)
+        try:
+            rc = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait()
+            raise AssertionError(f"hung after {sig!r}:\n{self.output()}") from None
+        return rc, time.monotonic() - t0
 
     def get(self, path: str, **kwargs):
         """``GET`` of ``path`` on the server (httpx)."""

@@ -25,7 +25,7 @@ from _http_support import (
     GGX_A,
     GGX_B,
     NO_CHROMIUM,
-    HookedServer,
+    ServeProcess,
     chromium,
     serve_in_thread,
 )
@@ -41,11 +41,8 @@ def browser():
         yield b
 
 
-def _health(server: HookedServer) -> dict:
-    try:
-        return server.get("/v1/health", timeout=5).json()
-    except (httpx.HTTPError, ValueError):
-        return {}
+def _health(server: ServeProcess) -> dict:
+    return server.health() or {}
 
 
 @pytest.mark.slow
@@ -54,7 +51,7 @@ def test_viewer_follows_the_warmup_then_compares(tmp_path, browser):
     # every table build is held HOLD_S, every compare 2 s; the kernels are taken as compiled
     tables = tmp_path / "tables"
     hold = f"build={HOLD_S},compare=2,kernels=0"
-    with HookedServer(tmp_path, tables, hold) as server:
+    with ServeProcess(tmp_path, tables, hold=hold) as server:
         server.wait_for(lambda: server.marks("build") >= 1)  # the first warm-up table
         assert _health(server)["status"] == "starting"
         page = browser.new_page()
@@ -106,7 +103,7 @@ def test_viewer_follows_the_warmup_then_compares(tmp_path, browser):
 @pytest.mark.slow
 def test_surfaces_answers_during_a_held_build(tmp_path):
     tables = tmp_path / "tables"
-    with HookedServer(tmp_path, tables, "build=30,kernels=0") as server:
+    with ServeProcess(tmp_path, tables, hold="build=30,kernels=0") as server:
         server.wait_for(lambda: server.marks("build") >= 1)  # sphere's build, held 30 s
         t0 = time.monotonic()
         r = server.get("/v1/surfaces", timeout=5)
@@ -133,7 +130,7 @@ def test_surfaces_answers_during_a_held_build(tmp_path):
 @pytest.mark.slow
 def test_surfaces_lists_ready_tables_while_the_next_builds(tmp_path):
     tables = tmp_path / "tables"
-    with HookedServer(tmp_path, tables, "build=1.5,kernels=0") as server:
+    with ServeProcess(tmp_path, tables, hold="build=1.5,kernels=0") as server:
         server.wait_for(lambda: server.marks("build") >= 2)  # sphere built, blob held
         t0 = time.monotonic()
         items = {s["name"]: s for s in server.get("/v1/surfaces").json()}
@@ -150,7 +147,7 @@ def test_job_progress_names_the_table_a_compare_waits_for(tmp_path):
     # no warm-up and no table: the compare builds surface2 itself (named: this is about the
     # progress, not the default surface), that build held 3 s
     tables = tmp_path / "tables"
-    with HookedServer(tmp_path, tables, "build=3", "--no-warmup") as server:
+    with ServeProcess(tmp_path, tables, "--no-warmup", hold="build=3") as server:
         server.wait_for(lambda: _health(server).get("status") == "ok")
         answer = {}
 
