@@ -35,6 +35,7 @@ import time
 from pathlib import Path
 
 from brdfdiff.infra import kernels as first_use
+from brdfdiff.infra.executors import default_workers
 from brdfdiff.infra.kernels import MANIFEST, load_manifest, parse_signature
 
 __all__ = ["record", "build", "main"]
@@ -202,8 +203,7 @@ def build(target: str | os.PathLike, jobs: int | None = None, manifest: Path = M
     target.mkdir(parents=True, exist_ok=True)
     entries = load_manifest(manifest)
     if jobs is None:
-        jobs = min(4, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-                   else (os.cpu_count() or 1))
+        jobs = min(4, default_workers())
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="brdfdiff-prebuild-") as d:
         procs = []

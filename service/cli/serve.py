@@ -15,6 +15,8 @@ import shutil
 import sys
 import tempfile
 
+from brdfdiff.infra.executors import default_workers
+
 from .types import positive_int
 
 __all__ = ["register"]
@@ -68,9 +70,8 @@ def _serve_processes(args, settings, store, log) -> int:
     env = {"BRDFDIFF_TABLES": str(store.directory), "BRDFDIFF_DATA_DIR": str(data_dir),
            "BRDFDIFF_PROCESSES": str(n), "BRDFDIFF_WORKERS": str(settings.workers),
            "BRDFDIFF_WARMUP": "0" if args.no_warmup else "1"}
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     if "NUMBA_NUM_THREADS" not in os.environ:  # each process's OpenMP team: its cores only
-        env["NUMBA_NUM_THREADS"] = str(max(1, (cores or 1) // n))
+        env["NUMBA_NUM_THREADS"] = str(max(1, default_workers() // n))
     os.environ.update(env)
     log.info("serving on http://%s:%d with %d processes x %d worker thread(s), %s numba "
              "thread(s) each; shared data directory %s", args.host, args.port, n,

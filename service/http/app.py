@@ -23,6 +23,7 @@ from fastapi import FastAPI, Request
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
+from brdfdiff.infra.executors import default_workers
 from brdfdiff.engine import TableStore, version
 from brdfdiff.reference_cache import ReferenceCache
 from brdfdiff.warmup import WarmupState, warm
@@ -69,12 +70,10 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
         private_dir = Path(tempfile.mkdtemp(prefix="brdfdiff-data-"))
         settings = settings.with_(data_dir=private_dir)
     data_dir = Path(settings.data_dir)
-    from .runtime import _cores
-
     service = ServiceState(
         settings=settings, store=store,
         pool=WorkPool(settings.workers, settings.max_queue,
-                      cores=max(1, _cores() // settings.processes)),
+                      cores=max(1, default_workers() // settings.processes)),
         results=ResultStore(settings.result_capacity, settings.result_ttl_s,
                             settings.result_max_bytes, settings.result_images),
         reference_cache=ReferenceCache(settings.reference_cache_bytes),

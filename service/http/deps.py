@@ -9,7 +9,6 @@ overridden on its own (``app.dependency_overrides``).
 
 from __future__ import annotations
 
-import re
 import secrets
 import threading
 from dataclasses import dataclass, field
@@ -21,6 +20,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from brdfdiff.engine import TableStore
 from brdfdiff.errors import InvalidInput, NotFound
 from brdfdiff.reference_cache import ReferenceCache
+from brdfdiff.validation import parse_resolution
 from brdfdiff.warmup import WarmupState
 
 from .errors import ApiError
@@ -33,7 +33,6 @@ __all__ = ["ServiceState", "get_service", "Service", "require_token", "require_r
 
 
 #: A ``WxH`` query value.
-_WXH = re.compile(r"(\d{1,6})x(\d{1,6})")
 
 
 @dataclass
@@ -138,11 +137,12 @@ class ServiceState:
         """:meth:`resolution` of a ``WxH`` query parameter."""
         if text is None:
             return self.settings.default_resolution
-        match = _WXH.fullmatch(text.strip().lower())
-        if match is None:
+        try:  # the one WxH rule (brdfdiff.validation), the allowed sizes named on a mistake
+            size = parse_resolution(text.strip(), "resolution")
+        except InvalidInput:
             raise ApiError(422, f"resolution: expected WxH (one of "
-                           f"{', '.join(self.allowed_resolutions)}), got {text!r}")
-        return self.resolution((int(match[1]), int(match[2])))
+                           f"{', '.join(self.allowed_resolutions)}), got {text!r}") from None
+        return self.resolution(size)
 
     def surface_name(self, name: str, field: str) -> str:
         """``name`` if the store knows it (404 naming ``field`` otherwise)."""

@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from brdfdiff.infra.executors import default_workers
+
 __all__ = ["Saturated", "ShuttingDown", "WorkPool", "StoredSurface", "StoredResult",
            "ResultStore"]
 
@@ -34,13 +36,6 @@ class ShuttingDown(Saturated):
 
     def __init__(self):
         super().__init__(1, "server shutting down; retry on another instance or after restart")
-
-
-def _cores() -> int:
-    import os
-
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return max(1, cores or 1)
 
 
 class WorkPool:
@@ -78,7 +73,7 @@ class WorkPool:
         self.workers = workers
         self.capacity = workers + max_queue
         self.pending = 0
-        self.cores = max(1, int(cores or _cores()))
+        self.cores = max(1, int(cores or default_workers()))
         self._running = 0
         self._running_lock = threading.Lock()
         self._mean_s = 0.2

@@ -43,18 +43,12 @@ from pathlib import Path
 
 from brdfdiff.validation import parse_resolution
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.executors import default_workers
 
 __all__ = ["Settings", "RESOLUTIONS"]
 
 #: Table sizes (W, H) a request may ask for.
 RESOLUTIONS: tuple[tuple[int, int], ...] = ((160, 120), (320, 240), (640, 480), (1280, 960))
-
-
-def _cpu_count() -> int:
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 @dataclass(frozen=True)
@@ -127,7 +121,7 @@ class Settings:
     max_upload_bytes: int = 64 * 1024 * 1024
     max_body_bytes: int = 160 * 1024 * 1024
     max_json_bytes: int = 1024 * 1024
-    workers: int = field(default_factory=_cpu_count)
+    workers: int = field(default_factory=default_workers)
     max_queue: int = 32
     result_capacity: int = 64
     result_ttl_s: float = 900.0
@@ -224,7 +218,7 @@ class Settings:
             if value is not None:
                 values[key] = value
         if "workers" not in values:  # the cores are shared by the processes
-            values["workers"] = max(1, _cpu_count() // max(1, int(values.get("processes", 1))))
+            values["workers"] = max(1, default_workers() // max(1, int(values.get("processes", 1))))
         return cls(**values)
 
     def with_(self, **changes) -> Settings:

@@ -60,7 +60,8 @@ class Executor(Protocol):
 
 
 def default_workers() -> int:
-    """CPUs usable by this process (affinity-aware)."""
+    """CPUs usable by this process (affinity-aware): the one CPU count of brdfdiff (the
+    executors, the service's worker threads, the prebuild's processes)."""
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):
