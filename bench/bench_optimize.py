@@ -17,10 +17,10 @@ import argparse
 import os
 import time
 
+from brdfdiff.infra.executors import make_executor
 from brdfdiff.precompute.build import build_table
-from brdfdiff.precompute.optimize import (
-    OptimizeConfig, Task, evaluate, make_executor, optimize, param_space,
-)
+from brdfdiff.precompute.optimize import OptimizeConfig, evaluate, optimize, param_space
+from brdfdiff.precompute.optimize.evaluation import Task
 from brdfdiff.precompute.recipes import SHIPPED, shipped_recipes
 
 

@@ -1,8 +1,9 @@
 """The one simulated-annealing loop of brdfdiff: parallel chains, Metropolis acceptance with a
 feasibility rule, geometric cooling and periodic chain synchronisation (HFM16 Section 4).
 
-Both searches use it: :mod:`brdfdiff.precompute.optimize` (one surface and scene, ten
-parameters) and :mod:`brdfdiff.precompute.stacks` (K scenes of one surface, union coverage).
+Both searches use it: :mod:`brdfdiff.precompute.optimize.single_view` (one surface and scene,
+ten parameters) and :mod:`brdfdiff.precompute.optimize.stack` (K scenes of one surface, union
+coverage).
 A search supplies a :class:`Problem` (how to start a chain, propose a move and score what the
 renders gave); the loop owns everything else: random streams, budget, acceptance, the best
 state, the log, synchronisation.
@@ -25,10 +26,14 @@ from __future__ import annotations
 
 import copy
 import math
+import sys
+import time
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
+
+from brdfdiff.infra.atomic import write_json_atomic
 
 __all__ = ["AnnealConfig", "Problem", "Annealer", "drive"]
 
@@ -95,7 +100,7 @@ class Problem(Protocol):
         """A move for ``chain`` (``current`` None: its first state); returns a proposal."""
 
     def tasks(self, proposal) -> list:
-        """The render tasks (``brdfdiff.precompute.optimize.Task``) a proposal needs."""
+        """The render tasks (``brdfdiff.precompute.optimize.evaluation.Task``) a proposal needs."""
 
     def candidate(self, current: dict | None, proposal, results: list) -> dict:
         """The chain state the proposal leads to, from its tasks' results."""
@@ -114,7 +119,7 @@ class Annealer:
     problem : Problem
     evaluate : callable
         ``evaluate(task) -> dict``, run through the executor (a picklable module function:
-        :func:`brdfdiff.precompute.optimize.evaluate`).
+        :func:`brdfdiff.precompute.optimize.evaluation.evaluate`).
     """
 
     def __init__(self, cfg: AnnealConfig, problem: Problem, evaluate):
@@ -194,7 +199,6 @@ class Annealer:
                 self.chains[lo] = copy.copy(self.chains[hi])
 
 
-
 def drive(run, executor, *, total: int, desc: str, postfix=None, checkpoint=None,
           checkpoint_every: int = 50, stop_after: int | None = None,
           progress: bool = True) -> None:
@@ -225,15 +229,10 @@ def drive(run, executor, *, total: int, desc: str, postfix=None, checkpoint=None
     progress : bool
         A tqdm bar on stderr.
     """
-    import sys
-    import time
-
-    from brdfdiff.infra.atomic import write_json_atomic
-
     an = run.annealer
     bar = None
     if progress:
-        from tqdm import tqdm
+        from tqdm import tqdm  # deferred: tqdm loads only when a progress bar is drawn
 
         bar = tqdm(total=total, initial=an.evaluations, file=sys.stderr, unit="eval",
                    dynamic_ncols=True, desc=desc)

@@ -10,30 +10,41 @@ import json
 import os
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from . import UsageError
 from .types import fraction, positive_int
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.userdirs import tables_dir
+from brdfdiff.tables.naming import (
+    file_recipe_digest,
+    mismatch,
+    parse_table_file_name,
+    table_file_name,
+)
 
 __all__ = ["register"]
 
 #: Surface families, in the order of ``brdfdiff.precompute.surfaces.SURFACES`` (written out so
 #: that parsing arguments does not import numba; a test keeps the two equal).
 FAMILIES = ("sphere", "blob", "surface1", "surface2", "surface3", "waves")
+#: Objectives of ``tables optimize``, in the order of
+#: ``brdfdiff.precompute.optimize.objectives.OBJECTIVES`` (written out so that parsing arguments
+#: does not import numba; a test keeps the two equal).
+OBJECTIVE_NAMES = ("coverage", "4d", "iso", "variance", "total-variation", "hellinger")
 
 
 def _cmd_build(args) -> int:
-    from brdfdiff.precompute.recipes import (
+    # deferred: numba and h5py load only when a table is built (command-line start-up time)
+    from brdfdiff.precompute.build_file import build_to_file
+    from brdfdiff.precompute.recipes import (  # deferred: start-up time
         SHIPPED,
         load_recipe,
         shipped_recipes,
         shipped_stacks,
-        tables_dir,
     )
-    from brdfdiff.precompute.build_file import build_to_file
-    from brdfdiff.tables.naming import table_file_name
-    from brdfdiff.tables.schema import TableError
+    from brdfdiff.tables.schema import TableError  # deferred: start-up time
 
     recipes = shipped_recipes()
     for path in args.recipe or []:
@@ -86,10 +97,10 @@ def _cmd_build(args) -> int:
 
 def _why_replaced(path: Path, recipe) -> str:
     """In words: what the file at ``path`` holds compared with ``recipe`` (being rebuilt)."""
+    # deferred: numba and h5py load only when a table file is replaced (command-line start-up)
     from brdfdiff.precompute.render import RENDERER_VERSION
-    from brdfdiff.tables.stackfile import read_any_table
-    from brdfdiff.tables.naming import mismatch
-    from brdfdiff.tables.schema import TableError
+    from brdfdiff.tables.schema import TableError  # deferred: start-up time
+    from brdfdiff.tables.stackfile import read_any_table  # deferred: start-up time
 
     try:
         table = read_any_table(path, load_geometry=False)
@@ -100,10 +111,10 @@ def _why_replaced(path: Path, recipe) -> str:
 
 
 def _cmd_list(args) -> int:
+    # deferred: the engine, numba and h5py load only when tables are listed (start-up time)
     from brdfdiff.engine import TableStore
-    from brdfdiff.tables.stackfile import read_any_table
-    from brdfdiff.tables.naming import file_recipe_digest, parse_table_file_name
-    from brdfdiff.tables.schema import TableError
+    from brdfdiff.tables.schema import TableError  # deferred: start-up time
+    from brdfdiff.tables.stackfile import read_any_table  # deferred: start-up time
 
     store = TableStore(args.tables, build_missing=True)
     directory = store.directory
@@ -153,8 +164,9 @@ def _cmd_list(args) -> int:
 
 
 def _cmd_info(args) -> int:
-    from brdfdiff.tables.stackfile import is_stack_file, stack_info
+    # deferred: h5py and numba load only when a file is read (command-line start-up time)
     from brdfdiff.tables.schema import table_info
+    from brdfdiff.tables.stackfile import is_stack_file, stack_info  # deferred: start-up time
 
     info = stack_info(args.file) if is_stack_file(args.file) else table_info(args.file)
     print(json.dumps(info, indent=2))
@@ -162,6 +174,7 @@ def _cmd_info(args) -> int:
 
 
 def _cmd_export(args) -> int:
+    # deferred: h5py and numba load only when a file is read (command-line start-up time)
     from brdfdiff.tables.stackfile import read_any_table, write_direction_csv
 
     out = Path(args.csv)
@@ -173,8 +186,9 @@ def _cmd_export(args) -> int:
 
 
 def _cmd_plot(args) -> int:
+    # deferred: matplotlib, h5py and numba load only when a figure is drawn (start-up time)
     from brdfdiff.precompute.plot import plot_table
-    from brdfdiff.tables.stackfile import read_any_table
+    from brdfdiff.tables.stackfile import read_any_table  # deferred: start-up time
 
     out = Path(args.out)
     if not out.parent.is_dir():
@@ -187,7 +201,8 @@ def _cmd_plot(args) -> int:
 def _cmd_optimize(args) -> int:
     if args.stack:
         return _cmd_stack(args)
-    from brdfdiff.precompute.optimize import OptimizeConfig, search_and_save
+    # deferred: numba and h5py load only when a search runs (command-line start-up time)
+    from brdfdiff.precompute.optimize.single_view import OptimizeConfig, search_and_save
 
     name = args.name or f"{args.family}-opt"
     cfg = OptimizeConfig(family=args.family, evaluations=args.evaluations, seed=args.seed,
@@ -220,8 +235,14 @@ def _cmd_optimize(args) -> int:
 
 
 def _cmd_stack(args) -> int:
-    from brdfdiff.precompute.recipes import load_recipe, recipes_dir
-    from brdfdiff.precompute.stacks import StackConfig, stack_search_and_save
+    # deferred: numba and h5py load only when a search runs (command-line start-up time)
+    from brdfdiff.precompute.optimize.stack import StackConfig, stack_search_and_save
+    from brdfdiff.precompute.recipes import (  # deferred: start-up time
+        load_recipe,
+        load_stack_recipe,
+        recipes_dir,
+        shipped_stacks,
+    )
 
     name = args.name or f"{args.family}-stack{args.stack}"
     if args.surface_recipe:
@@ -234,8 +255,6 @@ def _cmd_stack(args) -> int:
         base = load_recipe(opt if opt.is_file() else recipes_dir() / f"{args.family}.json")
     start = None
     if args.start_stack:
-        from brdfdiff.precompute.recipes import load_stack_recipe, shipped_stacks
-
         known = shipped_stacks()
         stack = (known[args.start_stack] if args.start_stack in known
                  else load_stack_recipe(args.start_stack))
@@ -244,8 +263,6 @@ def _cmd_stack(args) -> int:
         if not args.surface_recipe:
             base = stack.views[0]
     if args.fov is not None:
-        from dataclasses import replace
-
         base = replace(base, fov_deg=args.fov)
     extra = {k: getattr(args, k) for k in ("t0", "sigma0") if getattr(args, k) is not None}
     cfg = StackConfig(base=base, views=args.stack, evaluations=args.evaluations,
@@ -341,8 +358,6 @@ def register(sub) -> None:
 
 
 def _register_optimize(tsub) -> None:
-    from brdfdiff.precompute.optimize import OBJECTIVES
-
     o = tsub.add_parser(
         "optimize",
         help="simulated annealing of surface + scene parameters for coverage (HFM16 Sec. 4)",
@@ -357,7 +372,7 @@ def _register_optimize(tsub) -> None:
     o.add_argument("--seed", type=int, default=0, metavar="S")
     o.add_argument("--width", type=positive_int, default=160, help="search image width (160)")
     o.add_argument("--height", type=positive_int, default=120, help="search image height (120)")
-    o.add_argument("--objective", choices=list(OBJECTIVES), default="coverage",
+    o.add_argument("--objective", choices=list(OBJECTIVE_NAMES), default="coverage",
                    help="what the search maximises: coverage (alias 4d, default) the share of "
                    "the 13^4 onion cells of the 4D domain; iso the share of the 1,183 cells "
                    "of the isotropic domain (coverage_iso, what counts for isotropic "

@@ -85,8 +85,8 @@ def test_budget_determinism_and_progress():
 
 
 def test_both_searches_use_the_shared_loop():
-    from brdfdiff.precompute import optimize, stacks
+    from brdfdiff.precompute.optimize import single_view, stack
 
-    assert issubclass(optimize.OptimizeConfig, AnnealConfig)
-    assert issubclass(stacks.StackConfig, AnnealConfig)
-    assert not hasattr(optimize, "_temperature") and not hasattr(stacks, "_propose_scene")
+    assert issubclass(single_view.OptimizeConfig, AnnealConfig)
+    assert issubclass(stack.StackConfig, AnnealConfig)
+    assert not hasattr(single_view, "_temperature") and not hasattr(stack, "_propose_scene")

@@ -186,3 +186,10 @@ def test_cli_families_are_the_surface_registry():
     from brdfdiff.precompute.surfaces import SURFACES
 
     assert FAMILIES == tuple(SURFACES)
+
+
+def test_cli_objectives_are_the_optimizer_objectives():
+    from brdfdiff.cli.tables import OBJECTIVE_NAMES
+    from brdfdiff.precompute.optimize.objectives import OBJECTIVES
+
+    assert OBJECTIVE_NAMES == tuple(OBJECTIVES)

@@ -14,19 +14,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import brdfdiff.precompute.optimize as opt
+import brdfdiff.precompute.optimize.evaluation as evaluation
+import brdfdiff.precompute.optimize.single_view as single_view
+from brdfdiff.infra.executors import ProcessExecutor, SerialExecutor
 from brdfdiff.precompute.build import build_table
 from brdfdiff.precompute.optimize import (
     OBJECTIVES,
     OptimizeConfig,
-    ProcessExecutor,
-    SerialExecutor,
-    Task,
-    best_recipe,
     evaluate,
     optimize,
     param_space,
 )
+from brdfdiff.precompute.optimize.evaluation import Task
+from brdfdiff.precompute.optimize.single_view import best_recipe
 from brdfdiff.precompute.recipes import shipped_recipes
 from brdfdiff.precompute.scene import SCENE_RANGES
 
@@ -68,7 +68,7 @@ def test_evaluate_refuses_out_of_range_before_rendering(monkeypatch):
     def boom(*a, **k):
         raise AssertionError("rendered an out-of-range candidate")
 
-    monkeypatch.setattr(opt, "build_table", boom)
+    monkeypatch.setattr(evaluation, "build_table", boom)
     space = param_space("surface1")
     surface, scene = space.values([0.5] * len(space.dims))
     bad = [
@@ -87,14 +87,14 @@ def test_evaluate_refuses_out_of_range_before_rendering(monkeypatch):
 
 def test_run_only_evaluates_in_range(monkeypatch):
     seen = []
-    real = opt.evaluate
+    real = single_view.evaluate
 
     def spy(task):
         param_space(task.family).check(task.surface_params, task.scene)
         seen.append(task)
         return real(task)
 
-    monkeypatch.setattr(opt, "evaluate", spy)
+    monkeypatch.setattr(single_view, "evaluate", spy)
     optimize(_cfg(family="surface3", evaluations=12, sigma0=0.9), progress=False)
     assert len(seen) == 12
 
@@ -194,7 +194,7 @@ def test_best_never_violates_dark_constraint_synthetic(monkeypatch):
         dark = float((u[0] + 0.3 * np.sin(40 * u[1])) % 1.0)
         return {"score": score, "coverage": score / 10, "dark": dark}
 
-    monkeypatch.setattr(opt, "evaluate", fake)
+    monkeypatch.setattr(single_view, "evaluate", fake)
     res = optimize(_cfg(evaluations=400, chains=4, max_dark=0.1, start="random"),
                    progress=False)
     assert res.best is not None and res.best["dark"] <= 0.1
@@ -217,7 +217,8 @@ def test_best_never_violates_dark_constraint_real():
 
 
 def test_no_feasible_point_gives_no_recipe(monkeypatch):
-    monkeypatch.setattr(opt, "evaluate", lambda t: {"score": 1.0, "coverage": 0.1, "dark": 0.5})
+    monkeypatch.setattr(single_view, "evaluate",
+                        lambda t: {"score": 1.0, "coverage": 0.1, "dark": 0.5})
     res = optimize(_cfg(evaluations=6), progress=False)
     assert res.best is None
     with pytest.raises(ValueError, match="dark"):
@@ -299,7 +300,7 @@ def test_stack_write_read_roundtrip(tmp_path):
 
 
 def test_stack_optimisation_reproducible_and_feasible():
-    from brdfdiff.precompute.stacks import StackConfig, optimize_stack
+    from brdfdiff.precompute.optimize.stack import StackConfig, optimize_stack
 
     base = shipped_recipes()["surface2"]
     cfg = StackConfig(base=base, views=2, evaluations=14, seed=5, width=40, height=30, chains=2)
@@ -312,7 +313,7 @@ def test_stack_optimisation_reproducible_and_feasible():
 
 
 def test_rerank_picks_feasible_best_at_larger_size():
-    from brdfdiff.precompute.optimize import rerank
+    from brdfdiff.precompute.optimize.single_view import rerank
 
     res = optimize(_cfg(evaluations=12, keep_top=4), progress=False)
     assert 1 <= len(res.top) <= 4
@@ -331,13 +332,13 @@ def _stack_cfg(**kw):
     base = shipped_recipes()["waves"]
     args = dict(base=base, views=2, evaluations=16, seed=7, width=40, height=30, chains=2)
     args.update(kw)
-    from brdfdiff.precompute.stacks import StackConfig
+    from brdfdiff.precompute.optimize.stack import StackConfig
 
     return StackConfig(**args)
 
 
 def test_stack_search_of_the_waves_surface_is_deterministic():
-    from brdfdiff.precompute.stacks import optimize_stack
+    from brdfdiff.precompute.optimize.stack import optimize_stack
 
     a = optimize_stack(_stack_cfg(), progress=False)
     b = optimize_stack(_stack_cfg(), progress=False)
@@ -348,7 +349,7 @@ def test_stack_search_of_the_waves_surface_is_deterministic():
 
 
 def test_stack_search_resumes_from_its_checkpoint_identically(tmp_path):
-    from brdfdiff.precompute.stacks import optimize_stack
+    from brdfdiff.precompute.optimize.stack import optimize_stack
 
     whole = optimize_stack(_stack_cfg(), progress=False)
     ckpt = tmp_path / "stack.ckpt.json"
@@ -366,7 +367,7 @@ def test_stack_with_per_view_surfaces_and_a_theta_d_span():
     """Per-view surface parameters stay in the family's ranges and reach the recipes; the
     theta_d span is a feasibility rule: the best stack meets it, and a span no view can reach
     leaves no feasible stack."""
-    from brdfdiff.precompute.stacks import optimize_stack
+    from brdfdiff.precompute.optimize.stack import optimize_stack
 
     cfg = _stack_cfg(per_view_surface=True, theta_d_span=(40.0, 41.0), evaluations=24)
     a = optimize_stack(cfg, progress=False)
@@ -393,7 +394,7 @@ def test_stack_with_per_view_surfaces_and_a_theta_d_span():
 def test_theta_d_span_2_80_is_feasible_from_the_seeded_start():
     """Chain 0's seeded views (along the light; the gentlest surface between a grazing camera
     and a grazing light opposite) meet the issue's 2-80 degree theta_d span from the start."""
-    from brdfdiff.precompute.stacks import optimize_stack
+    from brdfdiff.precompute.optimize.stack import optimize_stack
 
     res = optimize_stack(_stack_cfg(per_view_surface=True, theta_d_span=(2.0, 80.0),
                                     evaluations=8, chains=2, width=64, height=48),
@@ -407,7 +408,7 @@ def test_theta_d_span_2_80_is_feasible_from_the_seeded_start():
 def test_stack_search_can_start_from_a_given_stack():
     """``start`` puts every chain at the given views: with only the first states' budget the
     best is that stack (its union at the search size), and it never gets worse from there."""
-    from brdfdiff.precompute.stacks import optimize_stack
+    from brdfdiff.precompute.optimize.stack import optimize_stack
 
     first = optimize_stack(_stack_cfg(per_view_surface=True), progress=False)
     start = [{"scene": sc, "surface_params": sp}
@@ -451,7 +452,7 @@ def test_iso_search_keeps_its_objective_and_fov():
 
 def test_stack_search_on_the_isotropic_domain():
     from brdfdiff.tables.stackfile import iso_union_coverage
-    from brdfdiff.precompute.stacks import StackConfig, optimize_stack
+    from brdfdiff.precompute.optimize.stack import StackConfig, optimize_stack
 
     base = shipped_recipes()["waves"]
     cfg = StackConfig(base=base, views=2, evaluations=10, seed=4, width=40, height=30,

@@ -4,9 +4,10 @@
 bins (``DirectionImage.onion_bin`` of the lit pixels) covers the most of the 13^4 bins (or,
 with ``objective="iso"``, the union of their ``iso_histogram`` cells the most of the 1,183
 cells of the isotropic domain), every view keeping ``dark_fraction <= max_dark``.  It uses the
-same execution seam, chains and acceptance rules as :mod:`brdfdiff.precompute.optimize`; one
-proposal moves one view, so each evaluation renders one image.  A search is resumable from its
-checkpoint, as the single-view search is.
+same execution seam, chains and acceptance rules as the single-view search of
+:mod:`brdfdiff.precompute.optimize.single_view` (the one annealing loop of
+:mod:`brdfdiff.precompute.anneal`); one proposal moves one view, so each evaluation renders one
+image.  A search is resumable from its checkpoint, as the single-view search is.
 
 :mod:`brdfdiff.tables.stackfile` stores and loads the stacked table form documented in
 ``tables/FORMAT.md`` ("Stacked tables").
@@ -23,31 +24,33 @@ from pathlib import Path
 
 import numpy as np
 
-from .anneal import AnnealConfig, Annealer, drive
-from brdfdiff.tables.direction_table import Recipe
-from .coverage import N_ISO_CELLS
-from .optimize import (
-    CHECKPOINT_VERSION,
-    ISO_OBJECTIVES,
-    N_BINS,
-    PERIODIC_PARAMS,
-    Dim,
-    ParamSpace,
-    SerialExecutor,
-    Task,
-    evaluate,
-    param_space,
-    read_checkpoint,
-    write_json_atomic,
-)
-from .scene import SCENE_RANGES, Scene
-from brdfdiff.tables.stackfile import union_count
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.executors import SerialExecutor, make_executor
+from brdfdiff.precompute.anneal import AnnealConfig, Annealer, drive
+from brdfdiff.precompute.build import build_table
+from brdfdiff.precompute.coverage import N_ISO_CELLS
+from brdfdiff.precompute.recipes import StackRecipe
+from brdfdiff.precompute.scene import SCENE_RANGES, Scene
+from brdfdiff.tables.direction_table import Recipe
+from brdfdiff.tables.naming import table_file_name
+from brdfdiff.tables.stackfile import (
+    iso_union_coverage,
+    stack_coverage,
+    union_count,
+    write_stack,
+)
+
+from .checkpoints import CHECKPOINT_VERSION, read_checkpoint, write_json_atomic
+from .evaluation import Task, evaluate
+from .objectives import ISO_OBJECTIVES, N_BINS
+from .outputs import output_dirs
+from .space import PERIODIC_PARAMS, Dim, ParamSpace, param_space
 
 __all__ = [
     "StackConfig",
     "StackResult",
     "optimize_stack",
+    "stack_search_and_save",
 ]
 
 _SCENE_DIMS = tuple(
@@ -65,9 +68,9 @@ class StackConfig(AnnealConfig):
     ----------
     per_view_surface : bool
         Each view also searches the surface parameters of the base's family (HFM16's surface
-        parameters, ranges of :func:`~brdfdiff.precompute.optimize.param_space`), so a view may
-        show a gentler or steeper surface than the others; otherwise every view shows the
-        base's surface.
+        parameters, ranges of :func:`~brdfdiff.precompute.optimize.space.param_space`), so a
+        view may show a gentler or steeper surface than the others; otherwise every view shows
+        the base's surface.
     theta_d_span : (float, float) or None
         Feasible only if the stack's lit pixels reach theta_d below the first value and at or
         above the second (degrees; 1-degree bins of ``hd_bin``); a stack short of it carries
@@ -158,7 +161,7 @@ class _Stack:
         self.cfg = cfg
         b = cfg.base
         # the searched dimensions of one view: the scene, and with per-view surfaces the
-        # family's surface parameters too (optimize.param_space); the moves, the unit cube
+        # family's surface parameters too (space.param_space); the moves, the unit cube
         # and its values are ParamSpace's, as in a single-view search
         if cfg.per_view_surface:
             self.space = param_space(b.surface)
@@ -326,7 +329,7 @@ def optimize_stack(cfg: StackConfig, executor=None, progress: bool = True,
     Parameters
     ----------
     cfg : StackConfig
-    executor : Executor, optional
+    executor : brdfdiff.infra.executors.Executor, optional
         Evaluation seam (default in-process); never changes the result.
     progress : bool
         tqdm bar on stderr.
@@ -374,8 +377,8 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
     the stacked table and the search log.
 
     The recipe goes to ``stacks/NAME.json`` below the recipe directory of
-    :func:`~brdfdiff.precompute.optimize.output_dirs` (so ``tables build --surface NAME``
-    finds it), or to ``out`` when given.
+    :func:`~brdfdiff.precompute.optimize.outputs.output_dirs` (so ``tables build --surface
+    NAME`` finds it), or to ``out`` when given.
 
     Returns
     -------
@@ -383,12 +386,6 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
         ``result`` (:class:`StackResult`), ``tables`` (at recipe size), ``union`` (their union
         coverage_4d), ``recipe_path``, ``stack_path`` and ``log_path``.
     """
-    from .build import build_table
-    from .optimize import make_executor, output_dirs
-    from .recipes import StackRecipe
-    from brdfdiff.tables.stackfile import iso_union_coverage, stack_coverage, write_stack
-    from brdfdiff.tables.naming import table_file_name
-
     recipe_dir, table_dir, log_dir = output_dirs(out)
     with make_executor(workers, scheduler=scheduler) as ex:
         result = optimize_stack(cfg, ex, progress=progress, checkpoint=checkpoint,

@@ -1,24 +1,18 @@
-"""Simulated annealing of surface and scene parameters for direction coverage (HFM16 Section 4).
-
-The search space of a family is the four surface parameters of the paper (s, R, nr, na; for
-surface2/3 the ranges of :data:`brdfdiff.precompute.surfaces.SURFACES`) plus the six scene
-parameters (:data:`brdfdiff.precompute.scene.SCENE_RANGES`); sphere and blob have only the six
-scene parameters.
-``na`` is integer-valued (rounded) so that the surface stays continuous at phi = 0.  Option
-flags (surface2 ``hs_scaled``, surface3 ``m2_threshold``) and the sphere/blob radius are held at
-the values of the family's shipped baseline recipe.
+"""The single-view search (HFM16 Section 4): simulated annealing of one surface and scene for
+direction coverage, and ``brdfdiff tables optimize``'s run that saves its recipe, table and log.
 
 Design (see ``docs/optimizer.md``):
 
-* Internally a state is a vector ``u`` in the unit cube; :meth:`ParamSpace.values` maps it to
-  parameter values that are always inside their ranges (reflection at the bounds, wrap-around
-  for the azimuths, rounding for integer dimensions).  :func:`evaluate` re-checks every value
-  and raises ``ValueError`` before rendering anything out of range.
+* A chain state is a point of the family's search space
+  (:func:`~brdfdiff.precompute.optimize.space.param_space`, a vector ``u`` in the unit cube);
+  :func:`~brdfdiff.precompute.optimize.evaluation.evaluate` re-checks every value and raises
+  ``ValueError`` before rendering anything out of range.
 * ``chains`` independent annealing chains (seeds spawned from the run seed with
-  :class:`numpy.random.SeedSequence`) advance in lock-step rounds; one round evaluates one
-  proposal per chain through an :class:`Executor` (``map(fn, items) -> results in order``).
-  All random numbers are drawn in the parent, so the result depends on the seed and the number
-  of chains, never on the number of worker processes.
+  :class:`numpy.random.SeedSequence`) advance in lock-step rounds
+  (:class:`~brdfdiff.precompute.anneal.Annealer`); one round evaluates one proposal per chain
+  through an executor (:mod:`brdfdiff.infra.executors`: ``map(fn, items) -> results in
+  order``).  All random numbers are drawn in the parent, so the result depends on the seed and
+  the number of chains, never on the number of worker processes.
 * Every ``sync_every`` rounds the chain with the worst current state jumps to the global best
   (deterministic).
 * Constraint: a state with ``dark_fraction > max_dark`` is infeasible.  Infeasible proposals are
@@ -32,287 +26,42 @@ Design (see ``docs/optimizer.md``):
 from __future__ import annotations
 
 import dataclasses
-import functools
-import json
 import math
 import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
-from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from brdfdiff.infra import atomic
-from .anneal import AnnealConfig, Annealer, drive
-from brdfdiff.tables.direction_table import Recipe
-from brdfdiff.precompute.build import build_table
-from .coverage import N_ISO_CELLS, N_NODES
-from .scene import SCENE_RANGES, Scene
-from .surfaces import resolve_surface_params, surface_spec
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.executors import SerialExecutor, make_executor
+from brdfdiff.precompute.anneal import AnnealConfig, Annealer, drive
+from brdfdiff.precompute.build import build_table
+from brdfdiff.precompute.frames import TANGENT_FIELDS
+from brdfdiff.precompute.scene import Scene
+from brdfdiff.precompute.surfaces import surface_spec
+from brdfdiff.tables.direction_table import Recipe
+from brdfdiff.tables.naming import table_file_name
+from brdfdiff.tables.schema import write_table
+
+from .checkpoints import CHECKPOINT_VERSION, read_checkpoint, write_json_atomic
+from .evaluation import Task, evaluate
+from .objectives import OBJECTIVES
+from .outputs import output_dirs
+from .space import baseline_recipe, param_space
 
 __all__ = [
-    "Dim",
-    "ParamSpace",
-    "param_space",
-    "OBJECTIVES",
-    "ISO_OBJECTIVES",
-    "Executor",
-    "SerialExecutor",
-    "ProcessExecutor",
-    "DaskExecutor",
-    "make_executor",
     "OptimizeConfig",
     "OptimizeResult",
-    "evaluate",
+    "TRACE_FIELDS",
     "optimize",
-    "write_json_atomic",
-    "CHECKPOINT_VERSION",
+    "rerank",
+    "best_recipe",
+    "search_and_save",
 ]
 
-CHECKPOINT_VERSION = 1
-N_BINS = N_NODES**4
 
-#: Surface parameters that are option flags or fixed sizes, not searched.
-FIXED_SURFACE_PARAMS = {"hs_scaled", "m2_threshold", "rho"}
-#: Integer-valued parameters (continuity of the surface at phi = 0).
-INTEGER_PARAMS = {"na", "m"}
-#: Periodic scene parameters (degrees).
-PERIODIC_PARAMS = {"phi_v", "phi_i"}
-#: Digits kept in every evaluated value (so a recipe reproduces the evaluation exactly).
-DIGITS = 5
-
-
-# ----------------------------------------------------------------------------- search space
-@dataclass(frozen=True)
-class Dim:
-    """One searched parameter: closed range, group (surface or scene) and its kind."""
-
-    name: str
-    low: float
-    high: float
-    group: str
-    integer: bool = False
-    periodic: bool = False
-
-    def value(self, u: float) -> float:
-        """Value for the unit coordinate ``u`` (always inside [low, high])."""
-        u = min(max(float(u), 0.0), 1.0)
-        v = self.low + u * (self.high - self.low)
-        if self.integer:
-            v = float(min(max(round(v), math.ceil(self.low)), math.floor(self.high)))
-        else:
-            v = min(max(round(v, DIGITS), self.low), self.high)
-        return v
-
-    def unit(self, v: float) -> float:
-        return (float(v) - self.low) / (self.high - self.low)
-
-
-@dataclass(frozen=True)
-class ParamSpace:
-    """The searched dimensions of a family plus its fixed surface parameters."""
-
-    family: str
-    dims: tuple[Dim, ...]
-    fixed: dict
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        return tuple(d.name for d in self.dims)
-
-    def values(self, u: Sequence[float]) -> tuple[dict, dict]:
-        """(surface_params, scene dict) for the unit vector ``u``."""
-        surface = dict(self.fixed)
-        scene = {}
-        for d, x in zip(self.dims, u, strict=True):
-            (surface if d.group == "surface" else scene)[d.name] = d.value(x)
-        return surface, scene
-
-    def unit(self, surface: dict, scene: dict) -> np.ndarray:
-        return np.array(
-            [d.unit((surface if d.group == "surface" else scene)[d.name]) for d in self.dims]
-        )
-
-    def check(self, surface: dict, scene: dict) -> None:
-        """Raise ``ValueError`` naming the first searched value outside its range."""
-        for d in self.dims:
-            v = (surface if d.group == "surface" else scene).get(d.name)
-            if v is None or not math.isfinite(v) or not (d.low <= v <= d.high):
-                raise InvalidInput(
-                    f"{self.family}: parameter {d.name}={v} outside [{d.low:g}, {d.high:g}]"
-                )
-            if d.integer and v != round(v):
-                raise InvalidInput(f"{self.family}: parameter {d.name}={v} must be an integer")
-        resolve_surface_params(self.family, surface)
-        Scene(**scene).validate()
-
-    def random_unit(self, rng: np.random.Generator) -> np.ndarray:
-        return rng.random(len(self.dims))
-
-    def propose(self, rng: np.random.Generator, u: np.ndarray, sigma: float) -> np.ndarray:
-        """Gaussian step on a random subset of the dimensions, reflected (or wrapped) into [0, 1].
-
-        Always draws the same number of random values, whatever the outcome.
-        """
-        n = len(self.dims)
-        pick = rng.random(n) < max(1.0 / n, 0.3)
-        pick[rng.integers(n)] = True
-        step = rng.normal(0.0, sigma, n)
-        out = np.array(u, dtype=np.float64)
-        out[pick] += step[pick]
-        for k, d in enumerate(self.dims):
-            if d.periodic:
-                out[k] = out[k] % 1.0
-            else:
-                x = out[k] % 2.0
-                out[k] = 2.0 - x if x > 1.0 else x
-        return out
-
-
-def baseline_recipe(family: str) -> Recipe | None:
-    """The shipped paper/baseline recipe of ``family`` (None when absent)."""
-    from .recipes import load_recipe, recipes_dir
-
-    path = recipes_dir() / f"{family}.json"
-    return load_recipe(path) if path.is_file() else None
-
-
-@functools.cache
-def param_space(family: str) -> ParamSpace:
-    """Searched dimensions of ``family``: 4 surface + 6 scene (sphere, blob: 6 scene)."""
-    spec = surface_spec(family)
-    base = baseline_recipe(family)
-    base_params = dict(base.surface_params) if base else {}
-    dims = []
-    fixed = {}
-    for p in spec.params:
-        if p.name in FIXED_SURFACE_PARAMS:
-            fixed[p.name] = float(base_params.get(p.name, p.default))
-            continue
-        dims.append(Dim(p.name, p.low, p.high, "surface", integer=p.name in INTEGER_PARAMS))
-    for name, (lo, hi) in SCENE_RANGES.items():
-        dims.append(Dim(name, lo, hi, "scene", periodic=name in PERIODIC_PARAMS))
-    return ParamSpace(family, tuple(dims), fixed)
-
-
-# ----------------------------------------------------------------------------- objectives
-def _score_coverage(hist: np.ndarray) -> float:
-    return float(np.count_nonzero(hist)) / hist.size
-
-
-def _probabilities(hist: np.ndarray) -> np.ndarray:
-    h = hist.astype(np.float64).ravel()
-    total = h.sum()
-    return h / total if total > 0 else np.full(h.size, 0.0)
-
-
-def _score_variance(hist: np.ndarray) -> float:
-    p = _probabilities(hist)
-    return -float(np.var(p)) * p.size * p.size  # variance relative to the uniform 1/N
-
-
-def _score_total_variation(hist: np.ndarray) -> float:
-    p = _probabilities(hist)
-    return -0.5 * float(np.abs(p - 1.0 / p.size).sum())
-
-
-def _score_hellinger(hist: np.ndarray) -> float:
-    p = _probabilities(hist)
-    bc = float(np.sqrt(p / p.size).sum())
-    return -math.sqrt(max(0.0, 1.0 - bc))
-
-
-def _score_iso_coverage(hist: np.ndarray) -> float:
-    # the occupied share of the 1,183 reachable cells (the (13, 13, 13) array also holds the
-    # 1,014 cells with theta_lo > theta_hi, which stay empty)
-    return float(np.count_nonzero(hist)) / N_ISO_CELLS
-
-
-#: Objective name -> score to MAXIMISE.  ``coverage`` (alias ``4d``), ``variance``,
-#: ``total-variation`` and ``hellinger`` score the (13,13,13,13) onion histogram of the full
-#: 4D domain; ``iso`` scores the (13,13,13) ``iso_histogram``: coverage_iso, the occupied share
-#: of the 1,183 cells of the isotropic domain (:mod:`brdfdiff.precompute.coverage`), the
-#: coverage that counts for isotropic materials.
-OBJECTIVES: dict[str, Callable[[np.ndarray], float]] = {
-    "coverage": _score_coverage,
-    "4d": _score_coverage,
-    "iso": _score_iso_coverage,
-    "variance": _score_variance,
-    "total-variation": _score_total_variation,
-    "hellinger": _score_hellinger,
-}
-#: The objectives scored on the isotropic domain's histogram.
-ISO_OBJECTIVES = frozenset({"iso"})
-
-
-# ----------------------------------------------------------------------------- execution seam
-# The one execution seam (serial, local processes, Dask) lives in
-# brdfdiff.infra.executors; these
-# names are re-exported for existing callers.  evaluate() is pure, so a task rerun after a lost
-# worker gives the same result, and every random number is drawn in the parent.
-from brdfdiff.infra.executors import (
-    DaskExecutor,
-    Executor,
-    ProcessExecutor,
-    SerialExecutor,
-    make_executor,
-)
-
-
-# ----------------------------------------------------------------------------- one evaluation
-@dataclass(frozen=True)
-class Task:
-    """One evaluation: picklable, self-contained."""
-
-    family: str
-    surface_params: dict
-    scene: dict
-    width: int
-    height: int
-    objective: str = "coverage"
-    grid: int = 128
-    fov_deg: float = 50.0
-    want_bins: bool = False
-    tangent_field: str = "radial"
-
-
-def evaluate(task: Task) -> dict:
-    """Render one candidate at the task size and score it.
-
-    Raises
-    ------
-    ValueError
-        Before rendering, when any searched parameter lies outside its range.
-    """
-    space = param_space(task.family)
-    space.check(task.surface_params, task.scene)
-    recipe = Recipe("candidate", task.family, dict(task.surface_params), Scene(**task.scene),
-                    task.width, task.height, tangent_field=task.tangent_field,
-                    fov_deg=task.fov_deg)
-    table = build_table(recipe, grid=task.grid)
-    hist = table.iso_histogram if task.objective in ISO_OBJECTIVES else table.onion_histogram
-    out = {
-        "score": OBJECTIVES[task.objective](hist),
-        "coverage": table.coverage_4d,
-        "coverage_iso": table.coverage_iso,
-        "dark": table.dark_fraction,
-    }
-    if task.want_bins:
-        img = table.image
-        lit = img.mask == 1
-        if task.objective in ISO_OBJECTIVES:  # flat cells of the isotropic domain
-            out["bins"] = np.flatnonzero(table.iso_histogram).astype(np.int32)
-        else:
-            out["bins"] = np.unique(img.onion_bin[lit]).astype(np.int32)
-        d = img.hd_bin[lit] % 90  # 1-degree theta_d bins (hd_bin = 90 theta_h + theta_d)
-        out["theta_d"] = [int(d.min()), int(d.max())] if d.size else None
-    return out
-
-
-# ----------------------------------------------------------------------------- annealing
 @dataclass(kw_only=True)
 class OptimizeConfig(AnnealConfig):
     """Everything that determines the result of a run (workers does not): the annealing
@@ -344,8 +93,6 @@ class OptimizeConfig(AnnealConfig):
             raise InvalidInput("width and height must be positive")
         if self.start not in ("baseline", "random"):
             raise InvalidInput(f"start {self.start!r} not one of baseline, random")
-        from brdfdiff.precompute.frames import TANGENT_FIELDS
-
         if self.tangent_field not in TANGENT_FIELDS:
             raise InvalidInput(f"tangent_field {self.tangent_field!r} not one of "
                              f"{', '.join(TANGENT_FIELDS)}")
@@ -355,7 +102,6 @@ class OptimizeConfig(AnnealConfig):
         if d["tangent_field"] == "radial":  # checkpoints written before the field existed
             del d["tangent_field"]
         return d
-
 
 
 @dataclass
@@ -399,27 +145,6 @@ class OptimizeResult:
 #: Columns of one log (trace) row: one row per evaluation.
 TRACE_FIELDS = ["evaluation", "chain", "round", "score", "coverage", "dark", "accepted",
                 "best_score", "best_coverage"]
-
-
-def write_json_atomic(path: str | os.PathLike, data: Any, indent: int | None = None) -> Path:
-    """Write a checkpoint or log as JSON (compact by default; ``-inf`` scores allowed) with
-    :func:`brdfdiff.infra.atomic.write_json_atomic`."""
-    return atomic.write_json_atomic(path, data, indent=indent, allow_nan=True)
-
-
-def read_checkpoint(path: Path | None) -> dict | None:
-    """The state in checkpoint ``path`` (None when there is none), for a resume; removes the
-    temporary file a run killed while writing leaves (the checkpoint itself is whole: atomic
-    rename).  ``ValueError`` naming the file when it is not valid JSON."""
-    if path is None or not path.is_file():
-        return None
-    try:
-        state = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise InvalidInput(f"{path}: checkpoint is not valid JSON ({exc.msg})") from None
-    for stale in path.parent.glob(f".{path.name}.*.tmp"):
-        stale.unlink(missing_ok=True)
-    return state
 
 
 class _SingleView:
@@ -571,7 +296,7 @@ def optimize(
 
     Parameters
     ----------
-    executor : Executor, optional
+    executor : brdfdiff.infra.executors.Executor, optional
         Evaluation seam (default in-process).  Does not influence the result.
     checkpoint : path, optional
         Resumed from when it exists; rewritten atomically every ``checkpoint_every``
@@ -669,34 +394,6 @@ def best_recipe(result: OptimizeResult, name: str, width: int = 640, height: int
     return recipe
 
 
-def output_dirs(out: str | os.PathLike | None) -> tuple[Path, Path, Path]:
-    """(recipe, table, log) directories of a search, created and checked writable.
-
-    ``out`` given: all three are ``out``.  Otherwise the user's recipe directory
-    (:func:`brdfdiff.precompute.recipes.user_recipes_dir`), the table directory and its
-    ``optimize-logs/``; never the installed package.
-
-    Raises
-    ------
-    ValueError
-        A directory cannot be created or is not writable (named).
-    """
-    from .recipes import tables_dir, user_recipes_dir
-
-    if out:
-        dirs = (Path(out),) * 3
-    else:
-        dirs = (user_recipes_dir(), tables_dir(), tables_dir() / "optimize-logs")
-    for d in dirs:
-        try:
-            d.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise InvalidInput(f"{d}: cannot create output directory ({exc.strerror})") from None
-        if not os.access(d, os.W_OK):
-            raise InvalidInput(f"{d}: output directory is not writable")
-    return dirs
-
-
 def search_and_save(cfg: OptimizeConfig, name: str, out=None, *, workers=None,
                     scheduler=None, checkpoint=None, checkpoint_every: int = 50,
                     progress: bool = True, rerank_top: int = 8, rerank_size=None,
@@ -709,9 +406,9 @@ def search_and_save(cfg: OptimizeConfig, name: str, out=None, *, workers=None,
     name : str
         Recipe name.
     out : path, optional
-        See :func:`output_dirs`.
+        See :func:`~brdfdiff.precompute.optimize.outputs.output_dirs`.
     workers, scheduler
-        Executor (:func:`make_executor`); never change the result.
+        Executor (:func:`brdfdiff.infra.executors.make_executor`); never change the result.
     checkpoint, checkpoint_every, progress
         As for :func:`optimize`.
     rerank_top : int
@@ -725,9 +422,6 @@ def search_and_save(cfg: OptimizeConfig, name: str, out=None, *, workers=None,
         ``result`` (:class:`OptimizeResult`), ``recipe``, ``table`` (at recipe size),
         ``build_s``, ``workers`` and the ``recipe_path``, ``table_path``, ``log_path`` written.
     """
-    from brdfdiff.tables.naming import table_file_name
-    from brdfdiff.tables.schema import write_table
-
     recipe_dir, table_dir, log_dir = output_dirs(out)
     cfg.validate()
     with make_executor(workers, scheduler=scheduler) as ex:
