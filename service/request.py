@@ -126,6 +126,16 @@ class CompareRequest:
             images_only=bool(images_only),
         )
 
+    @classmethod
+    def from_json(cls, record: dict) -> CompareRequest:
+        """The request a :meth:`to_json` record describes (read back from a file, so checked
+        again by :meth:`build`).  A record written before a field existed gets the value then
+        implied: ``blind_spot_domain`` ``"4d"``."""
+        fields = ("surfaces", "metrics", "maps", "resolution", "region", "implementation",
+                  "blind_spot", "blind_spot_measure", "blind_spot_samples", "images_only")
+        return cls.build(**{k: record[k] for k in fields if k in record},
+                         blind_spot_domain=record.get("blind_spot_domain", "4d"))
+
     def to_json(self) -> dict:
         """The fields as JSON (lists for tuples): the record the service keeps to recompute."""
         out = asdict(self)

@@ -15,11 +15,11 @@ import time
 from collections import OrderedDict, deque
 from dataclasses import dataclass, field
 
-import numpy as np
 
 from brdfdiff.infra.executors import default_workers
+from brdfdiff.results import SurfaceResult
 
-__all__ = ["Saturated", "ShuttingDown", "WorkPool", "StoredSurface", "StoredResult",
+__all__ = ["Saturated", "ShuttingDown", "WorkPool", "surface_nbytes", "StoredResult",
            "ResultStore"]
 
 
@@ -234,24 +234,15 @@ class WorkPool:
 _STOP = object()
 
 
-@dataclass
-class StoredSurface:
-    """Images of one surface kept for download: linear and display images (float32; the
-    display ones in [0, 1], quantised to 8 bits when their PNG is encoded)."""
-
-    maps: dict[str, np.ndarray]
-    reference_linear: np.ndarray
-    test_linear: np.ndarray
-    reference_display: np.ndarray  # float32 (H, W, 3), may be the reference cache's array
-    test_display: np.ndarray  # float32 (H, W, 3)
-    blind_spot: object = None  # brdfdiff.blindspot.BlindSpotReport (its picture on demand)
-
-    def nbytes(self) -> int:
-        arrays = [self.reference_linear, self.test_linear, self.reference_display,
-                  self.test_display, *self.maps.values()]
-        if self.blind_spot is not None:
-            arrays += [self.blind_spot.cell_difference, self.blind_spot.seen]
-        return int(sum(a.nbytes for a in arrays))
+def surface_nbytes(surface: SurfaceResult) -> int:
+    """Bytes of the images a kept surface holds for download: its linear and display images,
+    maps and blind-spot arrays (the display ones float32 in [0, 1], quantised to 8 bits only
+    when their PNG is encoded; the reference's may be the reference cache's array)."""
+    arrays = [surface.reference_linear, surface.test_linear, surface.reference_display,
+              surface.test_display, *surface.maps.values()]
+    if surface.blind_spot is not None:
+        arrays += [surface.blind_spot.cell_difference, surface.blind_spot.seen]
+    return int(sum(a.nbytes for a in arrays))
 
 
 @dataclass
@@ -264,14 +255,14 @@ class StoredResult:
 
     id: str
     document: dict
-    surfaces: dict[str, StoredSurface] | None
+    surfaces: dict[str, SurfaceResult] | None  # the compare's own results, images kept
     recipe: dict | None = None
     created: float = field(default_factory=lambda: time.monotonic())
     encoded: dict = field(default_factory=dict)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def nbytes(self) -> int:
-        return sum(s.nbytes() for s in (self.surfaces or {}).values())
+        return sum(surface_nbytes(s) for s in (self.surfaces or {}).values())
 
 
 class ResultStore:

@@ -6,9 +6,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, StrictStr
 
-__all__ = ["CompareOptions", "CompareRequest", "RenderOptions", "RenderRequest", "ErrorBody",
+__all__ = ["CompareOptions", "CompareBody", "RenderOptions", "RenderBody", "ErrorBody",
            "CompareResponse", "SurfaceInfo", "Health", "ModelSchema", "MetricsInfo",
-           "BRDF_SPEC_DOC", "EXAMPLE_COMPARE", "BatchRequest", "BatchResponse", "BrdfInfo",
+           "BRDF_SPEC_DOC", "EXAMPLE_COMPARE", "BatchBody", "BatchResponse", "BrdfInfo",
            "JobProgress"]
 
 BRDF_SPEC_DOC = (
@@ -88,7 +88,7 @@ class CompareOptions(BaseModel):
         "reproducibility.blind_spot.isotropy says how each side was decided).")
 
 
-class CompareRequest(CompareOptions):
+class CompareBody(CompareOptions):
     """A compare request as a JSON body."""
 
     model_config = ConfigDict(extra="forbid", json_schema_extra={"example": EXAMPLE_COMPARE})
@@ -110,7 +110,7 @@ class RenderOptions(BaseModel):
         "linear float32 radiance.")
 
 
-class RenderRequest(RenderOptions):
+class RenderBody(RenderOptions):
     """A render request as a JSON body."""
 
     model_config = ConfigDict(extra="forbid", json_schema_extra={"example": {
@@ -120,7 +120,7 @@ class RenderRequest(RenderOptions):
     brdf: dict[str, Any] = Field(description="The BRDF. " + BRDF_SPEC_DOC)
 
 
-class BatchRequest(CompareOptions):
+class BatchBody(CompareOptions):
     """One reference compared with many tests (JSON body only; send measured files first
     with POST /v1/brdfs and name them by id)."""
 

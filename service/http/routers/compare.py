@@ -5,26 +5,29 @@ from __future__ import annotations
 import os
 import re
 import time
+from dataclasses import replace
 
 from fastapi import APIRouter, Depends, Query, Request
 from fastapi import Path as PathParam
 from fastapi.responses import JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 
-from brdfdiff.engine import MAP_NAMES
-from brdfdiff.request import CompareRequest as Comparison
+from brdfdiff.blindspot import blindspot_figure_png
+from brdfdiff.engine import MAP_NAMES, compare_many
+from brdfdiff.request import CompareRequest
+from brdfdiff.results import SurfaceResult
 
 from .. import encode
-from ..bodies import body_doc, load_brdf_part, parse_options, read_body
+from ..bodies import body_doc, load_brdf_part, parse_options, read_body, resolve_brdf
 from ..deps import Service, require_ready, require_token
 from ..errors import ApiError, error_responses
 from ..progress import JOB_ID, ReportingStore
-from ..runtime import StoredResult, StoredSurface
+from ..runtime import StoredResult
 from ..schemas import (
-    BatchRequest,
+    BatchBody,
     BatchResponse,
     CompareOptions,
-    CompareRequest,
+    CompareBody,
     CompareResponse,
     JobProgress,
 )
@@ -48,57 +51,48 @@ router = APIRouter(tags=["compare"])
 BATCH_CHUNK = 8
 
 
-def _options(service, opts) -> dict:
-    """The options of a compare, checked once (:meth:`brdfdiff.request.CompareRequest.build`:
-    422 or 404 naming the field, the message the Python API and the CLI give), as the record
-    the result keeps.  The resolution must also be one the service allows (its policy)."""
+def _options(service, opts) -> CompareRequest:
+    """The options of a compare, checked once at this edge
+    (:meth:`brdfdiff.request.CompareRequest.build`: 422 or 404 naming the field, the message
+    the Python API and the CLI give); everything below trusts the request.  The resolution
+    must also be one the service allows (its policy)."""
     size = service.resolution(opts.resolution)
-    request = Comparison.build(
+    return CompareRequest.build(
         surfaces=opts.surfaces, metrics=opts.metrics, maps=opts.maps, resolution=size,
         region=opts.region, implementation=opts.implementation, blind_spot=opts.blind_spot,
         blind_spot_measure=opts.blind_spot_measure,
         blind_spot_samples=opts.blind_spot_samples,
         blind_spot_domain=opts.blind_spot_domain, known_surfaces=service.store.names)
-    return request.to_json()
 
 
-def _request(o: dict, images_only: bool = False) -> Comparison:
-    """The request of a kept record (records written before a field existed get the value
-    that was then implied: the 4D blind-spot domain)."""
-    fields = ("surfaces", "metrics", "maps", "resolution", "region", "implementation",
-              "blind_spot", "blind_spot_measure", "blind_spot_samples")
-    return Comparison.build(**{k: o[k] for k in fields if k in o},
-                                blind_spot_domain=o.get("blind_spot_domain", "4d"),
-                                images_only=images_only)
+def _recipe_json(recipe: dict) -> dict:
+    """A result's recipe as written to the shared directory: the request as JSON."""
+    return {**recipe, "options": recipe["options"].to_json()}
 
 
-def _compute(service, ref, tests: list, o: dict,
-             images_only: bool = False, job: str | None = None) -> list[tuple[dict, dict]]:
+def _kept_request(options) -> CompareRequest:
+    """The request of a kept recipe: the object itself (this process kept it), or read back
+    from the JSON of the shared directory (:meth:`CompareRequest.from_json`)."""
+    return options if isinstance(options, CompareRequest) else CompareRequest.from_json(options)
+
+
+def _compute(service, ref, tests: list, request: CompareRequest,
+             job: str | None = None) -> list[tuple[dict, dict[str, SurfaceResult]]]:
     """``[(document, kept surfaces)]``, one per test, by :func:`brdfdiff.engine.compare_many`
-    (the reference side prepared once); ``images_only``: no metric is computed (the document
-    is then not the result's: a caller keeps its recorded one).  ``job``: report the
-    progress of the work to that job's entry of ``service.jobs`` (:mod:`..progress`)."""
-    from brdfdiff.engine import compare_many
-
+    (the reference side prepared once).  With ``request.images_only`` no metric is computed
+    (the document is then not the result's: a caller keeps its recorded one).  ``job``:
+    report the progress of the work to that job's entry of ``service.jobs``
+    (:mod:`..progress`)."""
     store = service.store
     if job is not None:
         service.jobs.update(job, "preparing")
-        store = ReportingStore(store, service.jobs, job, o["surfaces"])
+        store = ReportingStore(store, service.jobs, job, request.surfaces)
     results = compare_many(ref, tests, store=store,
-                           reference_cache=service.reference_cache,
-                           request=_request(o, images_only))
-    out = []
-    for result in results:
-        # the display images stay float: they are quantised only if their PNG is asked for
-        # (most clients read the numbers only; that saves 1-2 ms per compare), and the
-        # reference's is the reference cache's shared array
-        kept = {n: StoredSurface(maps=s.maps, reference_linear=s.reference_linear,
-                                 test_linear=s.test_linear,
-                                 reference_display=s.reference_display,
-                                 test_display=s.test_display, blind_spot=s.blind_spot)
-                for n, s in result.surfaces.items()}
-        out.append((result.to_json(), kept))
-    return out
+                           reference_cache=service.reference_cache, request=request)
+    # the display images stay float: they are quantised only if their PNG is asked for
+    # (most clients read the numbers only; that saves 1-2 ms per compare), and the
+    # reference's is the reference cache's shared array
+    return [(result.to_json(), dict(result.surfaces)) for result in results]
 
 
 def _publish(service, root: str, doc: dict, kept: dict, recipe: dict) -> dict:
@@ -116,19 +110,20 @@ def _publish(service, root: str, doc: dict, kept: dict, recipe: dict) -> dict:
     doc = {"id": rid, "expires_in_s": service.settings.result_ttl_s, **doc}
     results.put(StoredResult(id=rid, document=doc, surfaces=kept, recipe=recipe))
     if service.shared_results:  # another process may be asked for its maps
-        service.result_disk.put(rid, doc, recipe, time.time())
+        service.result_disk.put(rid, doc, _recipe_json(recipe), time.time())
     return doc
 
 
-def _compare_job(service, root, ref, ref_entry, tests, o, job: str | None = None):
+def _compare_job(service, root, ref, ref_entry, tests, request: CompareRequest,
+                 job: str | None = None):
     """Worker job: compute and publish the results of ``tests`` ([(brdf, entry)]); ``job``
     names the progress entry to report to (:mod:`..progress`)."""
     docs = []
     service.jobs.update(job, "preparing")
-    pairs = _compute(service, ref, [t for t, _ in tests], o, job=job)
+    pairs = _compute(service, ref, [t for t, _ in tests], request, job=job)
     service.jobs.update(job, "publishing")
     for (doc, kept), (_, entry) in zip(pairs, tests, strict=True):
-        recipe = {"reference": ref_entry, "test": entry, "options": o}
+        recipe = {"reference": ref_entry, "test": entry, "options": request}
         docs.append(_publish(service, root, doc, kept, recipe))
     return docs
 
@@ -139,7 +134,7 @@ def _root(request: Request) -> str:
 
 @router.post("/v1/compare", response_model=CompareResponse,
              responses=error_responses(401, 404, 413, 415, 422, 503),
-             openapi_extra=body_doc(CompareRequest, {
+             openapi_extra=body_doc(CompareBody, {
                  "reference": "reference BRDF: a measured file (optionally .gz) or a JSON "
                  "spec or {\"id\": \"sha256:...\"}",
                  "test": "test BRDF: a measured file (optionally .gz) or a JSON spec or "
@@ -162,13 +157,13 @@ async def compare(request: Request, service: Service,
     jobs.start(job, steps=0)
     try:
         raw_options, raw = await read_body(request, service, ("reference", "test"))
-        o = _options(service, parse_options(CompareOptions, raw_options))
-        jobs.update(job, "receiving", steps=len(o["surfaces"]))
+        checked = _options(service, parse_options(CompareOptions, raw_options))
+        jobs.update(job, "receiving", steps=len(checked.surfaces))
         ref, ref_entry = await load_brdf_part(service, "reference", raw["reference"])
         test = await load_brdf_part(service, "test", raw["test"])
         jobs.update(job, "queued")
         docs = await service.run(_compare_job, service, _root(request), ref, ref_entry,
-                                 [test], o, job)
+                                 [test], checked, job)
     except BaseException:
         jobs.update(job, "failed")
         raise
@@ -193,7 +188,7 @@ async def job_progress(job: str, service: Service):
 @router.post("/v1/compare/batch", response_model=BatchResponse,
              responses=error_responses(401, 404, 413, 415, 422, 503),
              dependencies=[Depends(require_token), Depends(require_ready)])
-async def compare_batch(request: Request, service: Service, body: BatchRequest):
+async def compare_batch(request: Request, service: Service, body: BatchBody):
     """Compare one reference with up to ``BRDFDIFF_MAX_BATCH`` tests: one result per test,
     in order, each the same as ``POST /v1/compare`` of that pair gives.
 
@@ -205,7 +200,7 @@ async def compare_batch(request: Request, service: Service, body: BatchRequest):
     if len(body.tests) > cap:
         raise ApiError(422, f"tests: {len(body.tests)} tests, at most {cap} per batch "
                        "(BRDFDIFF_MAX_BATCH)")
-    o = _options(service, CompareOptions.model_validate(
+    checked = _options(service, CompareOptions.model_validate(
         body.model_dump(exclude={"reference", "tests"})))
     ref, ref_entry = await load_brdf_part(service, "reference", body.reference)
     tests = [await load_brdf_part(service, f"tests[{i}]", t) for i, t in enumerate(body.tests)]
@@ -213,7 +208,7 @@ async def compare_batch(request: Request, service: Service, body: BatchRequest):
     docs = []
     for k in range(0, len(tests), BATCH_CHUNK):
         docs += await service.run(_compare_job, service, root, ref, ref_entry,
-                                  tests[k:k + BATCH_CHUNK], o)
+                                  tests[k:k + BATCH_CHUNK], checked)
     return JSONResponse({"reference": docs[0]["reference"], "count": len(docs),
                          "results": docs,
                          "timings_ms": {"total": round(1e3 * (time.perf_counter() - t0), 3)}})
@@ -224,11 +219,9 @@ def rebuild(service, rid: str, record: dict, created: float | None = None) -> di
     evicted from this one's memory, or past its image window) and keep it in memory;
     ``created`` (monotonic seconds) keeps the lifetime of a result this process holds.
 
-    Returns the recomputed surfaces (name -> StoredSurface) as computed: the store may
+    Returns the recomputed surfaces (name -> SurfaceResult) as computed: the store may
     release them at once (``result_images=0``), so a caller uses these, not the stored ones.
     """
-    from ..bodies import resolve_brdf
-
     recipe = record["recipe"]
     try:
         ref, _ = resolve_brdf(service, "reference", recipe["reference"])
@@ -236,7 +229,8 @@ def rebuild(service, rid: str, record: dict, created: float | None = None) -> di
     except ApiError as exc:
         raise ApiError(exc.status, f"result {rid!r}: {exc.detail}") from None
     # the renders, maps and blind spot only: the metrics are in the recorded document
-    [(_, kept)] = _compute(service, ref, [test], recipe["options"], images_only=True)
+    images_only = replace(_kept_request(recipe["options"]), metrics=(), images_only=True)
+    [(_, kept)] = _compute(service, ref, [test], images_only)
     item = StoredResult(id=rid, document=record["document"], surfaces=kept, recipe=recipe)
     if created is not None:
         item.created = created
@@ -327,10 +321,8 @@ async def result_image(
     return Response(data, media_type=media, headers=headers)
 
 
-def _encode(stem: str, ext: str, s: StoredSurface, sname: str) -> bytes:
+def _encode(stem: str, ext: str, s: SurfaceResult, sname: str) -> bytes:
     if stem == BLIND_SPOT_IMAGE:
-        from brdfdiff.blindspot_figure import blindspot_figure_png
-
         return blindspot_figure_png(s.blind_spot, sname)
     if stem in RENDERS:
         disp = s.reference_display if stem == "reference" else s.test_display

@@ -40,6 +40,8 @@ from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
+from brdfdiff.blindspot.domain import _cell_edges
+
 from ..deps import Service
 from ..errors import ApiError, error_responses
 from . import compare as compare_routes
@@ -162,7 +164,7 @@ async def table_pixels(
 
 # --------------------------------------------------------------------------- results
 async def _surface(service, result_id: str, surface: str | None):
-    """(document, surface name, its document, kept StoredSurface) of a result; the images
+    """(document, surface name, its document, kept SurfaceResult) of a result; the images
     are recomputed from the recipe when this process does not hold them (as the image route
     does)."""
     doc = await compare_routes._document(service, result_id)
@@ -243,7 +245,6 @@ async def result_pixels(
 
 
 def _cell_geometry(domain: str) -> dict:
-    from brdfdiff.blindspot import _cell_edges
     from brdfdiff.precompute.coverage import N_ISO_BINS
 
     if domain == "4d":

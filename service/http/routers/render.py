@@ -9,7 +9,7 @@ from .. import encode
 from ..bodies import body_doc, load_brdf_part, parse_options, read_body
 from ..deps import Service, require_ready, require_token
 from ..errors import error_responses
-from ..schemas import RenderOptions, RenderRequest
+from ..schemas import RenderOptions, RenderBody
 
 __all__ = ["router"]
 
@@ -20,7 +20,7 @@ router = APIRouter(tags=["compare"])
              responses={200: {"description": "The render", "content": {
                  "image/png": {}, "image/x-exr": {}}},
                  **error_responses(401, 404, 413, 415, 422, 503)},
-             openapi_extra=body_doc(RenderRequest, {
+             openapi_extra=body_doc(RenderBody, {
                  "brdf": "the BRDF: a measured file or a JSON spec"}),
              dependencies=[Depends(require_token), Depends(require_ready)])
 async def render(request: Request, service: Service):

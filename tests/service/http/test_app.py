@@ -107,6 +107,15 @@ def test_work_pool_shutdown_cancels_waiting_jobs():
     assert ran is True and isinstance(waited, asyncio.CancelledError)
 
 
+def _kept(ref, test, ref_display, test_display):
+    """A kept surface: a SurfaceResult with images and no metrics."""
+    from brdfdiff.results import SurfaceResult
+
+    return SurfaceResult(name="s", metrics={}, metric_info={}, maps={}, reference_linear=ref,
+                         test_linear=test, reference_display=ref_display,
+                         test_display=test_display, timings_ms={}, table={})
+
+
 def test_result_store_bounds(monkeypatch):
     from brdfdiff.http import runtime
 
@@ -117,7 +126,7 @@ def test_result_store_bounds(monkeypatch):
     def item(i):
         z = np.zeros((2, 2, 3), np.float32)
         return runtime.StoredResult(id=str(i), document={}, surfaces={
-            "s": runtime.StoredSurface({}, z, z, z.astype(np.uint8), z.astype(np.uint8))})
+            "s": _kept(z, z, z.astype(np.uint8), z.astype(np.uint8))})
 
     for i in range(3):
         store.put(item(i))
@@ -137,7 +146,7 @@ def test_result_store_image_window():
 
     def item(i):
         return runtime.StoredResult(id=str(i), document={"i": i}, recipe={"i": i}, surfaces={
-            "s": runtime.StoredSurface({}, z, z, z, z)})
+            "s": _kept(z, z, z, z)})
 
     per_item = item(0).nbytes()
     store = runtime.ResultStore(capacity=5, ttl_s=100, max_bytes=10**9, image_capacity=2)
