@@ -14,7 +14,6 @@ from brdfdiff.infra.userdirs import tables_dir
 from brdfdiff.errors import InvalidInput
 
 __all__ = [
-    "tables_dir",
     "recipes_dir",
     "user_recipes_dir",
     "load_recipe",
