@@ -23,7 +23,7 @@ import time
 
 from brdfdiff import blindspot as bs
 from brdfdiff.brdf import parse_material
-from brdfdiff.engine import TableStore, _histograms
+from brdfdiff.engine import TableStore
 
 PAIRS = {
     "ggx": ({"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2, "f0": 1.0}},
@@ -55,7 +55,8 @@ def main() -> None:
     rows = []
     for name in names:
         table = store.get(name, size)
-        vf = {d: diffs[d].report(_histograms(table, d)).visible_fraction for d in bs.DOMAINS}
+        vf = {d: diffs[d].report(bs.table_histograms(table, d)).visible_fraction
+              for d in bs.DOMAINS}
         rows.append((name, len(getattr(table, "views", [])) or 1,
                      float(table.attrs["coverage_4d"]), float(table.attrs["coverage_iso"]),
                      float(table.attrs["dark_fraction"]), vf["4d"], vf["isotropic"]))

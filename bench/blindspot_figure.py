@@ -22,7 +22,7 @@ import numpy as np
 
 import brdfdiff
 from brdfdiff import blindspot as bs
-from brdfdiff.blindspot_figure import write_blindspot_figure
+from brdfdiff.blindspot import write_blindspot_figure
 from brdfdiff.brdf import parse_material
 from brdfdiff.engine import TableStore
 

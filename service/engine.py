@@ -19,6 +19,8 @@ from importlib import metadata
 
 import numpy as np
 
+from .blindspot import (DOMAIN_CELLS, DOMAIN_SEEN, DomainReference, domain_difference,
+                        pair_domain, table_histograms)
 from .display import DisplaySettings
 from .maps import MAP_NAMES, difference_maps
 from .metrics import DEFAULT_METRICS, MetricContext, PreparedReference, compute_metrics
@@ -197,8 +199,6 @@ def compare(
     size, region, implementation = request.resolution, request.region, request.implementation
     blind_spot, blind_spot_measure = request.blind_spot, request.blind_spot_measure
     blind_spot_samples, blind_spot_domain = request.blind_spot_samples, request.blind_spot_domain
-    from .blindspot import pair_domain
-
     domain, isotropy = pair_domain(reference, test, blind_spot_domain)
     if surfaces:
         surface_choice = named_choice(surfaces)
@@ -265,7 +265,7 @@ def compare(
         )
         if blind_spot:
             t0 = time.perf_counter()
-            results[name].blind_spot = difference.report(_histograms(table, domain))
+            results[name].blind_spot = difference.report(table_histograms(table, domain))
             timings["blind_spot"] = blind_spot_ms + 1e3 * (time.perf_counter() - t0)
             blind_spot_ms = 0.0  # the domain integral is computed once for all surfaces
     repro = {
@@ -285,7 +285,7 @@ def compare(
         repro["blind_spot"] = {
             "measure": difference.measure, "domain": domain,
             "samples_per_cell": blind_spot_samples ** (4 if domain == "4d" else 3),
-            "cells": _DOMAIN_CELLS[domain], "seen": _DOMAIN_SEEN[domain],
+            "cells": DOMAIN_CELLS[domain], "seen": DOMAIN_SEEN[domain],
             "isotropy": isotropy, "module": "brdfdiff.blindspot"}
     return CompareResult(
         reference=_describe(reference), test=_describe(test), surfaces=results,
@@ -411,14 +411,6 @@ def batch_workers() -> int:
     return max(1, min(MAX_BATCH_WORKERS, numba.get_num_threads()))
 
 
-#: How each blind-spot domain's cells are defined and seen (the reproducibility record).
-_DOMAIN_CELLS = {
-    "4d": "13^4 onion-slice cells of coverage_4d (tables/FORMAT.md)",
-    "isotropic": "1,183 cells [theta_lo, theta_hi, dphi] of coverage_iso (tables/FORMAT.md)"}
-_DOMAIN_SEEN = {"4d": "onion_histogram > 0 (a stack: any view)",
-                "isotropic": "iso_histogram > 0 (a stack: any view)"}
-
-
 def rank_surfaces(reference, test, surfaces=None, resolution=None,
                   store: TableStore | None = None, measure: str = "log_luminance",
                   samples_per_axis: int = 1, reference_cache: ReferenceCache | None = None,
@@ -456,8 +448,6 @@ def rank_surfaces(reference, test, surfaces=None, resolution=None,
     for s in names:
         store.recipe(s)
     size = tuple(int(v) for v in resolution) if resolution else None
-    from .blindspot import pair_domain
-
     domain, _ = pair_domain(reference, test, domain)
     difference = _domain_difference(reference, test, measure, samples_per_axis, cache, domain)
     coverage_key = "coverage_4d" if domain == "4d" else "coverage_iso"
@@ -476,7 +466,7 @@ def rank_surfaces(reference, test, surfaces=None, resolution=None,
 
 def _rank_row(name, table, difference, domain: str, coverage_key: str) -> dict:
     """One row of :func:`rank_surfaces`."""
-    rep = difference.report(_histograms(table, domain))
+    rep = difference.report(table_histograms(table, domain))
     return {"surface": name, "views": len(getattr(table, "views", [])) or 1,
             "domain": domain, "coverage": float(table.attrs[coverage_key]),
             "coverage_4d": float(table.attrs["coverage_4d"]),
@@ -486,21 +476,9 @@ def _rank_row(name, table, difference, domain: str, coverage_key: str) -> dict:
             "reason": rep.reason}
 
 
-def _histograms(table, domain: str = "4d"):
-    """The histogram(s) that say which cells of ``domain`` a table (or each view of a stack)
-    sees: ``onion_histogram`` (4D) or ``iso_histogram`` (isotropic)."""
-    key = "onion_histogram" if domain == "4d" else "iso_histogram"
-    views = getattr(table, "views", None)
-    if views:
-        return [v.data[key] for v in views]
-    return table.data[key]
-
-
 def _domain_difference(reference, test, measure: str, samples_per_axis: int,
                        cache: ReferenceCache, domain: str = "4d"):
     """The blind-spot domain difference, with the reference side from the reference cache."""
-    from .blindspot import DomainReference, domain_difference
-
     side = cache.get(DomainReference.key_for(reference, samples_per_axis, measure, domain),
                      lambda: DomainReference.from_brdf(reference, samples_per_axis, measure,
                                                        domain))

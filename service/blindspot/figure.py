@@ -1,28 +1,70 @@
-"""PNG figure of a blind-spot report (I/O layer of :mod:`brdfdiff.blindspot`).
+"""Pictures of a blind-spot report: an RGB image of its cells, and a PNG figure (matplotlib).
 
-Two panels, the difference ``D_c`` in the cells the table sees and in the cells it does not, on
-one shared log colour scale.  A 4D report is drawn on the unfolded onion-slice layout of
-:func:`brdfdiff.precompute.plot.unfold_onion` (HFM16 Fig. 10), an isotropic one on that of
-:func:`brdfdiff.precompute.plot.unfold_iso`: one block of theta_lo (rows) by theta_hi
-(columns) per |phi_i - phi_o| bin.  The file is
-written atomically (:func:`brdfdiff.infra.atomic.atomic_path`: a temporary name, then a
-rename).
+:func:`blindspot_image` colours the seen and unseen difference on the unfolded cell layout
+(numpy only).  :func:`blindspot_figure_png` draws two panels, the difference ``D_c`` in the
+cells the table sees and in the cells it does not, on one shared log colour scale (matplotlib,
+loaded only when a figure is drawn).  A 4D report is drawn on the unfolded onion-slice layout
+of :func:`brdfdiff.precompute.coverage.unfold_onion` (HFM16 Fig. 10), an isotropic one on
+that of :func:`brdfdiff.precompute.coverage.unfold_iso`: one block of theta_lo (rows) by
+theta_hi (columns) per |phi_i - phi_o| bin.  :func:`write_blindspot_figure` writes the PNG
+atomically (:func:`brdfdiff.infra.atomic.atomic_path`: a temporary name, then a rename).
 """
 
 from __future__ import annotations
 
+import io
 import os
 import textwrap
 from pathlib import Path
 
 import numpy as np
 
-from brdfdiff.blindspot import BlindSpotReport, format_percent
+from brdfdiff.display import quantize_uint8
+from brdfdiff.errors import InvalidInput
 from brdfdiff.infra.atomic import atomic_path
-from brdfdiff.precompute.coverage import N_ISO_BINS, N_NODES
-from brdfdiff.precompute.plot import unfold_iso, unfold_onion
+from brdfdiff.precompute.coverage import N_ISO_BINS, N_NODES, unfold_iso, unfold_onion
 
-__all__ = ["blindspot_figure_png", "write_blindspot_figure"]
+from .report import BlindSpotReport, format_percent
+
+__all__ = ["blindspot_image", "blindspot_figure_png", "write_blindspot_figure"]
+
+
+def blindspot_image(report: BlindSpotReport, decades: float = 4.0) -> np.ndarray:
+    """The seen and unseen difference on the unfolded cell layout, as an RGB image.
+
+    4D: the layout of :func:`brdfdiff.precompute.coverage.unfold_onion` (HFM16 Fig. 10):
+    13 x 13 blocks (alpha_i rows, beta_i columns), each 13 x 13 (alpha_o rows, beta_o
+    columns); row 0 is alpha = -90 degrees (draw with ``origin="lower"`` to match
+    ``plot_table``).  Isotropic: :func:`brdfdiff.precompute.coverage.unfold_iso`, 13 rows
+    (theta_lo) by 13 blocks of |delta phi| of 13 columns (theta_hi).  Brightness is
+    ``log10 D_c`` over ``decades`` decades below the largest D_c; seen cells are blue, unseen
+    cells orange, cells without difference black.
+
+    Parameters
+    ----------
+    report : BlindSpotReport
+    decades : float
+        Dynamic range of the log scale (> 0).
+
+    Returns
+    -------
+    ndarray of shape (169, 169, 3) (4D) or (13, 169, 3) (isotropic), uint8
+    """
+    if not decades > 0:
+        raise InvalidInput(f"decades: expected > 0, got {decades!r}")
+    unfold = unfold_onion if report.domain == "4d" else unfold_iso
+    d = unfold(np.asarray(report.cell_difference, float))
+    seen = unfold(np.asarray(report.seen, bool))
+    v = np.zeros_like(d)
+    top = d.max() if d.size else 0.0
+    if top > 0:
+        pos = d > 0
+        v[pos] = np.clip(1.0 + np.log10(d[pos] / top) / decades, 0.0, 1.0)
+        v[pos] = np.maximum(v[pos], 0.08)  # any difference stays visible
+    seen_rgb = np.array([0.25, 0.6, 1.0])
+    unseen_rgb = np.array([1.0, 0.55, 0.1])
+    rgb = np.where(seen[..., None], seen_rgb, unseen_rgb) * v[..., None]
+    return quantize_uint8(rgb)
 
 
 def blindspot_figure_png(report: BlindSpotReport, title: str = "", decades: float = 6.0,
@@ -49,8 +91,6 @@ def blindspot_figure_png(report: BlindSpotReport, title: str = "", decades: floa
     Uses matplotlib's object API (no pyplot state), so the service's worker threads may call
     it concurrently.
     """
-    import io
-
     import matplotlib
     from matplotlib.colors import LogNorm
     from matplotlib.figure import Figure

@@ -27,6 +27,7 @@ import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from brdfdiff.blindspot import DOMAIN_CHOICES
 from brdfdiff.errors import InvalidInput, NotFound
 from brdfdiff.metrics.base import IMPLEMENTATION_CHOICES
 from brdfdiff.metrics.context import REGIONS
@@ -148,8 +149,6 @@ def pair_settings(table: dict, where: str) -> dict:
     if "implementation" in table:
         out["implementation"] = _choice(table, "implementation", IMPLEMENTATION_CHOICES, where)
     if "blind_spot_domain" in table:
-        from brdfdiff.blindspot import DOMAIN_CHOICES
-
         out["blind_spot_domain"] = _choice(table, "blind_spot_domain", DOMAIN_CHOICES, where)
     out["rules"] = rules_from_table(table, where)
     return out

@@ -7,7 +7,10 @@ import numpy as np
 import pytest
 
 from brdfdiff import blindspot as bs
-from brdfdiff.blindspot_figure import write_blindspot_figure
+from brdfdiff.blindspot import difference as bs_difference
+from brdfdiff.blindspot import domain as bs_domain
+from brdfdiff.blindspot import report as bs_report
+from brdfdiff.blindspot import write_blindspot_figure
 from brdfdiff.brdf import (load_brdf, parse_material, tabulate_microfacet_rgl, write_grid,
                           write_merl, write_utia)
 from brdfdiff.display import REC709_LUMA
@@ -501,7 +504,7 @@ def test_isotropic_stack_is_the_union_of_views(surface2_iso):
 
 def test_a_theta_h_band_edge_belongs_to_the_band_above():
     # w_i = w_o at theta 30 deg: theta_h is 30 deg exactly (up to the last bits), an edge
-    from brdfdiff.blindspot import THETA_H_BANDS_DEG, _band
+    from brdfdiff.blindspot.domain import THETA_H_BANDS_DEG, _band
 
     t = np.radians(30.0)
     above = THETA_H_BANDS_DEG.index(30.0)  # the band [30, 45)
@@ -516,13 +519,13 @@ def test_unseen_band_sum_is_numpys_sum_of_the_unseen_rows():
     """The report's band sums (a compiled loop, no copy of the rows) equal numpy's float64 sum
     of the selected rows bit for bit, for any mask, including none and all rows."""
     rng = np.random.default_rng(7)
-    for cells in (bs._N_CELLS, 2197, 3, 0):
-        rows = rng.random((cells, bs._N_BANDS), dtype=np.float32)
+    for cells in (bs_domain._N_CELLS, 2197, 3, 0):
+        rows = rng.random((cells, bs_domain.N_BANDS), dtype=np.float32)
         rows *= rng.choice(np.float32([0.0, 1e-6, 1.0, 1e4]), size=rows.shape)
         for p in (0.0, 0.2, 0.85, 1.0):
             unseen = rng.random(cells) < p
             want = rows[unseen].sum(axis=0, dtype=np.float64)
-            got = bs._unseen_band_sum(rows, unseen)
+            got = bs_report._unseen_band_sum(rows, unseen)
             assert got.dtype == np.float64 and np.array_equal(got, want), (cells, p)
 
 
@@ -542,25 +545,26 @@ def test_small_sample_sets_run_on_the_calling_thread_and_keep_its_thread_count()
 
     before = numba.get_num_threads()
     s = bs.domain_samples(1)
-    assert s.size <= bs._ONE_THREAD_SAMPLES
-    assert np.array_equal(bs._planar(brdf, s, "test"), np.full((3, s.size), 0.1, np.float32))
+    assert s.size <= bs_difference._ONE_THREAD_SAMPLES
+    assert np.array_equal(bs_difference._planar(brdf, s, "test"),
+                          np.full((3, s.size), 0.1, np.float32))
     assert seen_threads == [1] and numba.get_num_threads() == before
-    big = bs._build_samples(3, [6])  # 2,197 x 81 samples of one beta_i bin
-    assert big.size > bs._ONE_THREAD_SAMPLES
-    bs._planar(brdf, big, "test")
+    big = bs_domain._build_samples(3, [6])  # 2,197 x 81 samples of one beta_i bin
+    assert big.size > bs_difference._ONE_THREAD_SAMPLES
+    bs_difference._planar(brdf, big, "test")
     assert seen_threads[1] == before
     with pytest.raises(RuntimeError, match="boom"):
-        bs._planar(brdf, s, "test")
+        bs_difference._planar(brdf, s, "test")
     assert numba.get_num_threads() == before
     # a GGX pair: the same values and the same report with one thread or every thread
     ref, test = parse_material({"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.35}}), \
         parse_material({"model": "ggx", "params": {"alpha_x": 0.25, "alpha_y": 0.3}})
     one = bs.domain_difference(ref, test)
-    keep = bs._ONE_THREAD_SAMPLES
+    keep = bs_difference._ONE_THREAD_SAMPLES
     try:
-        bs._ONE_THREAD_SAMPLES = 0
+        bs_difference._ONE_THREAD_SAMPLES = 0
         every = bs.domain_difference(ref, test)
     finally:
-        bs._ONE_THREAD_SAMPLES = keep
+        bs_difference._ONE_THREAD_SAMPLES = keep
     assert np.array_equal(one.cell_difference, every.cell_difference)
     assert np.array_equal(one.band_difference, every.band_difference)

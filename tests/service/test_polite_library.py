@@ -68,11 +68,12 @@ def test_brdfdiffs_kernels_cache_in_its_directory_and_nobody_elses(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["BRDFDIFF_CACHE_DIR"] = str(tmp_path / "cache")
     code = ("import os, numba\n"
-            "from brdfdiff import display, blindspot\n"
+            "from brdfdiff import display\n"
+            "from brdfdiff.blindspot import difference\n"
             "@numba.njit(cache=True)\n"
             "def theirs(x):\n    return x\n"
             "print(repr((os.environ.get('NUMBA_CACHE_DIR'), numba.config.CACHE_DIR, "
-            "display._luma._cache._cache_path, blindspot._difference_kernel._cache._cache_path, "
+            "display._luma._cache._cache_path, difference._difference_kernel._cache._cache_path, "
             "type(theirs._cache).__name__)))")
     script = tmp_path / "theirs.py"  # numba caches functions of source files only
     script.write_text(code)
