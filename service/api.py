@@ -26,17 +26,31 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from brdfdiff import validation as validate
-from .brdf import BRDF, BRDFError
-from .brdf import load_brdf as _load_brdf
-from .brdf import parse_material
-from .batch import BatchResult
-from .engine import CompareResult
+from brdfdiff import engine
+from brdfdiff.batch import BatchResult
+from brdfdiff.blindspot import DOMAIN_CHOICES
+from brdfdiff.brdf import BRDF, BRDFError, parse_material
+from brdfdiff.brdf import load_brdf as _load_brdf
+from brdfdiff.brdf.conventions import CONVENTIONS, convention_arguments
 from brdfdiff.errors import InvalidInput, NotFound
+from brdfdiff.gate.config import GateConfig, load_config, single_pair
+from brdfdiff.gate.executor import make_executor
+from brdfdiff.gate.runner import run_gate
+from brdfdiff.gate.thresholds import Rules, limits_from
+from brdfdiff.metrics.base import IMPLEMENTATION_CHOICES
+from brdfdiff.progress import Progress
+from brdfdiff.reprs import clip
+from brdfdiff.results import CompareResult
+from brdfdiff.table_store import TableStore, default_store
+from brdfdiff.tables.schema import TableError
+from brdfdiff.tables.stackfile import read_any_table
+from brdfdiff.validation import check_choice, check_resolution, names
+from brdfdiff.warmup import warm
 
 __all__ = ["compare", "compare_batch", "render", "check", "rank_surfaces", "load_brdf",
            "parse_brdf", "list_tables", "load_table", "build_table", "warmup", "UserBRDF",
@@ -97,7 +111,6 @@ class UserBRDF(BRDF):
 
     def __init__(self, fn: Callable, name: str = "user", field: str = "brdf",
                  isotropic: bool | None = None, convention: str = "spherical"):
-        from .brdf.conventions import CONVENTIONS
 
         if isotropic is not None and not isinstance(isotropic, bool | np.bool_):
             raise TypeError(f"{field}: isotropic must be True, False or None, got "
@@ -156,7 +169,6 @@ class UserBRDF(BRDF):
 
     def _evaluate_native(self, theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
         """The checked output in the dtype ``fn`` computed it in (float16, 32 or 64)."""
-        from .brdf.conventions import convention_arguments
 
         n = len(theta_i)
         args = convention_arguments(self.convention, self._declared, theta_i, phi_i,
@@ -215,7 +227,6 @@ class UserBRDF(BRDF):
         rotation test that :attr:`isotropic` may run)."""
         import inspect
 
-        from .reprs import clip
 
         fn = self._fn
         what = getattr(fn, "__qualname__", None) or type(fn).__qualname__
@@ -335,16 +346,7 @@ def parse_brdf(spec: Mapping | str) -> BRDF:
 
 
 # ------------------------------------------------------------------------------- arguments
-def _names(value, field: str) -> list[str] | None:
-    return validate.names(value, field)
-
-
-def _resolution(value, field: str = "resolution") -> tuple[int, int] | None:
-    return None if value is None else validate.parse_resolution(value, field)
-
-
 def _store(tables):
-    from .engine import TableStore, default_store
 
     if tables is None:
         return default_store()
@@ -416,14 +418,13 @@ def compare(reference, test, surfaces=None, metrics=None, maps=None, resolution=
     TypeError, ValueError, LookupError
         A bad argument, named in the message (unknown surface, metric, map or resolution).
     """
-    from . import engine
 
     ref = _as_brdf(reference, "reference")
     tst = _as_brdf(test, "test")
     # the request is checked once, by engine.compare (brdfdiff.request.CompareRequest)
-    return engine.compare(ref, tst, surfaces=_names(surfaces, "surfaces"),
-                          metrics=_names(metrics, "metrics"), maps=_names(maps, "maps"),
-                          resolution=_resolution(resolution), region=region,
+    return engine.compare(ref, tst, surfaces=names(surfaces, "surfaces"),
+                          metrics=names(metrics, "metrics"), maps=names(maps, "maps"),
+                          resolution=check_resolution("resolution", resolution), region=region,
                           store=_store(tables), implementation=implementation,
                           blind_spot=blind_spot, blind_spot_domain=blind_spot_domain)
 
@@ -486,8 +487,6 @@ def compare_batch(reference, tests, surfaces=None, metrics=None, resolution=None
     every test (:class:`UserBRDF`); give it as a spec, a file or a BRDF object to have it
     prepared once.
     """
-    from . import engine
-    from .progress import Progress
 
     if isinstance(tests, Mapping | str | os.PathLike | BRDF) or callable(tests) or \
             not hasattr(tests, "__iter__"):
@@ -500,8 +499,9 @@ def compare_batch(reference, tests, surfaces=None, metrics=None, resolution=None
         raise InvalidInput(f"labels: expected one label per test ({len(tests)}), got {got}")
     ref = _as_brdf(reference, "reference")
     loaded = [_as_brdf(t, f"tests[{i}]") for i, t in enumerate(tests)]
-    options = {"surfaces": _names(surfaces, "surfaces"), "metrics": _names(metrics, "metrics"),
-               "maps": _names(maps, "maps"), "resolution": _resolution(resolution),
+    options = {"surfaces": names(surfaces, "surfaces"), "metrics": names(metrics, "metrics"),
+               "maps": names(maps, "maps"),
+               "resolution": check_resolution("resolution", resolution),
                "region": region, "store": _store(tables), "implementation": implementation,
                "blind_spot": blind_spot, "blind_spot_domain": blind_spot_domain}
     with Progress("comparing tests", len(loaded), "test", bar=progress) as bar:
@@ -539,13 +539,13 @@ def rank_surfaces(reference, test, surfaces=None, resolution=None, *, tables=Non
         ``coverage`` (of that domain), ``coverage_4d``, ``coverage_iso``,
         ``visible_fraction``, ``seen_error``, ``domain_error``, ``unseen_regions``, ``reason``.
     """
-    from . import engine
 
     ref = _as_brdf(reference, "reference")
     tst = _as_brdf(test, "test")
     try:
-        return engine.rank_surfaces(ref, tst, surfaces=_names(surfaces, "surfaces"),
-                                    resolution=_resolution(resolution), store=_store(tables),
+        return engine.rank_surfaces(ref, tst, surfaces=names(surfaces, "surfaces"),
+                                    resolution=check_resolution("resolution", resolution),
+                                    store=_store(tables),
                                     domain=blind_spot_domain)
     except NotFound as exc:
         raise _surface_error(exc) from None
@@ -569,13 +569,13 @@ def render(brdf, surface: str = "surface2", resolution=None, *, tables=None) -> 
         Radiance ``f_r cos(theta_i) I / d^2`` (W m^-2 sr^-1, I = 1 W/sr) at lit pixels, 0
         elsewhere.  A stack gives its views stacked vertically.
     """
-    from . import engine
 
     b = _as_brdf(brdf, "brdf")
     if not isinstance(surface, str):
         raise TypeError(f"surface: expected a name, got {type(surface).__name__}")
     try:
-        image, _ = engine.render(b, surface, _resolution(resolution), store=_store(tables))
+        image, _ = engine.render(b, surface, check_resolution("resolution", resolution),
+                                 store=_store(tables))
     except NotFound as exc:
         raise _surface_error(exc) from None
     return image
@@ -625,17 +625,6 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
         ``report.exit_code`` (0 pass, 1 fail), ``report.status``, ``report.pairs``; the
         JSON report is :func:`brdfdiff.gate.reports.report_json`.
     """
-    from dataclasses import replace
-
-    from .blindspot import DOMAIN_CHOICES
-    from brdfdiff.metrics.base import IMPLEMENTATION_CHOICES
-    from brdfdiff.validation import check_choice
-    from .gate.config import GateConfig, Rules, load_config, single_pair
-    from .gate.thresholds import limits_from
-    from .gate.executor import make_executor
-    from .gate.runner import run_gate
-
-    thresholds = limits_from  # None, "metric=value,..." or {metric: number}
 
     # the request's own checks (brdfdiff.request), the same words as compare gives
     if implementation is not None:
@@ -644,13 +633,13 @@ def check(reference=None, test=None, *, config=None, fail_above=None, fail_below
         check_choice("blind_spot_domain", blind_spot_domain, DOMAIN_CHOICES)
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise InvalidInput(f"workers: expected an integer >= 1, got {workers!r}")
-    rules = Rules(fail_above=thresholds(fail_above, "fail_above"),
-                  fail_below=thresholds(fail_below, "fail_below"),
-                  warn_above=thresholds(warn_above, "warn_above"),
-                  warn_below=thresholds(warn_below, "warn_below"))
-    overrides = {"surfaces": tuple(_names(surfaces, "surfaces") or ()),
-                 "resolution": _resolution(resolution), "region": region,
-                 "metrics": tuple(_names(metrics, "metrics") or ()), "rules": rules,
+    rules = Rules(fail_above=limits_from(fail_above, "fail_above"),
+                  fail_below=limits_from(fail_below, "fail_below"),
+                  warn_above=limits_from(warn_above, "warn_above"),
+                  warn_below=limits_from(warn_below, "warn_below"))
+    overrides = {"surfaces": tuple(names(surfaces, "surfaces") or ()),
+                 "resolution": check_resolution("resolution", resolution), "region": region,
+                 "metrics": tuple(names(metrics, "metrics") or ()), "rules": rules,
                  "implementation": implementation, "blind_spot_domain": blind_spot_domain}
     if config is not None:
         if reference is not None or test is not None:
@@ -707,8 +696,6 @@ def load_table(name_or_path, resolution=None, *, tables=None):
         ``.data`` (``theta_i``, ``phi_i``, ``theta_v``, ``phi_v`` (H, W) float32 radians,
         ``mask`` (H, W) uint8, ...) and ``.attrs`` (``tables/FORMAT.md``).
     """
-    from brdfdiff.tables.stackfile import read_any_table
-    from brdfdiff.tables.schema import TableError
 
     if isinstance(name_or_path, os.PathLike) or (
             isinstance(name_or_path, str) and name_or_path.endswith((".h5", ".hdf5"))):
@@ -722,7 +709,7 @@ def load_table(name_or_path, resolution=None, *, tables=None):
         raise TypeError(f"name_or_path: expected a name or a path, got "
                         f"{type(name_or_path).__name__}")
     try:
-        return _store(tables).get(name_or_path, _resolution(resolution))
+        return _store(tables).get(name_or_path, check_resolution("resolution", resolution))
     except NotFound as exc:
         raise NotFound(f"name_or_path: {exc.args[0] if exc.args else exc}") from None
 
@@ -746,12 +733,11 @@ def build_table(name: str, resolution=None, *, out=None) -> Path:
     pathlib.Path
         The file written.
     """
-    from .engine import TableStore
 
     if not isinstance(name, str):
         raise TypeError(f"name: expected a recipe name, got {type(name).__name__}")
     store = TableStore(out)
-    size = _resolution(resolution)
+    size = check_resolution("resolution", resolution)
     try:
         store.recipe(name)
     except NotFound as exc:
@@ -768,7 +754,6 @@ def warmup(surfaces=None, resolution=None, *, tables=None, log=None) -> dict:
 
     See :func:`brdfdiff.warmup.warm` (``brdfdiff warmup`` on the command line).
     """
-    from .warmup import warm
 
-    return warm(store=_store(tables), surfaces=_names(surfaces, "surfaces"),
-                resolution=_resolution(resolution), log=log)
+    return warm(store=_store(tables), surfaces=names(surfaces, "surfaces"),
+                resolution=check_resolution("resolution", resolution), log=log)

@@ -209,7 +209,7 @@ def maps_folder_name(test_id: str | None, limit: int = 40) -> str:
     has (two ids sanitised alike) gets the hash as a too long one does.  Inside the folder
     the files are ``<surface>-<map>.png`` (and ``.exr``): ``surface2-ref.png``,
     ``surface2-test.png``, ``surface2-delta_e2000.png``, ... and ``surface2-blindspot.png``
-    (the blind-spot picture, :mod:`brdfdiff.blindspot_figure`); folder and file together are
+    (the blind-spot picture, :mod:`brdfdiff.blindspot.figure`); folder and file together are
     at most :data:`MAX_MAP_PATH` characters.
     """
     return _folder_name(test_id, limit, test_id or "", force=False)
@@ -285,7 +285,7 @@ def _write_blind_spot(out: Path, name: str, surface: str, images: dict) -> list[
     b = images.get("blind_spot")
     if b is None or b.visible_fraction is None:
         return []
-    from brdfdiff.blindspot_figure import write_blindspot_figure
+    from brdfdiff.blindspot import write_blindspot_figure
 
     return [write_blindspot_figure(b, out / name, title=f"{surface}: blind spot")]
 

@@ -147,7 +147,7 @@ def _print_ranking(rows) -> None:
 
 
 def _write_result_maps(directory: Path, result) -> None:
-    from brdfdiff.blindspot_figure import write_blindspot_figure
+    from brdfdiff.blindspot import write_blindspot_figure
     from brdfdiff.maps import write_maps
 
     directory.mkdir(parents=True, exist_ok=True)
