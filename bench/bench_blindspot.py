@@ -23,7 +23,7 @@ from pathlib import Path
 
 from brdfdiff import blindspot as bs
 from brdfdiff.brdf import load_brdf, parse_material, write_merl
-from brdfdiff.engine import TableStore
+from brdfdiff.table_store import TableStore
 
 
 def ggx(alpha: float):

@@ -26,7 +26,9 @@ from pathlib import Path
 import numba
 
 from brdfdiff.brdf import parse_material, read_merl, read_utia, write_merl, write_utia
-from brdfdiff.engine import ReferenceCache, TableStore, compare
+from brdfdiff.reference_cache import ReferenceCache
+from brdfdiff.table_store import TableStore
+from brdfdiff.engine import compare
 from brdfdiff.maps import MAP_NAMES
 from brdfdiff.shading import shade
 

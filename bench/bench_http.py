@@ -100,7 +100,8 @@ def main(argv=None) -> int:
 
     import numba
 
-    from brdfdiff.engine import ReferenceCache, TableStore
+    from brdfdiff.reference_cache import ReferenceCache
+    from brdfdiff.table_store import TableStore
 
     store = TableStore(args.tables)
     cache = ReferenceCache()

@@ -23,7 +23,7 @@ import time
 
 from brdfdiff import blindspot as bs
 from brdfdiff.brdf import parse_material
-from brdfdiff.engine import TableStore
+from brdfdiff.table_store import TableStore
 
 PAIRS = {
     "ggx": ({"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2, "f0": 1.0}},

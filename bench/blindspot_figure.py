@@ -24,7 +24,7 @@ import brdfdiff
 from brdfdiff import blindspot as bs
 from brdfdiff.blindspot import write_blindspot_figure
 from brdfdiff.brdf import parse_material
-from brdfdiff.engine import TableStore
+from brdfdiff.table_store import TableStore
 
 REFERENCE = {"lobes": [{"model": "lambert", "params": {"albedo": 0.25}},
                        {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2}}]}

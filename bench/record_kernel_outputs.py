@@ -49,7 +49,8 @@ def record() -> dict[str, np.ndarray]:
     """Every recorded array, keyed ``table/<surface>/<array>`` and
     ``<pair>/<surface>/{reference_linear,test_linear,map_<name>,metric_<name>}``."""
     import brdfdiff
-    from brdfdiff.engine import MAP_NAMES, TableStore
+    from brdfdiff.maps import MAP_NAMES
+    from brdfdiff.table_store import TableStore
     from brdfdiff.metrics import METRICS
 
     out: dict[str, np.ndarray] = {}

@@ -58,7 +58,7 @@ def _record_workload(log) -> None:
     import numpy as np
 
     import brdfdiff
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
     from brdfdiff.warmup import warm_kernels
 
     log("record: the warm-up (every model, format, metric and map)")

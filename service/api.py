@@ -384,7 +384,7 @@ def compare(reference, test, surfaces=None, metrics=None, maps=None, resolution=
     metrics : str or list of str, optional
         Metric names (``GET /v1/metrics``); default rmse, psnr, delta_e2000, ssim, c_ssim.
     maps : str or list of str, optional
-        Per-pixel difference maps to keep in the result (:data:`brdfdiff.engine.MAP_NAMES`).
+        Per-pixel difference maps to keep in the result (:data:`brdfdiff.maps.MAP_NAMES`).
     resolution : (int, int) or "WxH", optional
         Table size in pixels (default: each recipe's, 640x480); built on first use.
     region : {"image", "lit"}
@@ -456,7 +456,7 @@ def compare_batch(reference, tests, surfaces=None, metrics=None, resolution=None
         e.g. ``ggx(alpha_x=0.2, alpha_y=0.2)`` or ``user BRDF decoder``).
     maps, region, tables, implementation, blind_spot, blind_spot_domain
         As for :func:`compare`.
-    reference_cache : brdfdiff.engine.ReferenceCache, optional
+    reference_cache : brdfdiff.reference_cache.ReferenceCache, optional
         Where the prepared reference is kept (default: the engine's process-wide cache; a
         disabled one is replaced by a private cache for this call, so the reference is still
         prepared once).

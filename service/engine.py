@@ -7,7 +7,7 @@ direction table (:mod:`brdfdiff.shading`), applies the display transform
 
 Tables come from a :class:`~brdfdiff.table_store.TableStore` (:mod:`brdfdiff.table_store`):
 the shipped recipes, built on first use and cached in memory.  The result types are
-:mod:`brdfdiff.results`'s; both are re-exported here.
+:mod:`brdfdiff.results`'s.
 """
 
 from __future__ import annotations
@@ -22,43 +22,30 @@ import numpy as np
 from .blindspot import (DOMAIN_CELLS, DOMAIN_SEEN, DomainReference, domain_difference,
                         pair_domain, table_histograms)
 from .display import DisplaySettings
-from .maps import MAP_NAMES, difference_maps
-from .metrics import DEFAULT_METRICS, MetricContext, PreparedReference, compute_metrics
+from .infra.kernels import ensure_kernels
+from brdfdiff.metrics import difference_maps
+from .metrics import MetricContext, PreparedReference, compute_metrics
 from .metrics.domain import DOMAIN_DIFFERENCE_KEY
 from .reference_cache import ReferenceCache
 from .reproducibility import environment
-from .request import DEFAULT_SURFACES, CompareRequest
+from .request import CompareRequest
 from .surface_choice import choose_surfaces, named_choice
 from .results import CompareResult, SurfaceResult
 from .shading import ShadingTable, shade
-from .table_store import StackTable, TableStore, default_store
+from brdfdiff.table_store import TableStore, default_store
 
 __all__ = [
-    "TableStore",
-    "StackTable",
-    "SurfaceResult",
-    "CompareResult",
     "compare",
     "compare_many",
     "batch_workers",
     "MAX_BATCH_WORKERS",
     "render",
     "rank_surfaces",
-    "ReferenceCache",
     "default_reference_cache",
-    "DEFAULT_SURFACES",
-    "DEFAULT_MAPS",
-    "DEFAULT_METRICS",
-    "MAP_NAMES",
     "version",
-    "default_store",
     "missing_pixels",
     "MISSING_DATA_RULE",
 ]
-
-#: Maps computed when none are named.  (The surfaces compared when none are named are chosen
-#: per pair, brdfdiff.surface_choice: the one that sees most of the pair's domain.)
-DEFAULT_MAPS: tuple[str, ...] = ()
 
 
 @functools.lru_cache(maxsize=1)
@@ -88,8 +75,6 @@ def render(brdf, surface: str, resolution=None, store: TableStore | None = None,
         Linear radiance (point light of ``intensity`` W/sr).
     shading_table : ShadingTable
     """
-    from .warmup import ensure_kernels  # warmup imports the engine
-
     ensure_kernels("compare")
     store = store or default_store()
     st = store.shading(surface, tuple(resolution) if resolution else None)
@@ -181,8 +166,6 @@ def compare(
     not faulted in afresh: :func:`brdfdiff.infra.allocator.tune_allocator`); a library
     caller that compares in a loop may call that function itself.
     """
-    from .warmup import ensure_kernels  # warmup imports the engine
-
     ensure_kernels("compare")  # without prebuilt kernels for this machine: compiled, said
     store = store or default_store()
     cache = reference_cache if reference_cache is not None else _DEFAULT_REFERENCE_CACHE

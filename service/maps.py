@@ -1,8 +1,8 @@
 """Writers of per-pixel difference maps (EXR float + PNG heat map).
 
 The maps themselves come from the metrics (:data:`brdfdiff.metrics.MAPS`, computed by
-:func:`brdfdiff.metrics.difference_maps`, re-exported here); this module only colours and
-writes them.  Published maps (float32, shape (H, W)):
+:func:`brdfdiff.metrics.difference_maps`); this module only colours and writes them.
+Published maps (float32, shape (H, W)):
 
 * ``delta_e2000`` - CIEDE2000 of the display images (Sharma et al. 2005),
 * ``ssim``        - SSIM map of display luma (Wang et al. 2004; 1 = equal),
@@ -29,10 +29,10 @@ from pathlib import Path
 import numpy as np
 
 from brdfdiff import imageio
-from brdfdiff.metrics import MAPS, difference_maps
+from brdfdiff.metrics import MAPS
 from brdfdiff.errors import InvalidInput
 
-__all__ = ["difference_maps", "heatmap_rgb", "map_heatmap", "write_maps", "MAP_NAMES",
+__all__ = ["heatmap_rgb", "map_heatmap", "write_maps", "MAP_NAMES",
            "MAP_RANGES", "NO_DATA_RGB"]
 
 MAP_NAMES = tuple(MAPS)

@@ -17,7 +17,7 @@ Options
 Fixtures
 --------
 ``brdfdiff_tables`` (session scope)
-    One :class:`brdfdiff.engine.TableStore` for the whole run; pass it as ``store=`` to
+    One :class:`brdfdiff.table_store.TableStore` for the whole run; pass it as ``store=`` to
     :func:`~brdfdiff.testing.assert_brdf_close` and every table is read or built once per run::
 
         def test_codec(brdfdiff_tables):
@@ -95,9 +95,9 @@ def pytest_runtest_protocol(item, nextitem):
 
 @pytest.fixture(scope="session")
 def brdfdiff_tables(pytestconfig):
-    """One :class:`~brdfdiff.engine.TableStore` for the whole test run (``--brdfdiff-tables
+    """One :class:`~brdfdiff.table_store.TableStore` for the whole test run (``--brdfdiff-tables
     DIR``, else ``$BRDFDIFF_TABLES`` or the user cache): tables are read or built once."""
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
 
     value = pytestconfig.getoption("brdfdiff_tables", None)
     return TableStore(_path(pytestconfig, value) if value else None)

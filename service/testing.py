@@ -34,7 +34,7 @@ Installing brdfdiff registers :mod:`brdfdiff.pytest_plugin` (entry point ``pytes
   says how ``<test>`` is made from the test id);
 * ``--brdfdiff-tables DIR`` is where the ``brdfdiff_tables`` fixture keeps its tables
   (default ``$BRDFDIFF_TABLES``, else the user cache);
-* the session-scoped fixture ``brdfdiff_tables`` is one :class:`~brdfdiff.engine.TableStore`
+* the session-scoped fixture ``brdfdiff_tables`` is one :class:`~brdfdiff.table_store.TableStore`
   for the whole run: pass it as ``store=`` and every table is read or built once per run.
 
 Importing this module is cheap: brdfdiff's engine is imported on the first assertion.
@@ -152,7 +152,7 @@ def _label(source, brdf) -> str:
 
 
 def _store(store):
-    from brdfdiff.engine import TableStore, default_store
+    from brdfdiff.table_store import TableStore, default_store
 
     if store is None:
         return default_store()  # the process-wide store (brdfdiff.compare's default)
@@ -451,7 +451,7 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
         most 60 characters; else nothing is written.
     store : TableStore or path, optional
         Where tables are read and built: the ``brdfdiff_tables`` fixture, a
-        :class:`~brdfdiff.engine.TableStore` or a directory (default: the process-wide store,
+        :class:`~brdfdiff.table_store.TableStore` or a directory (default: the process-wide store,
         ``$BRDFDIFF_TABLES`` or the user cache).
     tables : TableStore or path, optional
         The same, under the name :func:`brdfdiff.compare` gives it (give one of the two).
@@ -488,7 +488,7 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
 
     from brdfdiff import validation as validate
     from brdfdiff.api import _as_brdf, _surface_error
-    from brdfdiff.engine import DEFAULT_METRICS
+    from brdfdiff.metrics import DEFAULT_METRICS
     from brdfdiff.errors import InvalidInput, NotFound
     from brdfdiff.gate.config import GateConfig, single_pair
     from brdfdiff.gate.runner import GateReport, GateShared, PairTask, run_pair

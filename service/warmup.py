@@ -187,7 +187,9 @@ def warm_kernels(log=None, on_step=None, stop=None) -> int:
     int
         Number of comparisons run.
     """
-    from .engine import MAP_NAMES, TableStore, compare
+    from brdfdiff.maps import MAP_NAMES
+    from brdfdiff.table_store import TableStore
+    from brdfdiff.engine import compare
     from .metrics import METRICS
     from .reference_cache import ReferenceCache
 
@@ -305,7 +307,7 @@ def warm(store=None, surfaces=None, resolution=None, log=None,
     dict
         ``{"tables": [names], "comparisons": n, "tables_s", "kernels_s", "total_s"}``.
     """
-    from .engine import default_store
+    from brdfdiff.table_store import default_store
 
     store = store or default_store()
     state = state or WarmupState()

@@ -24,7 +24,7 @@ def load_brdf(text: str, label: str):
 
 
 def _store():
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
 
     return TableStore(log=lambda line: print(line, flush=True))
 
@@ -160,7 +160,8 @@ def _write_result_maps(directory: Path, result) -> None:
 
 
 def _cmd_compare(args) -> int:
-    from brdfdiff.engine import MAP_NAMES, compare_many, rank_surfaces
+    from brdfdiff.maps import MAP_NAMES
+    from brdfdiff.engine import compare_many, rank_surfaces
 
     tests = list(args.test)
     ref = load_brdf(args.reference, "REF")

@@ -17,7 +17,7 @@ def _list(text: str) -> list[str]:
 
 
 def _cmd_sensitivity(args) -> int:
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
 
     from brdfdiff.experiments import sensitivity as sx
 

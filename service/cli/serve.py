@@ -23,7 +23,7 @@ __all__ = ["register"]
 
 
 def _cmd_serve(args) -> int:
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
     from brdfdiff.http.app import create_app
     from brdfdiff.http.server import serve
     from brdfdiff.http.settings import Settings

@@ -112,7 +112,7 @@ def _why_replaced(path: Path, recipe) -> str:
 
 def _cmd_list(args) -> int:
     # deferred: the engine, numba and h5py load only when tables are listed (start-up time)
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
     from brdfdiff.tables.schema import TableError  # deferred: start-up time
     from brdfdiff.tables.stackfile import read_any_table  # deferred: start-up time
 

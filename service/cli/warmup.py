@@ -11,7 +11,7 @@ __all__ = ["register"]
 
 
 def _cmd_warmup(args) -> int:
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
     from brdfdiff.warmup import warm, warm_kernels
 
     if args.kernels_only:

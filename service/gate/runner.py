@@ -240,10 +240,10 @@ _SHARED_STORES: dict = {}
 
 
 def _shared_store(shared: GateShared):
-    """A per-process :class:`~brdfdiff.engine.TableStore` serving the shipped tables."""
+    """A per-process :class:`~brdfdiff.table_store.TableStore` serving the shipped tables."""
     store = _SHARED_STORES.get(shared.token)
     if store is None:
-        from brdfdiff.engine import TableStore
+        from brdfdiff.table_store import TableStore
 
         class _ShippedStore(TableStore):
             def _load_or_build(self, name, w, h, stop=None):
@@ -259,7 +259,7 @@ def _shared_store(shared: GateShared):
 
 
 def _store(directory: str | None):
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
 
     key = directory or ""
     if key not in _STORES:
@@ -377,7 +377,8 @@ def _baseline_checks(task: PairTask, surface: str, values: dict) -> list:
 
 def _images(s, lit, pair: PairSpec, all_maps: bool) -> dict:
     from brdfdiff.display import DisplaySettings, quantize_uint8
-    from brdfdiff.maps import MAP_NAMES, difference_maps
+    from brdfdiff.maps import MAP_NAMES
+    from brdfdiff.metrics import difference_maps
     from brdfdiff.metrics import MetricContext
 
     maps = dict(s.maps)
@@ -480,7 +481,7 @@ def run_gate(config: GateConfig, executor=None, *, no_fail: bool = False,
     ValueError
         Bad input (:class:`GateInputError`): missing or invalid BRDF file, bad baseline file.
     """
-    from brdfdiff.engine import DEFAULT_METRICS
+    from brdfdiff.metrics import DEFAULT_METRICS
 
     from .baseline import baseline_entry, load_baseline, read_raw_pairs, write_baseline
     from brdfdiff.infra.executors import SerialExecutor

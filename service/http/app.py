@@ -24,7 +24,8 @@ from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
 from brdfdiff.infra.executors import default_workers
-from brdfdiff.engine import TableStore, version
+from brdfdiff.table_store import TableStore
+from brdfdiff.engine import version
 from brdfdiff.reference_cache import ReferenceCache
 from brdfdiff.warmup import WarmupState, warm
 

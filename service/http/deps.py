@@ -17,7 +17,7 @@ from typing import Annotated
 from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from brdfdiff.engine import TableStore
+from brdfdiff.table_store import TableStore
 from brdfdiff.errors import InvalidInput, NotFound
 from brdfdiff.reference_cache import ReferenceCache
 from brdfdiff.validation import parse_resolution

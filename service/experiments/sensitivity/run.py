@@ -63,8 +63,8 @@ def run_task(task: Task, surfaces, metrics, resolution, store=None,
     task : Task
     surfaces, metrics : list of str
     resolution : (W, H) or None
-    store : brdfdiff.engine.TableStore, optional
-        Default: :func:`brdfdiff.engine.default_store` (the user cache).
+    store : brdfdiff.table_store.TableStore, optional
+        Default: :func:`brdfdiff.table_store.default_store` (the user cache).
     region : {"image", "lit"}
         Metrics over the whole image (as the paper) or over the lit pixels only.
 
@@ -75,7 +75,8 @@ def run_task(task: Task, surfaces, metrics, resolution, store=None,
         includes the extra statistics (e.g. ``delta_e2000_p95``).
     """
     from brdfdiff.brdf import apply_filter
-    from brdfdiff.engine import compare, default_store
+    from brdfdiff.engine import compare
+    from brdfdiff.table_store import default_store
 
     store = store if store is not None else default_store()
 
@@ -119,7 +120,7 @@ def run_experiment(surfaces=None, metrics=None, materials=None, filters=None,
         Table size (default: each recipe's, 640x480).
     workers : int
         Worker processes (1 = run in this process).
-    store : brdfdiff.engine.TableStore, optional
+    store : brdfdiff.table_store.TableStore, optional
         Where tables are read or built (default ``TableStore()``); they are built here, before
         the workers start, which then only read them.
     region : {"image", "lit"}
@@ -134,7 +135,7 @@ def run_experiment(surfaces=None, metrics=None, materials=None, filters=None,
         ``tasks`` (count), ``resolution`` [W, H], ``workers``, ``seconds``.
     """
     from brdfdiff.precompute.recipes import SHIPPED
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
 
     t_start = time.perf_counter()
     log = log or (lambda line: None)

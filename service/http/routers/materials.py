@@ -6,7 +6,7 @@ import math
 
 from fastapi import APIRouter
 
-from brdfdiff.engine import MAP_NAMES
+from brdfdiff.maps import MAP_NAMES
 from brdfdiff.metrics import METRICS
 
 from ..schemas import MetricsInfo, ModelSchema
