@@ -4,8 +4,8 @@
 
 Compares GGX alpha 0.2 with alpha 0.3 on surface2 and waves at 640 x 480 with every
 difference map (delta_e2000, ssim, flip, abs_diff), then times ``result._repr_html_()``
-(:func:`brdfdiff.notebook.compare_html`: thumbnails of both renders, the maps and the
-blind-spot picture as inline PNGs, under the byte budget of :data:`brdfdiff.notebook.options`)
+(:func:`brdfdiff.notebook.results.compare_html`: thumbnails of both renders, the maps and the
+blind-spot picture as inline PNGs, under the byte budget of :data:`brdfdiff.notebook.html.options`)
 and prints its size and the median time over ``--repeat`` calls (no picture is kept between
 calls: each one draws and encodes every image anew).  The issue's bounds: at most 1 MB and
 0.5 s.
@@ -34,8 +34,9 @@ def main() -> None:
     args = ap.parse_args()
 
     import brdfdiff
-    from brdfdiff.engine import MAP_NAMES, TableStore
-    from brdfdiff.notebook import options
+    from brdfdiff.maps import MAP_NAMES
+    from brdfdiff.table_store import TableStore
+    from brdfdiff.notebook.html import options
 
     store = TableStore(args.tables)
     t0 = time.perf_counter()

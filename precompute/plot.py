@@ -8,38 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .coverage import N_NODES
+from brdfdiff.infra.atomic import atomic_path
 
-__all__ = ["unfold_onion", "unfold_iso", "plot_table"]
+from .coverage import N_NODES, unfold_iso, unfold_onion
 
-
-def unfold_onion(hist: np.ndarray) -> np.ndarray:
-    """Unfold the 4D histogram [beta_i, alpha_i, beta_v, alpha_v] into a 2D image.
-
-    The outer 13 x 13 grid of blocks is (alpha_i rows, beta_i columns); each block holds the
-    13 x 13 counts over (alpha_v rows, beta_v columns), as in HFM16 Fig. 10.
-
-    Returns
-    -------
-    ndarray of shape (169, 169)
-    """
-    n = N_NODES
-    # axes: bi, ai, bv, av -> rows (ai, av), cols (bi, bv)
-    return hist.transpose(1, 3, 0, 2).reshape(n * n, n * n)
-
-
-def unfold_iso(hist: np.ndarray) -> np.ndarray:
-    """Unfold the isotropic histogram [theta_lo, theta_hi, dphi] into a 2D image.
-
-    Rows are theta_lo (0..90 degrees); the columns are 13 blocks of |phi_i - phi_o|
-    (0..180 degrees), each holding the 13 theta_hi bins (0..90 degrees).
-
-    Returns
-    -------
-    ndarray of shape (13, 169)
-    """
-    n = hist.shape[0]
-    return np.transpose(hist, (0, 2, 1)).reshape(n, n * n)
+__all__ = ["plot_table"]
 
 
 def plot_table(table, out: str | os.PathLike) -> Path:
@@ -47,8 +20,6 @@ def plot_table(table, out: str | os.PathLike) -> Path:
     # matplotlib's object API: no pyplot state, no backend switched in the caller's process
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
-
-    from brdfdiff.infra.atomic import atomic_path
 
     onion = table.data.get("onion_histogram")
     hd = table.data.get("half_diff_histogram")

@@ -10,7 +10,7 @@ The table leaves as records (:meth:`BatchResult.to_records`), CSV (:meth:`BatchR
 the :mod:`csv` module) or a pandas ``DataFrame`` (:meth:`BatchResult.to_pandas`, when pandas
 is installed: brdfdiff does not depend on it).  In a notebook it displays as a table with a
 thumbnail of each test's render and a plot of each metric across the tests
-(:func:`brdfdiff.notebook.batch_html`); its ``repr`` is at most 10 lines.
+(:func:`brdfdiff.notebook.batch.batch_html`); its ``repr`` is at most 10 lines.
 
 Importing this module is cheap (no numpy, no engine).
 """
@@ -21,8 +21,11 @@ import csv
 import io
 import os
 from collections.abc import Sequence
+from pathlib import Path
 
-from .reprs import ShortRepr, block, clip, num
+from .errors import InvalidInput
+from .infra.atomic import atomic_path
+from .reprs import ShortRepr, block, clip, num, surface_line
 
 __all__ = ["BatchResult", "KEY_COLUMNS"]
 
@@ -39,7 +42,7 @@ class BatchResult(ShortRepr):
         One per test, in order (:func:`brdfdiff.engine.compare_many`).
     labels : sequence of str, optional
         A name per test (default: each test BRDF's label,
-        :func:`brdfdiff.notebook.brdf_label` of ``result.test``).
+        :func:`brdfdiff.notebook.html.brdf_label` of ``result.test``).
 
     Attributes
     ----------
@@ -62,11 +65,11 @@ class BatchResult(ShortRepr):
     """
 
     def __init__(self, results: Sequence, labels: Sequence[str] | None = None):
-        from .errors import InvalidInput
-
         self.results = list(results)
         if labels is None:
-            from .notebook import brdf_label
+            # deferred: importing this module stays cheap (no numpy); the labels are the
+            # notebook's (numpy, the image modules)
+            from .notebook.html import brdf_label
 
             labels = [brdf_label(r.test) for r in self.results]
         elif isinstance(labels, str) or len(labels) != len(self.results):
@@ -140,11 +143,6 @@ class BatchResult(ShortRepr):
             self._write_csv(out)
             return out.getvalue()
         if isinstance(path_or_buffer, str | os.PathLike):
-            from pathlib import Path
-
-            from .errors import InvalidInput
-            from brdfdiff.infra.atomic import atomic_path
-
             final = Path(path_or_buffer)
             if not (final.parent if str(final.parent) else Path(".")).is_dir():
                 raise InvalidInput(f"path_or_buffer: directory {final.parent} does not exist")
@@ -215,8 +213,9 @@ class BatchResult(ShortRepr):
     def __repr__(self) -> str:
         """The short form (at most 10 lines): the reference, then one row per test and
         surface with its headline metrics and visible_fraction."""
-        from .notebook import brdf_label
-        from .reprs import surface_line
+        # deferred: importing this module stays cheap (no numpy); the labels are the
+        # notebook's (numpy, the image modules)
+        from .notebook.html import brdf_label
 
         n = len(self.results)
         surfaces = sorted({s for r in self.results for s in r.surfaces})
@@ -232,7 +231,9 @@ class BatchResult(ShortRepr):
                      "more rows (.to_records(), .to_csv(), .results[i])")
 
     def _repr_html_(self) -> str:
-        """Jupyter's rich display (:func:`brdfdiff.notebook.batch_html`)."""
-        from .notebook import batch_html
+        """Jupyter's rich display (:func:`brdfdiff.notebook.batch.batch_html`)."""
+        # deferred: importing this module stays cheap (no numpy, no engine); the display
+        # loads only when a notebook shows a batch
+        from .notebook.batch import batch_html
 
         return batch_html(self)

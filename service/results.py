@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .json_safe import json_float, json_safe
+from .notebook.html import brdf_label
+from .notebook.results import compare_html, surface_html
 from .reprs import ShortRepr, block, clip, num, surface_line
 
 __all__ = ["SurfaceResult", "CompareResult"]
@@ -101,9 +103,7 @@ class SurfaceResult(ShortRepr):
         return block(f"SurfaceResult {self.name}: {_size(t) or 'no table record'}{lit}", rows)
 
     def _repr_html_(self) -> str:
-        """Jupyter's rich display (:func:`brdfdiff.notebook.surface_html`)."""
-        from .notebook import surface_html
-
+        """Jupyter's rich display (:func:`brdfdiff.notebook.results.surface_html`)."""
         return surface_html(self)
 
 
@@ -136,8 +136,6 @@ class CompareResult(ShortRepr):
 
         The full record is :meth:`to_json` and the HTML display.
         """
-        from .notebook import brdf_label
-
         width = max((len(n) for n in self.surfaces), default=0)
         sizes = {n: _size(s.table, short=True) for n, s in self.surfaces.items()}
         size_width = max((len(v) for v in sizes.values()), default=0)
@@ -149,7 +147,5 @@ class CompareResult(ShortRepr):
                      "more surfaces (.surfaces, .to_json())")
 
     def _repr_html_(self) -> str:
-        """Jupyter's rich display (:func:`brdfdiff.notebook.compare_html`)."""
-        from .notebook import compare_html
-
+        """Jupyter's rich display (:func:`brdfdiff.notebook.results.compare_html`)."""
         return compare_html(self)

@@ -23,6 +23,7 @@ from brdfdiff.tables.direction_table import DirectionTable
 from brdfdiff.precompute.coverage import N_ISO_CELLS, lit_iso_histogram
 from brdfdiff.precompute.render import RENDERER_VERSION
 from brdfdiff.tables.naming import recipe_digest
+from brdfdiff.notebook.tables import table_html
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -97,7 +98,7 @@ class LoadedTable(ShortRepr):
     """A direction table read from disk: datasets (numpy arrays) and attributes (decoded).
 
     ``repr()`` is a short summary (name, size, surface, coverage, lit pixels); the full
-    attributes are :attr:`attrs` and the HTML display (:func:`brdfdiff.notebook.table_html`).
+    attributes are :attr:`attrs` and the HTML display (:func:`brdfdiff.notebook.tables.table_html`).
     """
 
     path: Path
@@ -127,9 +128,7 @@ class LoadedTable(ShortRepr):
                                 f"{self.attrs.get('width', '?')}x{self.attrs.get('height', '?')}")
 
     def _repr_html_(self) -> str:
-        """Jupyter's rich display (:func:`brdfdiff.notebook.table_html`)."""
-        from brdfdiff.notebook import table_html
-
+        """Jupyter's rich display (:func:`brdfdiff.notebook.tables.table_html`)."""
         return table_html(self)
 
 

@@ -22,6 +22,7 @@ from brdfdiff.infra.atomic import atomic_path, commit
 from brdfdiff.tables.direction_table import DirectionTable
 from brdfdiff.precompute.coverage import N_ISO_CELLS, N_NODES
 from brdfdiff.tables.naming import recipe_digest
+from brdfdiff.notebook.tables import table_html
 from brdfdiff.tables.schema import (
     GENERATOR,
     RENDERER_VERSION,
@@ -274,9 +275,7 @@ class StackTable(ShortRepr):
         return short_table_repr("StackTable", self, lit, size, rows)
 
     def _repr_html_(self) -> str:
-        """Jupyter's rich display (:func:`brdfdiff.notebook.table_html`)."""
-        from brdfdiff.notebook import table_html
-
+        """Jupyter's rich display (:func:`brdfdiff.notebook.tables.table_html`)."""
         return table_html(self)
 
 

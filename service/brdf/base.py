@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 from brdfdiff.errors import InvalidInput
+from brdfdiff.notebook.html import brdf_label
 from brdfdiff.reprs import ShortRepr, clip
 
 __all__ = ["BRDF", "BRDFError", "planar_values", "prepare_angles", "interleave",
@@ -86,7 +87,7 @@ class BRDF(ShortRepr):
     """Base class (protocol) of every BRDF: analytic models, lobe sums and measured tables.
 
     ``repr()`` is one short line: the class and the one-line label of :meth:`describe`
-    (:func:`brdfdiff.notebook.brdf_label`: model and parameters, or format and file).
+    (:func:`brdfdiff.notebook.html.brdf_label`: model and parameters, or format and file).
 
     Attributes
     ----------
@@ -160,9 +161,10 @@ class BRDF(ShortRepr):
     def cache_key(self) -> tuple | None:
         """A hashable key equal for BRDFs that evaluate identically, or None (never cached).
 
-        Used by the engine's reference cache (:class:`brdfdiff.engine.ReferenceCache`), which
-        also keys on the BRDF's class: two BRDFs of one class with equal keys must give
-        identical :meth:`evaluate` output.  The default is None, so a BRDF class must opt in.
+        Used by the engine's reference cache
+        (:class:`brdfdiff.reference_cache.ReferenceCache`), which also keys on the BRDF's
+        class: two BRDFs of one class with equal keys must give identical :meth:`evaluate`
+        output.  The default is None, so a BRDF class must opt in.
         """
         return None
 
@@ -175,16 +177,16 @@ class BRDF(ShortRepr):
         except Exception:  # wholesale-ok: a repr must not raise; the name still says what it is
             desc = None
         if isinstance(desc, dict):
-            from brdfdiff.notebook import brdf_label
-
             label = brdf_label(desc)
         else:
             label = repr(getattr(self, "name", type(self).__name__))
         return clip(f"<{type(self).__name__} {label}>", 200)
 
     def _repr_html_(self) -> str:
-        """Jupyter's rich display (:func:`brdfdiff.notebook.brdf_html`)."""
-        from brdfdiff.notebook import brdf_html
+        """Jupyter's rich display (:func:`brdfdiff.notebook.brdfs.brdf_html`)."""
+        # deferred: the display's previews (PIL, brdfdiff.brdf.preview) load only when a
+        # notebook shows a BRDF
+        from brdfdiff.notebook.brdfs import brdf_html
 
         return brdf_html(self)
 

@@ -17,6 +17,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from brdfdiff.errors import InvalidInput
+from brdfdiff.metrics.directions import (
+    BLIND_SPOT_KEYS,
+    DEFAULT_WARN_VISIBLE_FRACTION,
+    base_metric,
+    metric_keys,
+)
 
 from .pairing import (
     PAIR_KEYS,
@@ -30,13 +36,9 @@ from .pairing import (
     str_list,
 )
 from .thresholds import (
-    BLIND_SPOT_KEYS,
-    DEFAULT_WARN_VISIBLE_FRACTION,
     RULE_KINDS,
     Rules,
     check_number,
-    base_metric,
-    metric_keys,
     parse_threshold,
     parse_thresholds,
 )

@@ -11,11 +11,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .thresholds import RULE_KINDS, Rules, base_metric
+from brdfdiff.metrics.directions import base_metric, direction
+
+from .thresholds import RULE_KINDS, Rules
 
 __all__ = [
     "Check",
-    "direction",
     "evaluate_metrics",
     "evaluate_pixels",
     "evaluate_baseline",
@@ -57,22 +58,6 @@ class Check:
     def as_dict(self) -> dict:
         """Plain-dict form."""
         return asdict(self)
-
-
-def direction(key: str) -> str:
-    """``"lower"`` or ``"higher"`` is better for a metric value name (stats use their base's).
-
-    Parameters
-    ----------
-    key : str
-        E.g. ``"ssim"`` or ``"delta_e2000_p95"``.
-    """
-    from brdfdiff.metrics import METRICS
-
-    from .thresholds import BLIND_SPOT_KEYS
-
-    base = base_metric(key)
-    return BLIND_SPOT_KEYS[base] if base in BLIND_SPOT_KEYS else METRICS[base].direction
 
 
 def _fmt(v: float) -> str:

@@ -1,6 +1,7 @@
-"""The rules a gate pair is held to: :class:`Rules` (per-metric limits, per-pixel rules),
-the value names a rule may use, and the limits' syntax in ``brdfdiff.toml`` and on the command
-line (``metric=value,...``).  Their evaluation is :mod:`brdfdiff.gate.rules`'.
+"""The rules a gate pair is held to: :class:`Rules` (per-metric limits, per-pixel rules) and
+the limits' syntax in ``brdfdiff.toml`` and on the command line (``metric=value,...``).  The
+value names a rule may use, and which way each is better, are
+:mod:`brdfdiff.metrics.directions`'; the rules' evaluation is :mod:`brdfdiff.gate.rules`'.
 """
 
 from __future__ import annotations
@@ -9,69 +10,17 @@ import math
 from dataclasses import dataclass, field, replace
 
 from brdfdiff.errors import InvalidInput
+from brdfdiff.metrics.directions import (
+    BLIND_SPOT_KEYS,
+    DEFAULT_WARN_VISIBLE_FRACTION,
+    base_metric,
+)
 
-__all__ = ["Rules", "RULE_KINDS", "BLIND_SPOT_KEYS", "DEFAULT_WARN_VISIBLE_FRACTION",
-           "metric_keys", "base_metric", "parse_threshold", "parse_thresholds", "limits_from"]
+__all__ = ["Rules", "RULE_KINDS", "parse_threshold", "parse_thresholds", "limits_from"]
 
 #: Per-metric threshold tables, in report order.
 RULE_KINDS = ("fail_above", "fail_below", "warn_above", "warn_below")
 PIXEL_KEYS = ("pixel_fail", "pixel_fail_percent", "pixel_hardfail")
-
-
-# ------------------------------------------------------------------------------------ metrics
-#: Values of the blind-spot report a rule may use, and which way is better
-#: (:mod:`brdfdiff.blindspot`; a pair whose BRDFs do not differ has visible_fraction 1).
-BLIND_SPOT_KEYS = {"visible_fraction": "higher", "domain_error": "lower",
-                   "seen_error": "lower"}
-#: Every pair warns when the surface sees less than this share of the difference, unless a
-#: rule on visible_fraction is given.
-DEFAULT_WARN_VISIBLE_FRACTION = 0.5
-
-
-def metric_keys() -> list[str]:
-    """Every metric value name a rule may use: registry names plus their stats.
-
-    Returns
-    -------
-    list of str
-        E.g. ``["rmse", ..., "delta_e2000", "delta_e2000_p95", "delta_e2000_max", ...]``.
-    """
-    from brdfdiff.metrics import METRICS
-
-    keys = []
-    for name, spec in METRICS.items():
-        keys.append(name)
-        keys.extend(f"{name}_{s}" for s in spec.stats)
-    return keys + list(BLIND_SPOT_KEYS)
-
-
-def base_metric(key: str) -> str:
-    """The registry metric a value name belongs to (``delta_e2000_p95`` -> ``delta_e2000``).
-
-    Parameters
-    ----------
-    key : str
-        A name from :func:`metric_keys`.
-
-    Returns
-    -------
-    str
-        Key of :data:`brdfdiff.metrics.METRICS`.
-
-    Raises
-    ------
-    brdfdiff.errors.InvalidInput
-        Unknown metric (the message lists the valid names).
-    """
-    from brdfdiff.metrics import METRICS
-
-    if key in METRICS or key in BLIND_SPOT_KEYS:
-        return key
-    for name, spec in METRICS.items():
-        for s in spec.stats:
-            if key == f"{name}_{s}":
-                return name
-    raise InvalidInput(f"unknown metric {key!r}; valid: {', '.join(metric_keys())}")
 
 
 def check_number(value, what: str) -> float:

@@ -20,10 +20,12 @@ import pytest
 from PIL import Image
 
 import brdfdiff
-import brdfdiff.notebook as nbdisplay
+import brdfdiff.notebook.html as nbdisplay
 from brdfdiff.brdf import BRDFError
 from brdfdiff.brdf.models import GGX
-from brdfdiff.engine import ReferenceCache, TableStore, default_reference_cache
+from brdfdiff.reference_cache import ReferenceCache
+from brdfdiff.table_store import TableStore
+from brdfdiff.engine import default_reference_cache
 from brdfdiff.errors import InvalidInput
 from brdfdiff.reprs import MAX_LINES, num
 

@@ -15,10 +15,11 @@ import pytest
 from PIL import Image
 
 import brdfdiff
-import brdfdiff.notebook as nbdisplay
+import brdfdiff.notebook.html as nbdisplay
 from brdfdiff.api import UserBRDF
-from brdfdiff.engine import TableStore
+from brdfdiff.table_store import TableStore
 from brdfdiff.errors import InvalidInput
+from brdfdiff.notebook.results import _thumb_map
 
 SMALL = (160, 120)
 NOTEBOOK = Path(__file__).resolve().parents[2] / "examples" / "compare-a-fit.ipynb"
@@ -205,8 +206,7 @@ def test_identical_brdfs_show_zero_delta_e_and_unit_ssim(store):
 
 
 def test_compare_display_metrics_maps_and_blind_spot(pair_result):
-    from brdfdiff.gate.rules import direction
-    from brdfdiff.gate.config import DEFAULT_WARN_VISIBLE_FRACTION
+    from brdfdiff.metrics.directions import DEFAULT_WARN_VISIBLE_FRACTION, direction
 
     with nbdisplay.display_options(thumbnail_side=80):
         html = pair_result._repr_html_()
@@ -512,7 +512,7 @@ def test_map_thumbnails_keep_the_full_maps_colour_range():
 
     m = np.ones((64, 64), np.float32)
     m[10, 10] = 10.0
-    thumb = nbdisplay._thumb_map("delta_e2000", m, 32)
+    thumb = _thumb_map("delta_e2000", m, 32)
     reduced = m.reshape(32, 2, 32, 2).mean(axis=(1, 3))
     assert reduced.max() < 10.0
     np.testing.assert_array_equal(thumb, map_heatmap("delta_e2000", reduced, data_range=(1, 10)))

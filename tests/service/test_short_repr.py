@@ -16,8 +16,8 @@ import brdfdiff
 from brdfdiff.api import UserBRDF
 from brdfdiff.brdf import load_brdf, parse_material, write_grid
 from brdfdiff.brdf.models import GGX, MODELS, Lambert
-from brdfdiff.engine import TableStore
-from brdfdiff.notebook import brdf_label
+from brdfdiff.table_store import TableStore
+from brdfdiff.notebook.html import brdf_label
 from brdfdiff.reprs import num
 
 RES = (64, 48)
