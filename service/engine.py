@@ -19,12 +19,23 @@ from importlib import metadata
 
 import numpy as np
 
-from .blindspot import (DOMAIN_CELLS, DOMAIN_SEEN, DomainReference, domain_difference,
-                        pair_domain, table_histograms)
+from .blindspot import (
+    DOMAIN_CELLS,
+    DOMAIN_SEEN,
+    DomainReference,
+    domain_difference_trusted,
+    pair_domain,
+    pair_domain_trusted,
+    table_histograms,
+)
 from .display import DisplaySettings
 from .infra.kernels import ensure_kernels
-from brdfdiff.metrics import difference_maps
-from .metrics import MetricContext, PreparedReference, compute_metrics
+from .metrics import (
+    MetricContext,
+    PreparedReference,
+    compute_metrics_trusted,
+    difference_maps_trusted,
+)
 from .metrics.domain import DOMAIN_DIFFERENCE_KEY
 from .reference_cache import ReferenceCache
 from .reproducibility import environment
@@ -170,44 +181,37 @@ def compare(
     store = store or default_store()
     cache = reference_cache if reference_cache is not None else _DEFAULT_REFERENCE_CACHE
     display = display or DisplaySettings()
-    if request is None:
+    if request is None:  # the Python API's edge: checked here, once
         request = CompareRequest.build(
             surfaces=surfaces, metrics=metrics, maps=maps, resolution=resolution, region=region,
             implementation=implementation, blind_spot=blind_spot,
             blind_spot_measure=blind_spot_measure, blind_spot_samples=blind_spot_samples,
             blind_spot_domain=blind_spot_domain, images_only=images_only,
             known_surfaces=store.servable_names)
-    # from here on the request's fields, checked once (brdfdiff.request)
-    surfaces, metrics, maps = list(request.surfaces), list(request.metrics), list(request.maps)
-    size, region, implementation = request.resolution, request.region, request.implementation
-    blind_spot, blind_spot_measure = request.blind_spot, request.blind_spot_measure
-    blind_spot_samples, blind_spot_domain = request.blind_spot_samples, request.blind_spot_domain
-    domain, isotropy = pair_domain(reference, test, blind_spot_domain)
-    if surfaces:
-        surface_choice = named_choice(surfaces)
+    # from here on only the request's fields, checked once (brdfdiff.request), are read
+    domain, isotropy = pair_domain_trusted(reference, test, request.blind_spot_domain)
+    if request.surfaces:
+        names, surface_choice = list(request.surfaces), named_choice(request.surfaces)
     else:  # none named: the one that sees most of this pair's domain
         chosen, surface_choice = choose_surfaces(domain, store.servable_names())
-        surfaces = list(chosen)
+        names = list(chosen)
     difference = None
-    if blind_spot or "domain_error" in metrics:
+    if request.blind_spot or "domain_error" in request.metrics:
         t0 = time.perf_counter()
-        difference = _domain_difference(reference, test, blind_spot_measure,
-                                        blind_spot_samples, cache, domain)
+        difference = _domain_difference(reference, test, request.blind_spot_measure,
+                                        request.blind_spot_samples, cache, domain)
         blind_spot_ms = 1e3 * (time.perf_counter() - t0)
     results: dict[str, SurfaceResult] = {}
     tables_record = {}
     metric_records = {}
-    for name in surfaces:
+    for name in names:
         timings = {}
         t0 = time.perf_counter()
-        views = store.view_shadings(name, size)
-        table = store.get(name, size)
+        table, views = store.table_and_views(name, request.resolution)
         timings["table"] = 1e3 * (time.perf_counter() - t0)
-        per_view = []
-        for k, st in enumerate(views):
-            per_view.append(_compare_view(reference, test, st, k, metrics, maps, region,
-                                          display, timings, cache, implementation,
-                                          difference))
+        per_view = [_compare_view(reference, test, st, k, request, display, timings, cache,
+                                  difference)
+                    for k, st in enumerate(views)]
         record = {
             "name": name,
             "width": table.width,
@@ -236,7 +240,7 @@ def compare(
         metric_records[name]["missing_data"] = missing
         results[name] = SurfaceResult(
             name=name, metrics=values, metric_info=first["metrics"],
-            maps={m: _stack_rows([v["maps"][m] for v in per_view]) for m in maps},
+            maps={m: _stack_rows([v["maps"][m] for v in per_view]) for m in request.maps},
             reference_linear=tiled["ref"], test_linear=tiled["test"],
             reference_display=tiled["ref_disp"], test_display=tiled["test_disp"],
             timings_ms=timings, table=record,
@@ -246,7 +250,7 @@ def compare(
             _stack_rows([v["excluded"] if v["excluded"] is not None else
                          np.zeros(v["ref"].shape[:2], bool) for v in per_view]),
         )
-        if blind_spot:
+        if request.blind_spot:
             t0 = time.perf_counter()
             results[name].blind_spot = difference.report(table_histograms(table, domain))
             timings["blind_spot"] = blind_spot_ms + 1e3 * (time.perf_counter() - t0)
@@ -256,18 +260,18 @@ def compare(
         "python": platform.python_version(),
         "numpy": np.__version__,
         "environment": environment(),
-        "region": region,
-        "implementation": implementation,
+        "region": request.region,
+        "implementation": request.implementation,
         "display": display.as_dict(),
         "shading": "L = f_r cos(theta_i) I / d^2, I = 1 W/sr; 0 at background and dark pixels",
         "surface_choice": surface_choice,
         "tables": tables_record,
         "metrics": metric_records,
     }
-    if blind_spot:
+    if request.blind_spot:
         repro["blind_spot"] = {
             "measure": difference.measure, "domain": domain,
-            "samples_per_cell": blind_spot_samples ** (4 if domain == "4d" else 3),
+            "samples_per_cell": request.blind_spot_samples ** (4 if domain == "4d" else 3),
             "cells": DOMAIN_CELLS[domain], "seen": DOMAIN_SEEN[domain],
             "isotropy": isotropy, "module": "brdfdiff.blindspot"}
     return CompareResult(
@@ -465,8 +469,7 @@ def _domain_difference(reference, test, measure: str, samples_per_axis: int,
     side = cache.get(DomainReference.key_for(reference, samples_per_axis, measure, domain),
                      lambda: DomainReference.from_brdf(reference, samples_per_axis, measure,
                                                        domain))
-    return domain_difference(None, test, samples_per_axis, measure, reference_side=side,
-                             domain=domain)
+    return domain_difference_trusted(None, test, samples_per_axis, measure, side, domain)
 
 
 def _stack_rows(images: list) -> np.ndarray:
@@ -543,9 +546,8 @@ def _prepare_reference(reference, st: ShadingTable, display: DisplaySettings):
     return prepared
 
 
-def _compare_view(reference, test, st, view, metrics, maps, region, display, timings,
-                  cache: ReferenceCache, implementation: str = "fast",
-                  difference=None) -> dict:
+def _compare_view(reference, test, st, view, request: CompareRequest, display, timings,
+                  cache: ReferenceCache, difference=None) -> dict:
     """Shade both BRDFs on one view and compute its metrics and maps (timings accumulate)."""
     t0 = time.perf_counter()
     prepared = cache.get(_reference_key(reference, st, view, display),
@@ -571,13 +573,14 @@ def _compare_view(reference, test, st, view, metrics, maps, region, display, tim
     timings["reference"] = timings.get("reference", 0.0) + 1e3 * (t1 - t0)
     timings["shade"] = timings.get("shade", 0.0) + 1e3 * (t2 - t1)
     t0 = time.perf_counter()
-    ctx = MetricContext.from_prepared(prepared, test_img, region, excluded)
+    ctx = MetricContext.from_prepared(prepared, test_img, request.region, excluded)
     if difference is not None:  # the BRDF-domain metric (domain_error) reads it
         ctx.memo(DOMAIN_DIFFERENCE_KEY, lambda: difference)
-    out = compute_metrics(ctx, metrics, implementation)
+    out = compute_metrics_trusted(ctx, request.metrics, request.implementation)
     timings["metrics"] = timings.get("metrics", 0.0) + 1e3 * (time.perf_counter() - t0)
     t0 = time.perf_counter()
-    map_arrays = difference_maps(ctx, maps, implementation) if maps else {}
+    map_arrays = (difference_maps_trusted(ctx, request.maps, request.implementation)
+                  if request.maps else {})
     ref_disp, test_disp, _ = ctx.display
     timings["maps"] = timings.get("maps", 0.0) + 1e3 * (time.perf_counter() - t0)
     counts = (ctx.missing_pixels,

@@ -21,7 +21,7 @@ import numba
 from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
-from brdfdiff.brdf.base import planar_values
+from brdfdiff.brdf.values import planar_values
 
 __all__ = ["ShadingTable", "shade"]
 

@@ -204,7 +204,9 @@ class TableStore:
     def shading(self, name: str, size: tuple[int, int] | None = None) -> ShadingTable:
         """Lit pixels of the table, ready to shade (a stack: its views stacked vertically)."""
         key = self._key(name, size)
-        table = self.get(name, size)
+        return self._shading_of(key, self.get(name, size))
+
+    def _shading_of(self, key, table) -> ShadingTable:
         with self._lock:
             st = self._shading.get(key)
             if st is None:
@@ -212,18 +214,25 @@ class TableStore:
                 self._shading[key] = st
             return st
 
-    def view_shadings(self, name: str, size: tuple[int, int] | None = None) -> list[ShadingTable]:
-        """One :class:`ShadingTable` per view: ``[shading(name)]`` for a single table."""
-        if not self.is_stack(name):
-            return [self.shading(name, size)]
+    def table_and_views(self, name: str, size: tuple[int, int] | None = None
+                        ) -> tuple[LoadedTable | StackTable, list[ShadingTable]]:
+        """The table ``name`` at ``size`` (:meth:`get`) and one :class:`ShadingTable` per
+        view (``[shading(name)]`` for a single table), in one lookup: what the engine needs
+        of a surface."""
         key = self._key(name, size)
         table = self.get(name, size)
+        if not self.is_stack(name):
+            return table, [self._shading_of(key, table)]
         with self._lock:
             views = self._view_shading.get(key)
             if views is None:
                 views = [ShadingTable.from_table(v) for v in table.views]
                 self._view_shading[key] = views
-            return views
+            return table, views
+
+    def view_shadings(self, name: str, size: tuple[int, int] | None = None) -> list[ShadingTable]:
+        """One :class:`ShadingTable` per view: ``[shading(name)]`` for a single table."""
+        return self.table_and_views(name, size)[1]
 
     def check_file(self, name: str, size: tuple[int, int] | None = None):
         """Read the file of ``name`` at ``size`` and say whether it may serve.

@@ -142,11 +142,11 @@ def _rules(fail_above, fail_below, warn_above, warn_below, pixel_fail, pixel_fai
 
 def _label(source, brdf) -> str:
     """How a side is named in the message: its path, else the BRDF's one-line label with
-    every parameter (:func:`brdfdiff.notebook.brdf_label`, the one label of a BRDF)."""
+    every parameter (:func:`brdfdiff.notebook.html.brdf_label`, the one label of a BRDF)."""
     if isinstance(source, os.PathLike) or (isinstance(source, str)
                                            and not source.lstrip().startswith("{")):
         return os.fspath(source)
-    from brdfdiff.notebook import brdf_label
+    from brdfdiff.notebook.html import brdf_label
 
     return brdf_label(brdf.describe())
 

@@ -28,14 +28,20 @@ The public names of those modules are re-exported here.
 
 from __future__ import annotations
 
-from .difference import DomainDifference, DomainReference, blind_spot, domain_difference, \
-    domain_error
+from .difference import (
+    DomainDifference,
+    DomainReference,
+    blind_spot,
+    domain_difference,
+    domain_difference_trusted,
+    domain_error,
+)
 from .domain import (DEFAULT_SAMPLES_PER_AXIS, DOMAIN_CELLS, DOMAIN_SEEN, DOMAINS,
                      THETA_BANDS_DEG, THETA_H_BANDS_DEG, DomainSamples, clear_cache,
                      domain_samples, seen_cells, table_histograms)
 from .figure import blindspot_figure_png, blindspot_image, write_blindspot_figure
 from .measure import DEFAULT_MEASURE, LOG_EPSILON, MEASURES, NO_DIFFERENCE_TOLERANCE
-from .pairing import DOMAIN_CHOICES, pair_domain
+from .pairing import DOMAIN_CHOICES, pair_domain, pair_domain_trusted
 from .report import BlindSpotReport, format_percent
 
 __all__ = [
@@ -56,6 +62,8 @@ __all__ = [
     "DOMAIN_CHOICES",
     "domain_samples",
     "pair_domain",
+    "pair_domain_trusted",
+    "domain_difference_trusted",
     "clear_cache",
     "format_percent",
     "seen_cells",

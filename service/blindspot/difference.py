@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from brdfdiff.brdf.base import planar_values
+from brdfdiff.brdf.values import planar_values
 from brdfdiff.display import REC709_LUMA
 from brdfdiff.errors import InvalidInput
 from brdfdiff.infra.kernel_cache import kernel
@@ -28,8 +28,8 @@ from .domain import (CELL_SHAPE, DEFAULT_SAMPLES_PER_AXIS, DOMAINS, N_BANDS, N_B
 from .measure import DEFAULT_MEASURE, LOG_EPSILON, MEASURES, NO_DIFFERENCE_TOLERANCE
 from .report import BlindSpotReport, unseen_regions
 
-__all__ = ["DomainReference", "DomainDifference", "domain_difference", "blind_spot",
-           "domain_error"]
+__all__ = ["DomainReference", "DomainDifference", "domain_difference",
+           "domain_difference_trusted", "blind_spot", "domain_error"]
 
 
 #: Sample sets up to this size (the 4D set of n = 1, 28,561 pairs; the isotropic ones up to
@@ -315,9 +315,18 @@ def domain_difference(reference, test, samples_per_axis: int = DEFAULT_SAMPLES_P
     -------
     DomainDifference
     """
-    n = check_samples("samples_per_axis", samples_per_axis)
-    measure = check_choice("measure", measure, MEASURES)
-    domain = check_choice("domain", domain, DOMAINS)
+    return domain_difference_trusted(reference, test,
+                                     check_samples("samples_per_axis", samples_per_axis),
+                                     check_choice("measure", measure, MEASURES),
+                                     reference_side, check_choice("domain", domain, DOMAINS))
+
+
+def domain_difference_trusted(reference, test, n: int, measure: str,
+                              reference_side: DomainReference | None,
+                              domain: str) -> DomainDifference:
+    """:func:`domain_difference` of a density, measure and domain already checked (a
+    :class:`brdfdiff.request.CompareRequest`'s, as the engine passes them): nothing is checked
+    again.  Same parameters (``n`` is ``samples_per_axis``) and result."""
     if reference_side is None:
         if reference is None:
             raise InvalidInput("reference: None without a reference_side")

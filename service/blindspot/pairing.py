@@ -12,7 +12,7 @@ from brdfdiff.validation import check_choice
 
 from .domain import DOMAINS
 
-__all__ = ["DOMAIN_CHOICES", "pair_domain"]
+__all__ = ["DOMAIN_CHOICES", "pair_domain", "pair_domain_trusted"]
 
 #: What a caller may ask for: ``"auto"`` (the default) takes the isotropic domain when both
 #: BRDFs are isotropic (:attr:`brdfdiff.brdf.BRDF.isotropic` is True) and the 4D one otherwise.
@@ -56,7 +56,14 @@ def pair_domain(reference, test, requested: str = "auto") -> tuple[str, dict]:
         ``"rotation_test"``: ``{"change", "tolerance", "close", ...}``, ``close`` True (with a
         ``note``) when the change is within a factor of 3 of the tolerance.
     """
-    check_choice("blind_spot_domain", requested, DOMAIN_CHOICES)
+    return pair_domain_trusted(reference, test,
+                               check_choice("blind_spot_domain", requested, DOMAIN_CHOICES))
+
+
+def pair_domain_trusted(reference, test, requested: str) -> tuple[str, dict]:
+    """:func:`pair_domain` of a ``requested`` domain already checked (a
+    :class:`brdfdiff.request.CompareRequest`'s ``blind_spot_domain``, as the engine passes
+    it): nothing is checked again."""
     sides = {"reference": _isotropy_of(reference), "test": _isotropy_of(test)}
     flags = [v["isotropic"] for v in sides.values()]
     pair = False if False in flags else (None if None in flags else True)

@@ -18,9 +18,11 @@ import math
 import numpy as np
 from brdfdiff.errors import InvalidInput
 from brdfdiff.notebook.html import brdf_label
+
+from .preview import brdf_html
 from brdfdiff.reprs import ShortRepr, clip
 
-__all__ = ["BRDF", "BRDFError", "planar_values", "prepare_angles", "interleave",
+__all__ = ["BRDF", "BRDFError", "prepare_angles", "interleave",
            "sha256_hex", "HALF_PI"]
 
 HALF_PI = 0.5 * math.pi
@@ -33,54 +35,6 @@ class BRDFError(InvalidInput):
     e.g. ``"lobes[1].params.alpha_x: 3.0 outside [0.001, 1]"`` or
     ``"red.binary: MERL file truncated: 1000 bytes, expected 34992012"``.
     """
-
-
-def planar_values(brdf, theta_i, phi_i, theta_o, phi_o, label: str | None = None) -> np.ndarray:
-    """The values of any BRDF form as one planar float32 array: the one place that chooses
-    between ``evaluate_planar`` and ``evaluate`` (the shading and the blind-spot integral both
-    call it).
-
-    Parameters
-    ----------
-    brdf : BRDF, object with ``evaluate_planar`` or ``evaluate``, or a function
-        ``f(theta_i, phi_i, theta_o, phi_o) -> (N, 3)``: ``evaluate_planar`` is used when
-        present (``(3, N)``), else ``evaluate`` (``(N, 3)``), else the function itself.
-    theta_i, phi_i, theta_o, phi_o : ndarray of shape (N,)
-        Local angles, radians.
-    label : str, optional
-        Names the BRDF in errors (default its ``name``).
-
-    Returns
-    -------
-    ndarray of shape (3, N), float32, C-contiguous
-        Linear RGB in 1/sr.
-
-    Raises
-    ------
-    InvalidInput
-        A returned array of the wrong shape (the message names the method and both shapes).
-    TypeError
-        ``brdf`` is none of the three forms.
-    """
-    n = len(theta_i)
-    label = label or getattr(brdf, "name", "brdf")
-    fn = getattr(brdf, "evaluate_planar", None)
-    if fn is not None:
-        f = np.ascontiguousarray(fn(theta_i, phi_i, theta_o, phi_o), np.float32)
-        if f.shape != (3, n):
-            raise InvalidInput(f"{label}: evaluate_planar returned shape {f.shape}, expected "
-                               f"(3, {n})")
-        return f
-    fn = getattr(brdf, "evaluate", None)
-    if fn is None:
-        if not callable(brdf):
-            raise TypeError(f"{label}: expected a BRDF, an object with evaluate() or a "
-                            f"function, got {type(brdf).__name__}")
-        fn = brdf
-    f = np.asarray(fn(theta_i, phi_i, theta_o, phi_o), np.float32)
-    if f.shape != (n, 3):
-        raise InvalidInput(f"{label}: evaluate returned shape {f.shape}, expected ({n}, 3)")
-    return np.ascontiguousarray(f.T)
 
 
 class BRDF(ShortRepr):
@@ -183,11 +137,7 @@ class BRDF(ShortRepr):
         return clip(f"<{type(self).__name__} {label}>", 200)
 
     def _repr_html_(self) -> str:
-        """Jupyter's rich display (:func:`brdfdiff.notebook.brdfs.brdf_html`)."""
-        # deferred: the display's previews (PIL, brdfdiff.brdf.preview) load only when a
-        # notebook shows a BRDF
-        from brdfdiff.notebook.brdfs import brdf_html
-
+        """Jupyter's rich display (:func:`brdfdiff.brdf.preview.brdf_html`)."""
         return brdf_html(self)
 
 

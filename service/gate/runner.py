@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brdfdiff.notebook.gate import gate_html
 from brdfdiff.reprs import ShortRepr, block, clip, num
 
 from .config import BaselineSettings, GateConfig, PairSpec
@@ -202,9 +203,7 @@ class GateReport(ShortRepr):
         return block(head, rows, "more pairs")
 
     def _repr_html_(self) -> str:
-        """Jupyter's rich display (:func:`brdfdiff.notebook.gate_html`)."""
-        from brdfdiff.notebook import gate_html
-
+        """Jupyter's rich display (:func:`brdfdiff.notebook.gate.gate_html`)."""
         return gate_html(self)
 
 

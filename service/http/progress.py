@@ -104,7 +104,7 @@ class JobBoard:
 
 class ReportingStore:
     """A :class:`~brdfdiff.table_store.TableStore` seen through a job: the engine asks it for
-    each surface's shading tables in turn (``view_shadings``), which is where this reports
+    each surface's table and shading tables in turn (``table_and_views``), where this reports
     the job's ``table`` phase (the table is not in memory: it is read or built now) and its
     ``comparing`` phase on that surface.  Everything else is the store's own."""
 
@@ -117,11 +117,11 @@ class ReportingStore:
     def __getattr__(self, name):
         return getattr(self._store, name)
 
-    def view_shadings(self, name, size=None):
+    def table_and_views(self, name, size=None):
         step = self._surfaces.index(name) + 1 if name in self._surfaces else 0
         state, _ = self._store.peek(name, size)
         if state != "ready":
             self._board.update(self._job, "table", surface=name, step=step)
-        views = self._store.view_shadings(name, size)
+        found = self._store.table_and_views(name, size)
         self._board.update(self._job, "comparing", surface=name, step=step)
-        return views
+        return found

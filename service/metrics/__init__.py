@@ -41,6 +41,8 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
+from brdfdiff.validation import check_names
+
 from .base import (
     IMPLEMENTATIONS,
     DifferenceMap,
@@ -69,7 +71,9 @@ __all__ = [
     "MetricContext",
     "PreparedReference",
     "compute_metrics",
+    "compute_metrics_trusted",
     "difference_maps",
+    "difference_maps_trusted",
 ]
 
 #: The registry, in publication order.
@@ -96,12 +100,6 @@ MAPS: dict[str, DifferenceMap] = {
     **{m.name: m.difference_map() for m in METRICS.values() if m.map_style is not None},
     ABS_DIFF.name: ABS_DIFF,
 }
-
-
-def _check_names(metrics) -> list[str]:
-    from brdfdiff.validation import check_names  # the one check of metric names
-
-    return list(check_names("metrics", metrics, list(METRICS), "metric"))
 
 
 def compute_metrics(ctx: MetricContext, metrics: Sequence[str] = DEFAULT_METRICS,
@@ -142,7 +140,16 @@ def compute_metrics(ctx: MetricContext, metrics: Sequence[str] = DEFAULT_METRICS
         raise TypeError(f"ctx: expected a MetricContext, got {type(ctx).__name__} (build one "
                         "with MetricContext(ref, test, mask, region, display))")
     check_implementation(implementation)
-    specs = [METRICS[n] for n in _check_names(metrics)]
+    names = check_names("metrics", metrics, list(METRICS), "metric")  # the one check
+    return compute_metrics_trusted(ctx, names, implementation)
+
+
+def compute_metrics_trusted(ctx: MetricContext, metrics: Sequence[str],
+                            implementation: str) -> dict:
+    """:func:`compute_metrics` of names and an implementation already checked (a
+    :class:`brdfdiff.request.CompareRequest`'s fields, as the engine passes them): nothing is
+    checked again.  Same parameters and result."""
+    specs = [METRICS[n] for n in metrics]
     needs = set()
     for m in specs:
         if m.available():
@@ -186,10 +193,16 @@ def difference_maps(ctx: MetricContext, names: Iterable[str] = tuple(MAPS),
     ValueError
         Unknown map or implementation name.
     """
-    from brdfdiff.validation import check_names  # the one check of map names
-
     check_implementation(implementation)
-    names = list(check_names("maps", list(names), list(MAPS), "map"))
+    return difference_maps_trusted(ctx, check_names("maps", list(names), list(MAPS), "map"),
+                                   implementation)
+
+
+def difference_maps_trusted(ctx: MetricContext, names: Sequence[str],
+                            implementation: str) -> dict[str, np.ndarray]:
+    """:func:`difference_maps` of map names and an implementation already checked (a
+    :class:`brdfdiff.request.CompareRequest`'s, as the engine passes them): nothing is checked
+    again."""
     # the fused display/luma/CIELAB pass the metrics of these maps would have primed (when
     # the metrics ran first it is done already; alone, as for a kept result's images, it
     # saves a separate conversion per map)

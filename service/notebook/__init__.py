@@ -15,8 +15,8 @@ of a notebook cell shows it as HTML.  One module per displayed object:
   value, limit, rule, status) and the images of failing cases when the run kept them;
 * :mod:`brdfdiff.notebook.tables`: a table or a stack: its attributes and coverage figures
   (the unfolded onion-slice cells of HFM16 Fig. 10 and the isotropic cells) and its mask;
-* :mod:`brdfdiff.notebook.brdfs`: a BRDF: its description and the two previews of
-  :mod:`brdfdiff.brdf.preview` (a sphere under a point light, the incidence-plane curves);
+* a BRDF: its description and two previews (a sphere under a point light, the
+  incidence-plane curves) are beside the BRDFs, :func:`brdfdiff.brdf.preview.brdf_html`;
 * :mod:`brdfdiff.notebook.batch`: a batch: one row per test and surface, and each metric
   plotted across the tests.
 

@@ -2,8 +2,8 @@
 formats of the tables, pictures as inline PNG, and the page pieces (tables, galleries, CSS).
 
 Each display (:mod:`brdfdiff.notebook.results`, :mod:`~brdfdiff.notebook.gate`,
-:mod:`~brdfdiff.notebook.tables`, :mod:`~brdfdiff.notebook.brdfs`,
-:mod:`~brdfdiff.notebook.batch`) builds a list of parts (HTML strings, :class:`_Picture` and
+:mod:`~brdfdiff.notebook.tables`, :mod:`~brdfdiff.notebook.batch`,
+:func:`brdfdiff.brdf.preview.brdf_html`) builds a list of parts (HTML strings, :class:`_Picture` and
 the :data:`_NOTE` marker) and hands it to :func:`_render`, which keeps it within
 :attr:`DisplayOptions.max_bytes`: thumbnails are first drawn with the longest side
 :attr:`DisplayOptions.thumbnail_side`, then shrunk (down to

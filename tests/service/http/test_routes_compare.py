@@ -35,7 +35,8 @@ def result(client):
 # ------------------------------------------------------------------------------ compare
 def test_compare_matches_engine(client, result, http_tables):
     from brdfdiff.brdf import parse_material
-    from brdfdiff.engine import TableStore, compare
+    from brdfdiff.table_store import TableStore
+    from brdfdiff.engine import compare
 
     expected = compare(parse_material(GGX_A), parse_material(GGX_B), surfaces=["surface2"],
                        resolution=SMALL, store=TableStore(http_tables)).to_json()
@@ -347,13 +348,13 @@ def test_released_images_do_not_rerun_the_metrics(http_settings, monkeypatch):
     import brdfdiff.engine as engine
 
     calls = []
-    real = engine.compute_metrics
+    real = engine.compute_metrics_trusted
 
     def counted(ctx, metrics, *args, **kwargs):
         calls.append(list(metrics))
         return real(ctx, metrics, *args, **kwargs)
 
-    monkeypatch.setattr(engine, "compute_metrics", counted)
+    monkeypatch.setattr(engine, "compute_metrics_trusted", counted)
     with make_client(http_settings, result_images=1) as c:
         first = _compare(c, maps=["ssim", "flip"]).json()
         assert calls and all(calls)  # the compare ran its metrics
