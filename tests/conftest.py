@@ -19,6 +19,23 @@ from brdfdiff.precompute.build import build_table  # noqa: E402
 from brdfdiff.precompute.recipes import shipped_recipes
 
 SMALL = (160, 120)
+#: Anisotropic GGX (alpha_x 0.08, alpha_y 0.3) over a coloured Lambert base: the reference
+#: material of the gate's and the scale-out tests' UTIA files.
+ANISO = {"lobes": [
+    {"model": "lambert", "params": {"albedo": [0.3, 0.2, 0.1]}},
+    {"model": "ggx", "params": {"alpha_x": 0.08, "alpha_y": 0.3, "f0": 0.9}},
+]}
+
+
+@pytest.fixture(scope="session")
+def aniso_utia(tmp_path_factory):
+    """``aniso.bin``: ``ANISO`` tabulated in the UTIA layout (a real .bin file), written once
+    a session; a test that wants it beside other files copies it."""
+    from brdfdiff.brdf import load_brdf, write_utia
+
+    path = tmp_path_factory.mktemp("aniso_utia") / "aniso.bin"
+    write_utia(path, load_brdf(ANISO))
+    return path
 
 
 @pytest.fixture(scope="session")

@@ -67,6 +67,7 @@ def wheel(tmp_path_factory) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_wheel_holds_only_the_brdfdiff_namespace(wheel):
     names = zipfile.ZipFile(wheel).namelist()
     tops = {n.split("/", 1)[0] for n in names}
@@ -95,6 +96,7 @@ def test_wheel_holds_only_the_brdfdiff_namespace(wheel):
     assert not wheel.name.endswith("-py3-none-any.whl"), wheel.name
 
 
+@pytest.mark.slow
 def test_installed_wheel_works_from_an_empty_directory(wheel, tmp_path):
     """Fresh venv, fresh user cache, empty working directory: build a table, compare on it,
     run the README's Python example; nothing is written into the installed package."""

@@ -18,15 +18,12 @@ from pathlib import Path
 import pytest
 
 distributed = pytest.importorskip("distributed")
+pytestmark = pytest.mark.slow  # a Dask cluster of worker processes on loopback
 
 from brdfdiff.infra.executors import DaskExecutor, SerialExecutor, make_executor  # noqa: E402
 from brdfdiff.precompute.optimize import OptimizeConfig, optimize  # noqa: E402
 
 RES = "160x120"
-ANISO = {"lobes": [
-    {"model": "lambert", "params": {"albedo": [0.3, 0.2, 0.1]}},
-    {"model": "ggx", "params": {"alpha_x": 0.08, "alpha_y": 0.3, "f0": 0.9}},
-]}
 GATE = ["--no-fail", "--quiet"]
 
 
@@ -55,15 +52,14 @@ def env(tmp_path_factory) -> dict:
 
 
 @pytest.fixture(scope="module")
-def gate_config(tmp_path_factory) -> Path:
+def gate_config(tmp_path_factory, aniso_utia) -> Path:
     """A config of 6 pairs x 2 surfaces: a glob pair over 4 materials, an analytic pair."""
-    from brdfdiff.brdf import degrade_file, load_brdf, write_utia
+    from brdfdiff.brdf import degrade_file
 
     d = tmp_path_factory.mktemp("scale_materials")
     (d / "ref").mkdir()
     (d / "cmp").mkdir()
-    ref = d / "ref" / "aniso.bin"
-    write_utia(ref, load_brdf(ANISO))
+    ref = aniso_utia  # conftest.ANISO
     for name, step in (("a", 15.0), ("b", 22.5), ("c", 30.0), ("d", 45.0), ("e", 60.0)):
         (d / "ref" / f"{name}.bin").write_bytes(ref.read_bytes())
         degrade_file(ref, d / "cmp" / f"{name}_q.bin", "resampling", step)

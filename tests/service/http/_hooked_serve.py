@@ -31,16 +31,16 @@ def _mark(phase: str) -> None:
 
 def _install(holds: dict[str, float]) -> None:
     if "build" in holds:  # every table build goes through build_to_file
-        import brdfdiff.tables.stackfile as stackfile
+        import brdfdiff.precompute.build_file as build_file
 
-        real_build = stackfile.build_table
+        real_build = build_file.build_table
 
         def slow_build(recipe):
             _mark("build")
             time.sleep(holds["build"])
             return real_build(recipe)
 
-        stackfile.build_table = slow_build
+        build_file.build_table = slow_build
     if "compare" in holds:
         from brdfdiff.http.routers import compare
 

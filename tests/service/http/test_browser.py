@@ -7,7 +7,7 @@ import os
 import pytest
 from _http_support import CHROMIUM, CHROMIUM_ARGS, NO_CHROMIUM, serve_in_thread
 
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)]
 ARGS = CHROMIUM_ARGS
 
 

@@ -2,44 +2,25 @@
 
 from __future__ import annotations
 
-import os
 import re
 import signal
-import subprocess
-import shutil
-import sys
 
 import httpx
 import pytest
-from _http_support import GGX_A, GGX_B, free_port, wait_ready
+from _http_support import GGX_A, GGX_B, ServeProcess
+
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def live_server(http_tables):
-    port = free_port()
-    env = {**os.environ, "BRDFDIFF_DEFAULT_RESOLUTION": "160x120", "BRDFDIFF_WORKERS": "2"}
-    env.pop("BRDFDIFF_TOKEN", None)
-    exe = shutil.which("brdfdiff")
-    cmd = [exe] if exe else [sys.executable, "-m", "brdfdiff.cli"]
-    proc = subprocess.Popen(
-        [*cmd, "serve", "--port", str(port), "--tables", str(http_tables)], env=env,
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        wait_ready(base, proc, timeout=240)  # the start-up warm-up compiles kernels
-        yield base, proc
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+def live_server(http_tables, tmp_path_factory):
+    with ServeProcess(tmp_path_factory.mktemp("live"), http_tables) as server:
+        server.wait_for(server.ready)  # the start-up warm-up compiles kernels
+        yield server
 
 
 def test_live_compare_and_download(live_server):
-    base, _ = live_server
+    base = live_server.base
     with httpx.Client(base_url=base, timeout=30) as c:
         assert c.get("/v1/health").json()["status"] == "ok"
         r = c.post("/v1/compare", json={"reference": GGX_A, "test": GGX_B, "maps": ["flip"],
@@ -60,9 +41,9 @@ def test_live_compare_and_download(live_server):
 
 
 def test_live_clean_shutdown(live_server):
-    _, proc = live_server
-    proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=15)
+    proc = live_server.proc
+    live_server.stop(signal.SIGINT, timeout=15)
+    out = live_server.output()
     assert proc.returncode == 0, out
     assert re.search(r"ready: \d+ tables", out), out
     assert "Application shutdown complete" in out

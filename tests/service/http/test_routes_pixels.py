@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 from _http_support import SMALL, serve_in_thread
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def store(http_tables):
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
 
     return TableStore(http_tables)
 

@@ -9,96 +9,61 @@ and every table file there must read back whole.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
 import socket
-import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
 import httpx
 import pytest
-from _http_support import GGX_A, GGX_B, SMALL, free_port, wait_while_alive
+from _http_support import GGX_A, GGX_B, SMALL, ServeProcess
 
 from brdfdiff.http.server import SHUTDOWN_BOUND_S
 
-HOOKED = Path(__file__).with_name("_hooked_serve.py")
+pytestmark = pytest.mark.slow
 SIGNALS = [pytest.param(signal.SIGINT, id="SIGINT"), pytest.param(signal.SIGTERM, id="SIGTERM")]
 FIVE = ("sphere", "blob", "surface1", "surface2", "surface3")
+#: How long a test waits for a signalled server to exit before it calls it hung (s).
+STOP_WAIT_S = SHUTDOWN_BOUND_S + 20
 
 
-class Served:
-    """One hooked ``brdfdiff serve`` process on loopback."""
+@pytest.fixture
+def serve(tmp_path):
+    """``serve(tables, hold, *extra, env=None)``: a hooked ``brdfdiff serve`` (its log and
+    markers in ``tmp_path``) holding the phases ``hold``; one still running at teardown is
+    stopped."""
+    with contextlib.ExitStack() as running:
+        def start(tables: Path, hold: str, *extra: str, env: dict | None = None):
+            return running.enter_context(
+                ServeProcess(tmp_path, tables, *extra, hold=hold, env=env))
 
-    def __init__(self, tmp: Path, tables: Path, hold: str, *extra: str, env: dict | None = None):
-        self.markers = tmp / "markers"
-        self.markers.mkdir(exist_ok=True)
-        self.port = free_port()
-        self.base = f"http://127.0.0.1:{self.port}"
-        self.log = tmp / f"serve-{self.port}.log"
-        full_env = {**os.environ, "BRDFDIFF_DEFAULT_RESOLUTION": "160x120",
-                    "BRDFDIFF_WORKERS": "2", "BRDFDIFF_TEST_HOLD": hold,
-                    "BRDFDIFF_TEST_MARKERS": str(self.markers), **(env or {})}
-        full_env.pop("BRDFDIFF_TOKEN", None)
-        self._out = self.log.open("w")
-        self.proc = subprocess.Popen(
-            [sys.executable, str(HOOKED), "--port", str(self.port), "--tables", str(tables),
-             *extra], env=full_env, stdout=self._out, stderr=subprocess.STDOUT,
-            start_new_session=True)
+        yield start
 
-    def output(self) -> str:
-        return self.log.read_text()
 
-    def wait_for(self, what, timeout: float = 240.0) -> None:
-        """Wait until ``what()`` is true (the server must stay alive meanwhile)."""
-        wait_while_alive(self.proc, self.output, what, timeout)
-
-    def marked(self, phase: str) -> bool:
-        return any(self.markers.glob(f"{phase}-*"))
-
-    def health(self) -> dict | None:
+def _assert_session_gone(served: ServeProcess) -> None:
+    """No process of the server's session is left (a kernel helper, say)."""
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline:
         try:
-            return httpx.get(f"{self.base}/v1/health", timeout=2).json()
-        except (httpx.HTTPError, ValueError):
-            return None
-
-    def stop(self, sig) -> tuple[int, float]:
-        """Send ``sig``; return the exit status and the seconds it took."""
-        t0 = time.monotonic()
-        self.proc.send_signal(sig)
-        try:
-            rc = self.proc.wait(timeout=SHUTDOWN_BOUND_S + 20)
-        except subprocess.TimeoutExpired:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait()
-            raise AssertionError(f"hung after {sig!r}:\n{self.output()}") from None
-        took = time.monotonic() - t0
-        self._out.close()
-        return rc, took
-
-    def assert_session_gone(self) -> None:
-        """No process of the server's session is left (a kernel helper, say)."""
-        deadline = time.monotonic() + 5
-        while time.monotonic() < deadline:
-            try:
-                os.killpg(self.proc.pid, 0)
-            except ProcessLookupError:
-                return
-            time.sleep(0.05)
-        os.killpg(self.proc.pid, signal.SIGKILL)
-        raise AssertionError("a process of the stopped server's session was still running")
+            os.killpg(served.proc.pid, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.05)
+    os.killpg(served.proc.pid, signal.SIGKILL)
+    raise AssertionError("a process of the stopped server's session was still running")
 
 
-def _assert_stopped_cleanly(served: Served, sig, tables: Path, rc: int, took: float) -> None:
+def _assert_stopped_cleanly(served: ServeProcess, sig, tables: Path, rc: int, took: float) -> None:
     out = served.output()
     assert rc == 0, out
     assert took <= SHUTDOWN_BOUND_S, (took, out)
     for bad in ("Segmentation fault", "Fatal Python error", "Traceback"):
         assert bad not in out, out
-    served.assert_session_gone()
+    _assert_session_gone(served)
     _assert_tables_whole(tables)
 
 
@@ -113,7 +78,7 @@ def _assert_tables_whole(tables: Path) -> None:
 
 def _five_tables(http_tables: Path, dest: Path, skip: tuple[str, ...] = ()) -> Path:
     """A table directory with the five shipped 160x120 tables of the session (less ``skip``)."""
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
 
     store = TableStore(http_tables)
     dest.mkdir()
@@ -124,59 +89,59 @@ def _five_tables(http_tables: Path, dest: Path, skip: tuple[str, ...] = ()) -> P
 
 
 @pytest.mark.parametrize("sig", SIGNALS)
-def test_stop_while_a_startup_table_builds(tmp_path, http_tables, sig):
+def test_stop_while_a_startup_table_builds(tmp_path, http_tables, serve, sig):
     # surface2 is missing: the warm-up's tables phase builds it, and the build is held (60 s,
     # longer than the bound): the stop abandons it and no file is left for it
     tables = _five_tables(http_tables, tmp_path / "tables", skip=("surface2",))
-    served = Served(tmp_path, tables, "build=60,kernels=0")
-    served.wait_for(lambda: served.marked("build"))
-    rc, took = served.stop(sig)
+    served = serve(tables, "build=60,kernels=0")
+    served.wait_for(lambda: served.marks("build"))
+    rc, took = served.stop(sig, STOP_WAIT_S)
     _assert_stopped_cleanly(served, sig, tables, rc, took)
     assert not any(tables.glob("surface2*")), "a half-built table was left"
     assert "abandoned" in served.output()
 
 
 @pytest.mark.parametrize("sig", SIGNALS)
-def test_stop_while_kernels_compile_in_a_second_process(tmp_path, http_tables, sig):
+def test_stop_while_kernels_compile_in_a_second_process(tmp_path, http_tables, serve, sig):
     # a fresh numba cache: the warm-up starts `brdfdiff warmup --kernels-only` to compile
     # (tens of seconds on any machine); the stop must terminate it, not orphan it
     tables = _five_tables(http_tables, tmp_path / "tables")
-    served = Served(tmp_path, tables, "", env={"NUMBA_CACHE_DIR": str(tmp_path / "numba")})
+    served = serve(tables, "", env={"NUMBA_CACHE_DIR": str(tmp_path / "numba")})
     served.wait_for(lambda: (served.health() or {}).get("warmup", {}).get("current")
                     == "compiling in a second process")
-    rc, took = served.stop(sig)
+    rc, took = served.stop(sig, STOP_WAIT_S)
     _assert_stopped_cleanly(served, sig, tables, rc, took)
 
 
 @pytest.mark.parametrize("sig", SIGNALS)
-def test_stop_while_kernels_compile_in_process(tmp_path, http_tables, sig):
+def test_stop_while_kernels_compile_in_process(tmp_path, http_tables, serve, sig):
     tables = _five_tables(http_tables, tmp_path / "tables")
-    served = Served(tmp_path, tables, "kernels=60")
-    served.wait_for(lambda: served.marked("kernels"))
-    rc, took = served.stop(sig)
+    served = serve(tables, "kernels=60")
+    served.wait_for(lambda: served.marks("kernels"))
+    rc, took = served.stop(sig, STOP_WAIT_S)
     _assert_stopped_cleanly(served, sig, tables, rc, took)
 
 
 @pytest.mark.parametrize("sig", SIGNALS)
-def test_stop_between_background_builds_then_restart(tmp_path, http_tables, sig):
+def test_stop_between_background_builds_then_restart(tmp_path, http_tables, serve, sig):
     # only the five shipped tables exist: after ready, the others build in the background,
     # each held 1 s; the stop ends the builder between two tables (a clean exit, nothing
     # abandoned), and a restart builds what is missing and serves every table
     tables = _five_tables(http_tables, tmp_path / "tables")
-    served = Served(tmp_path, tables, "build=1,kernels=0")
-    served.wait_for(lambda: served.marked("build"))
+    served = serve(tables, "build=1,kernels=0")
+    served.wait_for(lambda: served.marks("build"))
     before = {p.name: p.read_bytes() for p in tables.glob("*.h5")}
-    rc, took = served.stop(sig)
+    rc, took = served.stop(sig, STOP_WAIT_S)
     _assert_stopped_cleanly(served, sig, tables, rc, took)
     assert "abandoned" not in served.output()
     assert "warm-up stopped by the shutdown" in served.output()
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
 
     store = TableStore(tables)
     assert not all(store.path(n, SMALL).is_file() for n in store.names())  # stopped early
     assert {n: (tables / n).read_bytes() for n in before} == before  # untouched
     if sig == signal.SIGINT:  # the restart once is enough
-        again = Served(tmp_path, tables, "kernels=0")
+        again = serve(tables, "kernels=0")
         again.wait_for(lambda: (again.health() or {}).get("warmup", {}).get("background")
                        == "done")
         for name in store.names():
@@ -185,16 +150,16 @@ def test_stop_between_background_builds_then_restart(tmp_path, http_tables, sig)
             # what it serves is the file on disk: the tables kept from before, the rest built
             assert r.content == store.path(name, SMALL).read_bytes(), name
         assert {n: (tables / n).read_bytes() for n in before} == before
-        rc, took = again.stop(signal.SIGTERM)
+        rc, took = again.stop(signal.SIGTERM, STOP_WAIT_S)
         _assert_stopped_cleanly(again, signal.SIGTERM, tables, rc, took)
 
 
 @pytest.mark.parametrize("sig", SIGNALS)
-def test_stop_during_a_compare_answers_it(tmp_path, http_tables, sig):
+def test_stop_during_a_compare_answers_it(tmp_path, http_tables, serve, sig):
     # the compare job is held 60 s: its request gets 503 after the grace time, the process
     # exits within the bound; a request waiting behind it (one worker) gets 503 at once
     tables = _five_tables(http_tables, tmp_path / "tables")
-    served = Served(tmp_path, tables, "compare=60", "--no-warmup", "--workers", "1")
+    served = serve(tables, "compare=60", "--no-warmup", "--workers", "1")
     served.wait_for(lambda: served.health() is not None)
     answers = {}
 
@@ -207,11 +172,11 @@ def test_stop_during_a_compare_answers_it(tmp_path, http_tables, sig):
 
     running = threading.Thread(target=post, args=("running",))
     running.start()
-    served.wait_for(lambda: served.marked("compare"))
+    served.wait_for(lambda: served.marks("compare"))
     waiting = threading.Thread(target=post, args=("waiting",))
     waiting.start()
     time.sleep(0.3)  # it is queued behind the held job (one worker); no timing is asserted
-    rc, took = served.stop(sig)
+    rc, took = served.stop(sig, STOP_WAIT_S)
     running.join(10)
     waiting.join(10)
     _assert_stopped_cleanly(served, sig, tables, rc, took)
@@ -222,11 +187,11 @@ def test_stop_during_a_compare_answers_it(tmp_path, http_tables, sig):
 
 
 @pytest.mark.parametrize("sig", SIGNALS)
-def test_stop_during_an_upload(tmp_path, http_tables, grid_file, sig):
+def test_stop_during_an_upload(tmp_path, http_tables, serve, grid_file, sig):
     # the upload's headers and half its body are sent, then the signal, then the rest: the
     # request is answered (stored, or 503 when the pool had closed) and the process exits 0
     tables = _five_tables(http_tables, tmp_path / "tables")
-    served = Served(tmp_path, tables, "", "--no-warmup")
+    served = serve(tables, "", "--no-warmup")
     served.wait_for(lambda: served.health() is not None)
     with socket.create_connection(("127.0.0.1", served.port), timeout=30) as s:
         head = (f"POST /v1/brdfs?filename=ggx.h5 HTTP/1.1\r\nHost: x\r\n"
@@ -244,6 +209,5 @@ def test_stop_during_an_upload(tmp_path, http_tables, grid_file, sig):
             reply += chunk
     status = int(reply.split(b" ", 2)[1])
     assert status in (200, 201, 503), reply[:300]
-    rc = served.proc.wait(timeout=SHUTDOWN_BOUND_S + 20)
-    served._out.close()
+    rc = served.proc.wait(timeout=STOP_WAIT_S)
     _assert_stopped_cleanly(served, sig, tables, rc, time.monotonic() - t0)

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from _http_support import CHROMIUM, NO_CHROMIUM, SMALL, chromium, serve_in_thread, watched_page
 
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)]
 BIG = (1280, 960)
 REPO = Path(__file__).resolve().parents[3]
 #: Readout keys and the table dataset each shows.
@@ -31,7 +31,7 @@ ANGLES = {"theta_i": "theta_i", "phi_i": "phi_i", "theta_o": "theta_v", "phi_o":
 def store(http_tables, tmp_path_factory):
     """The shared small tables, plus a 1280x960 sphere built here (in memory for the server:
     the shared table directory is only read)."""
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
 
     big = TableStore(tmp_path_factory.mktemp("big-table")).get("sphere", BIG)
     store = TableStore(http_tables)

@@ -6,17 +6,12 @@ from __future__ import annotations
 import gzip
 import hashlib
 import json
-import os
-import shutil
-import signal
-import subprocess
-import sys
 import time
 import zlib
 
 import httpx
 import pytest
-from _http_support import GGX_A, GGX_B, free_port, make_client, wait_ready
+from _http_support import GGX_A, GGX_B, ServeProcess, make_client
 
 MERL_BYTES = 34_992_012
 METRICS = ["rmse", "delta_e2000"]
@@ -24,44 +19,28 @@ METRICS = ["rmse", "delta_e2000"]
 PAPER = ["surface2"]
 
 
-def _start(http_tables, *extra, env_extra=None):
-    port = free_port()
-    env = {**os.environ, "BRDFDIFF_DEFAULT_RESOLUTION": "160x120", **(env_extra or {})}
-    for k in ("BRDFDIFF_TOKEN", "BRDFDIFF_MAX_UPLOAD_MB", "BRDFDIFF_MAX_BODY_MB",
-              "BRDFDIFF_DATA_DIR", "BRDFDIFF_PROCESSES", "BRDFDIFF_WORKERS"):
-        env.pop(k, None)
-    exe = shutil.which("brdfdiff")
-    cmd = [exe] if exe else [sys.executable, "-m", "brdfdiff.cli"]
-    proc = subprocess.Popen([*cmd, "serve", "--port", str(port), "--tables", str(http_tables),
-                             *extra], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    base = f"http://127.0.0.1:{port}"
-    wait_ready(base, proc, timeout=240)
+def _serve(tmp, http_tables, *extra) -> ServeProcess:
+    """``brdfdiff serve`` with the default limits and worker count (160x120 tables for
+    speed), to start with ``with``."""
+    return ServeProcess(tmp, http_tables, *extra, env={"BRDFDIFF_WORKERS": None})
+
+
+def _wait_warm(server: ServeProcess) -> None:
+    """Wait until ``server`` is ready and every one of its processes answers."""
+    server.wait_for(server.ready)
+    base = server.base
     ok, deadline = 0, time.monotonic() + 240
     while ok < 10 and time.monotonic() < deadline:  # every process warm (new connections)
         ok = ok + 1 if httpx.get(f"{base}/v1/health", timeout=5).status_code == 200 else 0
         time.sleep(0.05)
-    return proc, base
-
-
-def _stop(proc):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 @pytest.fixture(scope="module")
-def live(http_tables):
+def live(http_tables, tmp_path_factory):
     """One ``brdfdiff serve`` with the default limits (160x120 tables for speed)."""
-    proc, base = _start(http_tables)
-    try:
-        yield base, proc
-    finally:
-        _stop(proc)
+    with _serve(tmp_path_factory.mktemp("live"), http_tables) as server:
+        _wait_warm(server)
+        yield server.base, server.proc
 
 
 @pytest.fixture(scope="module")
@@ -87,6 +66,7 @@ def _vm_hwm_kib(pid: int) -> int:
 
 
 # ------------------------------------------------------------------- two MERL files, by id
+@pytest.mark.slow
 def test_two_merl_files_compare_over_http_with_default_settings(live, merl_files):
     base, _ = live
     files = {"reference": ("ref.binary", merl_files["ref.binary"]),
@@ -107,6 +87,7 @@ def test_two_merl_files_compare_over_http_with_default_settings(live, merl_files
     assert blind is not None and blind["domain"] == "isotropic"
 
 
+@pytest.mark.slow
 def test_upload_once_then_compare_by_id_matches_multipart(live, merl_files):
     base, _ = live
     with httpx.Client(base_url=base, timeout=120) as c:
@@ -145,6 +126,7 @@ def test_upload_once_then_compare_by_id_matches_multipart(live, merl_files):
         assert render.status_code == 200 and render.content[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow
 def test_gzip_upload_has_the_id_of_the_plain_file(live, merl_files):
     base, _ = live
     data = merl_files["ref.binary"]
@@ -169,6 +151,7 @@ def _zero_bomb(gib: int) -> bytes:
     return first + block * (gib * 1024 - 2) + last
 
 
+@pytest.mark.slow
 def test_gzip_bomb_is_a_quick_413_with_bounded_memory(live):
     base, proc = live
     bomb = _zero_bomb(10)  # ~10 MB on the wire, 10 GiB inflated (deflate tops out ~1030:1)
@@ -243,9 +226,11 @@ def test_batch_of_20_equals_20_single_compares_in_order(http_settings):
 
 
 # ------------------------------------------------------------------------ several processes
-def test_two_processes_share_results_and_map_urls(http_tables):
-    proc, base = _start(http_tables, "--processes", "2")
-    try:
+@pytest.mark.slow
+def test_two_processes_share_results_and_map_urls(http_tables, tmp_path):
+    with _serve(tmp_path, http_tables, "--processes", "2") as server:
+        _wait_warm(server)
+        proc, base = server.proc, server.base
         r = httpx.post(f"{base}/v1/compare", json={"reference": GGX_A, "test": GGX_B,
                                                    "maps": ["flip", "delta_e2000"],
                                                    "surfaces": PAPER}, timeout=60)
@@ -266,6 +251,4 @@ def test_two_processes_share_results_and_map_urls(http_tables):
             if len(seen) == 2 and k >= 3 * len(urls):
                 break
         assert len(seen) == 2, f"only process(es) {seen} answered"
-    finally:
-        _stop(proc)
     assert proc.returncode == 0
