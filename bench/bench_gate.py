@@ -49,7 +49,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         os.environ["BRDFDIFF_TABLES"] = str(tmp / "tables")
-        from brdfdiff.gate.config import GateConfig, Rules, single_pair
+        from brdfdiff.gate.config import GateConfig
+        from brdfdiff.gate.thresholds import Rules
+        from brdfdiff.gate.pairing import single_pair
         from brdfdiff.gate.executor import default_workers, make_executor
         from brdfdiff.gate.runner import run_gate
 

@@ -54,7 +54,9 @@ def main() -> None:
 
         from brdfdiff.infra.executors import DaskExecutor, default_workers, make_executor
         from brdfdiff.precompute.optimize import OptimizeConfig, optimize
-        from brdfdiff.gate.config import GateConfig, Rules, single_pair
+        from brdfdiff.gate.config import GateConfig
+        from brdfdiff.gate.thresholds import Rules
+        from brdfdiff.gate.pairing import single_pair
         from brdfdiff.gate.executor import make_executor as gate_executor
         from brdfdiff.gate.runner import run_gate
 

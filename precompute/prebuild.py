@@ -37,6 +37,7 @@ from pathlib import Path
 from brdfdiff.infra import kernels as first_use
 from brdfdiff.infra.executors import default_workers
 from brdfdiff.infra.kernels import MANIFEST, load_manifest, parse_signature
+from brdfdiff.infra.atomic import write_bytes_atomic
 
 __all__ = ["record", "build", "main"]
 
@@ -57,9 +58,9 @@ def _record_workload(log) -> None:
     """Run every path that compiles kernels: the warm-up, every table, the user BRDFs."""
     import numpy as np
 
-    import brdfdiff
-    from brdfdiff.table_store import TableStore
-    from brdfdiff.warmup import warm_kernels
+    import brdfdiff  # deferred: kernels load after build_into()
+    from brdfdiff.table_store import TableStore  # deferred: kernels load after build_into()
+    from brdfdiff.warmup import warm_kernels  # deferred: kernels load after build_into()
 
     log("record: the warm-up (every model, format, metric and map)")
     warm_kernels()
@@ -152,7 +153,7 @@ def _compile_entries(target: Path, entries: list[dict], label: str) -> int:
     """Compile (or load) ``entries`` into the prebuilt layout at ``target``, in this
     process (which must not have imported a kernel module yet).  Prints one line per
     kernel to stderr.  Returns how many signatures were compiled (not found in ``target``)."""
-    from brdfdiff.infra.kernel_cache import build_into
+    from brdfdiff.infra.kernel_cache import build_into  # deferred: kernels load after build_into()
 
     build_into(target)
     n_sigs = sum(len(e["signatures"]) for e in entries)
@@ -225,7 +226,6 @@ def build(target: str | os.PathLike, jobs: int | None = None, manifest: Path = M
     info = json.loads(out.stdout)
     info |= {"kernels": len(entries), "signatures": sum(len(e["signatures"]) for e in entries),
              "seconds": round(time.perf_counter() - t0, 1)}
-    from brdfdiff.infra.atomic import write_bytes_atomic
 
     write_bytes_atomic(target / "BUILD.json", (json.dumps(info, indent=1) + "\n").encode())
     return info
@@ -250,6 +250,7 @@ def main(argv: list[str] | None = None) -> int:
         target, part, label = Path(args[0]), Path(args[1]), args[2]
         compiled = _compile_entries(target, json.loads(part.read_text()), label)
         if "--info" in args:
+            # deferred: kernels load after build_into()
             from brdfdiff.infra.kernel_cache import target_description
 
             print(json.dumps(target_description() | {"compiled_in_check": compiled}))

@@ -37,11 +37,11 @@ __all__ = ["__version__", *_API]
 
 def __getattr__(name: str):
     if name == "__version__":
-        from .engine import version
+        from .engine import version  # deferred: names load on first use
 
         return version()
     if name in _API:
-        from . import api
+        from . import api  # deferred: names load on first use
 
         return getattr(api, name)
     raise AttributeError(f"module 'brdfdiff' has no attribute {name!r}")

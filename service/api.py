@@ -38,7 +38,8 @@ from brdfdiff.brdf import BRDF, BRDFError, parse_material
 from brdfdiff.brdf import load_brdf as _load_brdf
 from brdfdiff.brdf.conventions import CONVENTIONS, convention_arguments
 from brdfdiff.errors import InvalidInput, NotFound
-from brdfdiff.gate.config import GateConfig, load_config, single_pair
+from brdfdiff.gate.config import GateConfig, load_config
+from brdfdiff.gate.pairing import single_pair
 from brdfdiff.gate.executor import make_executor
 from brdfdiff.gate.runner import run_gate
 from brdfdiff.gate.thresholds import Rules, limits_from
@@ -51,6 +52,7 @@ from brdfdiff.tables.schema import TableError
 from brdfdiff.tables.stackfile import read_any_table
 from brdfdiff.validation import check_choice, check_resolution, names
 from brdfdiff.warmup import warm
+from brdfdiff.brdf.isotropy import rotation_test
 
 __all__ = ["compare", "compare_batch", "render", "check", "rank_surfaces", "load_brdf",
            "parse_brdf", "list_tables", "load_table", "build_table", "warmup", "UserBRDF",
@@ -149,8 +151,6 @@ class UserBRDF(BRDF):
             if self._declared is False:
                 self._isotropy = (False, "declared")
             else:
-                from .brdf.isotropy import rotation_test
-
                 test = rotation_test(self._evaluate_native)
                 self._test_record = test.record()
                 if self._declared and not test.isotropic:

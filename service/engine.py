@@ -44,6 +44,7 @@ from .surface_choice import choose_surfaces, named_choice
 from .results import CompareResult, SurfaceResult
 from .shading import ShadingTable, shade
 from brdfdiff.table_store import TableStore, default_store
+from brdfdiff.progress import Progress
 
 __all__ = [
     "compare",
@@ -439,7 +440,6 @@ def rank_surfaces(reference, test, surfaces=None, resolution=None,
     difference = _domain_difference(reference, test, measure, samples_per_axis, cache, domain)
     coverage_key = "coverage_4d" if domain == "4d" else "coverage_iso"
     rows = []
-    from .progress import Progress
 
     # each table is read, or built on first use (seconds each): said, with a bar
     with Progress("ranking surfaces", len(names), "surface") as bar:

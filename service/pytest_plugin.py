@@ -82,7 +82,7 @@ def pytest_runtest_protocol(item, nextitem):
     if item.config.getoption("brdfdiff_maps", None) is None:
         yield
         return
-    from brdfdiff import testing
+    from brdfdiff import testing  # deferred: pytest loads this plugin in every run
 
     state = testing._PLUGIN
     before = state.test_id
@@ -97,7 +97,7 @@ def pytest_runtest_protocol(item, nextitem):
 def brdfdiff_tables(pytestconfig):
     """One :class:`~brdfdiff.table_store.TableStore` for the whole test run (``--brdfdiff-tables
     DIR``, else ``$BRDFDIFF_TABLES`` or the user cache): tables are read or built once."""
-    from brdfdiff.table_store import TableStore
+    from brdfdiff.table_store import TableStore  # deferred: pytest loads this plugin in every run
 
     value = pytestconfig.getoption("brdfdiff_tables", None)
     return TableStore(_path(pytestconfig, value) if value else None)

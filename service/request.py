@@ -22,7 +22,10 @@ from brdfdiff.validation import (
     check_resolution,
     check_samples,
     check_surfaces,
+    unique_names,
 )
+from brdfdiff.blindspot import DOMAIN_CHOICES, MEASURES
+from brdfdiff.metrics import DEFAULT_METRICS, MAPS, METRICS
 
 __all__ = ["CompareRequest", "DEFAULT_SURFACES"]
 
@@ -99,10 +102,7 @@ class CompareRequest:
         NotFound
             A surface the store does not know (``kind="surface"``).
         """
-        from brdfdiff.blindspot import DOMAIN_CHOICES, MEASURES
-        from brdfdiff.metrics import DEFAULT_METRICS, MAPS, METRICS
-
-        names = _surface_names(surfaces) if surfaces else DEFAULT_SURFACES
+        names = unique_names("surfaces", surfaces) if surfaces else DEFAULT_SURFACES
         if known_surfaces is not None and names:
             check_surfaces(names, known_surfaces() if callable(known_surfaces)
                            else known_surfaces)
@@ -143,15 +143,3 @@ class CompareRequest:
             out[k] = list(out[k])
         out["resolution"] = None if self.resolution is None else list(self.resolution)
         return out
-
-
-def _surface_names(names) -> tuple[str, ...]:
-    """Surface names without repeats (their existence is the store's: :func:`check_surfaces`)."""
-    if isinstance(names, str):
-        raise InvalidInput(f"surfaces: expected a list of names, got the string {names!r}",
-                           "surfaces")
-    out = tuple(dict.fromkeys(names))
-    for n in out:
-        if not isinstance(n, str) or not n:
-            raise InvalidInput(f"surfaces: expected names (str), got {n!r}", "surfaces")
-    return out

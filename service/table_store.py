@@ -290,11 +290,6 @@ class TableStore:
     def _read(self, name: str, path: Path) -> LoadedTable | StackTable:
         return read_stack_table(path, name) if self.is_stack(name) else read_table(path)
 
-    def ensure_all(self) -> None:
-        """Load or build every shipped table at its recipe size."""
-        for name in self._recipes:
-            self.get(name)
-
 
 _DEFAULT_STORE: TableStore | None = None
 _STORE_LOCK = threading.Lock()

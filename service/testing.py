@@ -20,7 +20,7 @@ Here surface2 sees a little under half of this pair's BRDF difference, so the as
 with a :class:`BrdfCloseWarning` (the gate's blind-spot warning: ``brdfdiff check`` would
 report ``WARN``); ``warn_below={"visible_fraction": 0}`` turns it off.
 
-The rules are the gate's own (:mod:`brdfdiff.gate.rules`, evaluated by
+The rules are the gate's own (:mod:`brdfdiff.gate.checks`, evaluated by
 :func:`brdfdiff.gate.runner.run_pair`), so a limit means here what it means in a
 ``brdfdiff.toml``; the difference maps of a failing case are the files ``brdfdiff check --maps``
 writes (:func:`brdfdiff.gate.reports.write_failing_maps`).
@@ -49,6 +49,7 @@ import re
 import threading
 import warnings
 from pathlib import Path
+from brdfdiff.errors import InvalidInput, NotFound
 
 __all__ = ["assert_brdf_close", "BrdfCloseWarning", "DEFAULT_FAIL_ABOVE", "MAX_MAP_PATH",
            "maps_folder_name"]
@@ -101,13 +102,13 @@ _DIR_STORES: dict = {}
 # ------------------------------------------------------------------------------- arguments
 def _limits(value, field: str) -> dict[str, float]:
     """``{"metric": limit}`` or ``"metric=limit,..."`` -> dict, checked as the gate checks."""
+    # deferred: the engine loads on the first assertion
     from brdfdiff.gate.thresholds import limits_from
 
     return limits_from(value, field)
 
 
 def _pixel_limit(value, field: str, top: float | None = None) -> float | None:
-    from brdfdiff.errors import InvalidInput
 
     if value is None:
         return None
@@ -122,8 +123,7 @@ def _pixel_limit(value, field: str, top: float | None = None) -> float | None:
 
 def _rules(fail_above, fail_below, warn_above, warn_below, pixel_fail, pixel_fail_percent,
            pixel_hardfail):
-    from brdfdiff.errors import InvalidInput
-    from brdfdiff.gate.config import Rules
+    from brdfdiff.gate.thresholds import Rules  # deferred: the engine loads on the first assertion
 
     if pixel_fail_percent is not None and pixel_fail is None:
         raise InvalidInput("pixel_fail_percent: needs pixel_fail", "pixel_fail_percent")
@@ -146,12 +146,14 @@ def _label(source, brdf) -> str:
     if isinstance(source, os.PathLike) or (isinstance(source, str)
                                            and not source.lstrip().startswith("{")):
         return os.fspath(source)
+    # deferred: the engine loads on the first assertion
     from brdfdiff.notebook.html import brdf_label
 
     return brdf_label(brdf.describe())
 
 
 def _store(store):
+    # deferred: the engine loads on the first assertion
     from brdfdiff.table_store import TableStore, default_store
 
     if store is None:
@@ -216,7 +218,7 @@ def maps_folder_name(test_id: str | None, limit: int = 40) -> str:
 
 
 def _folder_name(test_id: str | None, limit: int, key: str, force: bool) -> str:
-    from brdfdiff.gate.reports import safe_name
+    from brdfdiff.gate.reports import safe_name  # deferred: the engine loads on the first assertion
 
     if not test_id:
         return _fit("outside-tests", limit, key, force)
@@ -276,7 +278,7 @@ def _map_files(surface: str, images: dict) -> list[str]:
 
 
 def _surface_part(surface: str) -> str:
-    from brdfdiff.gate.reports import safe_name
+    from brdfdiff.gate.reports import safe_name  # deferred: the engine loads on the first assertion
 
     return _fit(safe_name(surface, limit=10**6, empty="surface"), 16, surface)
 
@@ -285,6 +287,7 @@ def _write_blind_spot(out: Path, name: str, surface: str, images: dict) -> list[
     b = images.get("blind_spot")
     if b is None or b.visible_fraction is None:
         return []
+    # deferred: the engine loads on the first assertion
     from brdfdiff.blindspot import write_blindspot_figure
 
     return [write_blindspot_figure(b, out / name, title=f"{surface}: blind spot")]
@@ -297,8 +300,9 @@ def _write_maps(where: Path, report, plugin: bool) -> tuple[list[Path], Path]:
     holds ``<surface>-<map>.{png,exr}``.  Else ``where`` is the caller's ``maps_dir`` and the
     files are ``NNN-PAIR-SURFACE_<map>.{png,exr}``.  Returns the files and their folder.
     """
+    # deferred: the engine loads on the first assertion
     from brdfdiff.gate.reports import slug, write_failing_maps
-    from brdfdiff.maps import write_maps
+    from brdfdiff.maps import write_maps  # deferred: the engine loads on the first assertion
 
     failing = [(p, s) for p, s in report.cases() if s.status == "fail" and s.images]
     if not plugin:
@@ -486,11 +490,15 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
     __tracebackhide__ = True  # pytest shows the caller's line and this message, not our code
     from dataclasses import replace
 
-    from brdfdiff import validation as validate
+    from brdfdiff import validation as validate  # deferred: the engine loads on the first assertion
+    # deferred: the engine loads on the first assertion
     from brdfdiff.api import _as_brdf, _surface_error
+    # deferred: the engine loads on the first assertion
     from brdfdiff.metrics import DEFAULT_METRICS
-    from brdfdiff.errors import InvalidInput, NotFound
-    from brdfdiff.gate.config import GateConfig, single_pair
+    # deferred: the engine loads on the first assertion
+    from brdfdiff.gate.config import GateConfig
+    from brdfdiff.gate.pairing import single_pair  # deferred: as above
+    # deferred: the engine loads on the first assertion
     from brdfdiff.gate.runner import GateReport, GateShared, PairTask, run_pair
 
     rules = _rules(fail_above, fail_below, warn_above, warn_below, pixel_fail,

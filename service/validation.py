@@ -12,7 +12,7 @@ import numpy as np
 
 from brdfdiff.errors import InvalidInput, NotFound
 
-__all__ = ["MAX_SIDE", "MAX_SAMPLES", "parse_resolution", "names", "check_names",
+__all__ = ["MAX_SIDE", "MAX_SAMPLES", "parse_resolution", "names", "unique_names", "check_names",
            "check_surfaces", "check_choice", "check_resolution", "check_samples"]
 
 #: Largest image side accepted for on-demand tables (pixels).
@@ -66,26 +66,42 @@ def names(value, field: str) -> list[str] | None:
 MAX_SAMPLES = 16
 
 
-def check_names(field: str, names, valid: Sequence[str], what: str) -> tuple[str, ...]:
-    """``names`` as a tuple without repeats (first occurrence kept), each one of ``valid``.
+def unique_names(field: str, names) -> tuple[str, ...]:
+    """``names`` (a list of names, not one bare string) as a tuple of non-empty strings
+    without repeats, the first occurrence kept: the request's rule for every list of names.
 
     Raises
     ------
     InvalidInput
-        ``"{field}: unknown {what} 'x'; valid: a, b"`` (the first unknown name), or
-        ``"{field}: expected a list of names, got the string 'x'"``.
+        ``"{field}: expected a list of names, got the string 'x'"``, or
+        ``"{field}: expected names (str), got 3"``.
     """
     if isinstance(names, str):
         raise InvalidInput(f"{field}: expected a list of names, got the string {names!r}",
                            field)
-    out = []
+    out = tuple(dict.fromkeys(names))
+    for name in out:
+        if not isinstance(name, str) or not name:
+            raise InvalidInput(f"{field}: expected names (str), got {name!r}", field)
+    return out
+
+
+def check_names(field: str, names, valid: Sequence[str], what: str) -> tuple[str, ...]:
+    """:func:`unique_names` of ``names``, each one of ``valid``.
+
+    Raises
+    ------
+    InvalidInput
+        ``"{field}: unknown {what} 'x'; valid: a, b"`` (the first unknown name), or an error
+        of :func:`unique_names`.
+    """
+    if isinstance(names, str):
+        return unique_names(field, names)  # raises: one bare string
     for name in names:
         if name not in valid:
             raise InvalidInput(f"{field}: unknown {what} {name!r}; valid: {', '.join(valid)}",
                                field)
-        if name not in out:
-            out.append(name)
-    return tuple(out)
+    return unique_names(field, names)
 
 
 def check_surfaces(names, known: Iterable[str]) -> None:

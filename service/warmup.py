@@ -28,6 +28,23 @@ from pathlib import Path
 
 from brdfdiff.errors import BuildStopped
 from brdfdiff.infra.kernels import _check, kernels_ready, mark_warm
+from brdfdiff.brdf import MODELS, parse_material
+from brdfdiff.brdf.loader import load_brdf
+from brdfdiff.brdf.measured.grid import write_grid
+from brdfdiff.brdf.measured.merl import write_merl
+from brdfdiff.brdf.measured.rgl import tabulate_microfacet_rgl
+from brdfdiff.brdf.measured.utia import write_utia
+from brdfdiff.precompute.coverage import N_ISO_CELLS, lit_iso_histogram, onion_histogram
+from brdfdiff.maps import MAP_NAMES
+from brdfdiff.table_store import TableStore
+from brdfdiff.metrics import METRICS
+from brdfdiff.reference_cache import ReferenceCache
+from brdfdiff.display import quantize_uint8
+from brdfdiff.maps import heatmap_rgb
+from brdfdiff.table_store import default_store
+from brdfdiff import engine  # module attribute: engine.compare is patched in tests
+from brdfdiff.tables import schema  # module attribute: schema.content_digest is patched
+from brdfdiff.tables.schema import LoadedTable
 
 __all__ = ["WarmupState", "warm", "warm_kernels", "synthetic_table", "start_kernel_warmup",
            "stop_helper"]
@@ -99,13 +116,6 @@ def _kernel_pairs(tmp: Path):
     """(label, reference, test) pairs that together reach every BRDF kernel, the most used
     first (GGX, the README's pair; then the other models; then the measured formats, whose
     small files are written by our own writers only when their turn comes)."""
-    from .brdf import MODELS, parse_material
-    from .brdf.loader import load_brdf
-    from .brdf.measured.grid import write_grid
-    from .brdf.measured.merl import write_merl
-    from .brdf.measured.rgl import tabulate_microfacet_rgl
-    from .brdf.measured.utia import write_utia
-
     ggx = parse_material({"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.3}})
     yield "model ggx", ggx, parse_material({"model": "ggx", "params": {"alpha_x": 0.3}})
     for name in MODELS:
@@ -137,9 +147,6 @@ def synthetic_table(size=KERNEL_TABLE_SIZE, seed: int = 0):
     """
     import numpy as np
 
-    from .precompute.coverage import N_ISO_CELLS, lit_iso_histogram, onion_histogram
-    from brdfdiff.tables.schema import LoadedTable, content_digest
-
     w, h = size
     rng = np.random.default_rng(seed)
     data = {k: rng.uniform(0, np.pi / 2 * 0.98, (h, w)).astype(np.float32)
@@ -160,7 +167,7 @@ def synthetic_table(size=KERNEL_TABLE_SIZE, seed: int = 0):
              "coverage_iso": float(np.count_nonzero(iso)) / N_ISO_CELLS,
              "dark_fraction": 0.0, "surface": "synthetic", "surface_params": {}}
     return LoadedTable(path=Path("synthetic"), data=data, attrs=attrs,
-                       digest=content_digest({k: data[k] for k in
+                       digest=schema.content_digest({k: data[k] for k in
                                               ("theta_i", "phi_i", "theta_v", "phi_v",
                                                "mask")}))
 
@@ -187,12 +194,6 @@ def warm_kernels(log=None, on_step=None, stop=None) -> int:
     int
         Number of comparisons run.
     """
-    from brdfdiff.maps import MAP_NAMES
-    from brdfdiff.table_store import TableStore
-    from brdfdiff.engine import compare
-    from .metrics import METRICS
-    from .reference_cache import ReferenceCache
-
     metrics = [m for m in METRICS if m != "vdp"]  # vdp: optional package, compiled by torch
     with tempfile.TemporaryDirectory(prefix="brdfdiff-warmup-") as d:
         tmp = Path(d)
@@ -205,7 +206,7 @@ def warm_kernels(log=None, on_step=None, stop=None) -> int:
             if on_step:
                 on_step(label)
             t0 = time.perf_counter()
-            result = compare(ref, test, surfaces=["synthetic"], metrics=metrics,
+            result = engine.compare(ref, test, surfaces=["synthetic"], metrics=metrics,
                              maps=list(MAP_NAMES), resolution=KERNEL_TABLE_SIZE, store=store,
                              reference_cache=ReferenceCache(0))
             if log:
@@ -260,9 +261,6 @@ def _warm_encoders(surface) -> None:
     read-only arrays of the reference cache and the writable ones of a test."""
     import numpy as np
 
-    from .display import quantize_uint8
-    from .maps import heatmap_rgb
-
     for img in (surface.reference_display, surface.test_display):
         quantize_uint8(img)
         ro = img.view()
@@ -274,8 +272,6 @@ def _warm_encoders(surface) -> None:
 
 def kernel_steps() -> int:
     """Number of kernel steps :func:`warm_kernels` reports (for progress totals)."""
-    from .brdf import MODELS
-
     return 1 + len(MODELS) + 4
 
 
@@ -307,8 +303,6 @@ def warm(store=None, surfaces=None, resolution=None, log=None,
     dict
         ``{"tables": [names], "comparisons": n, "tables_s", "kernels_s", "total_s"}``.
     """
-    from brdfdiff.table_store import default_store
-
     store = store or default_store()
     state = state or WarmupState()
     names = list(surfaces or store.names())

@@ -24,6 +24,7 @@ from brdfdiff.precompute.coverage import N_ISO_CELLS, lit_iso_histogram
 from brdfdiff.precompute.render import RENDERER_VERSION
 from brdfdiff.tables.naming import recipe_digest
 from brdfdiff.notebook.tables import table_html
+from brdfdiff.reprs import block, num, percent
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -79,8 +80,6 @@ def short_table_repr(kind: str, table, lit: int | None, size: str, rows=()) -> s
     str
         At most 10 lines (:func:`brdfdiff.reprs.block`).
     """
-    from brdfdiff.reprs import block, num, percent
-
     a = table.attrs
     lit_text = "" if lit is None else f", {lit:,} lit pixels"
     head = f"{kind} {table.name}: {size}, surface {a.get('surface', '?')}{lit_text}"

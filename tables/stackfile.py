@@ -44,6 +44,7 @@ from brdfdiff.tables.schema import (
     write_table,
 )
 from brdfdiff.errors import InvalidInput
+from brdfdiff.reprs import percent
 
 __all__ = [
     "STACK_SCHEMA_VERSION",
@@ -261,8 +262,6 @@ class StackTable(ShortRepr):
     def __repr__(self) -> str:
         """Name, views and size, surface, union coverage, lit pixels, each view's coverage
         (at most 10 lines; the full attributes are :attr:`attrs` and the HTML display)."""
-        from brdfdiff.reprs import percent
-
         counts = [lit_pixel_count(v.data) for v in self.views]
         lit = None if any(c is None for c in counts) else sum(counts)
         rows = [f"view {k}: coverage_4d {percent(v.attrs.get('coverage_4d'))}  coverage_iso "

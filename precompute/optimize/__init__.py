@@ -19,7 +19,7 @@ Both searches run the one annealing loop of :mod:`brdfdiff.precompute.anneal`; t
 executors are :mod:`brdfdiff.infra.executors`'.
 """
 
-from .checkpoints import CHECKPOINT_VERSION, write_json_atomic
+from .checkpoints import CHECKPOINT_VERSION
 from .evaluation import evaluate
 from .objectives import ISO_OBJECTIVES, OBJECTIVES
 from .single_view import OptimizeConfig, OptimizeResult, optimize
@@ -36,7 +36,6 @@ __all__ = [
     "OptimizeResult",
     "evaluate",
     "optimize",
-    "write_json_atomic",
     "CHECKPOINT_VERSION",
     "StackConfig",
     "StackResult",

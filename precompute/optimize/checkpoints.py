@@ -4,23 +4,14 @@ on a resume) and its documents (recipes, logs), written atomically."""
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
-from typing import Any
 
 from brdfdiff.errors import InvalidInput
-from brdfdiff.infra import atomic
 
-__all__ = ["CHECKPOINT_VERSION", "write_json_atomic", "read_checkpoint"]
+__all__ = ["CHECKPOINT_VERSION", "read_checkpoint"]
 
 #: Version of the checkpoint document of both searches.
 CHECKPOINT_VERSION = 1
-
-
-def write_json_atomic(path: str | os.PathLike, data: Any, indent: int | None = None) -> Path:
-    """Write a checkpoint or log as JSON (compact by default; ``-inf`` scores allowed) with
-    :func:`brdfdiff.infra.atomic.write_json_atomic`."""
-    return atomic.write_json_atomic(path, data, indent=indent, allow_nan=True)
 
 
 def read_checkpoint(path: Path | None) -> dict | None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.files import output_directory
 from brdfdiff.infra.userdirs import tables_dir
 from brdfdiff.precompute.recipes import user_recipes_dir
 
@@ -29,11 +29,6 @@ def output_dirs(out: str | os.PathLike | None) -> tuple[Path, Path, Path]:
     else:
         dirs = (user_recipes_dir(), tables_dir(), tables_dir() / "optimize-logs")
     for d in dirs:
-        try:
-            d.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise InvalidInput(f"{d}: cannot create output directory ({exc.strerror})") from None
-        if not os.access(d, os.W_OK):
-            raise InvalidInput(f"{d}: output directory is not writable")
+        output_directory(d)
     return dirs
 

@@ -45,7 +45,9 @@ from brdfdiff.tables.direction_table import Recipe
 from brdfdiff.tables.naming import table_file_name
 from brdfdiff.tables.schema import write_table
 
-from .checkpoints import CHECKPOINT_VERSION, read_checkpoint, write_json_atomic
+from brdfdiff.infra.atomic import write_json_atomic
+
+from .checkpoints import CHECKPOINT_VERSION, read_checkpoint
 from .evaluation import Task, evaluate
 from .objectives import OBJECTIVES
 from .outputs import output_dirs
@@ -435,7 +437,8 @@ def search_and_save(cfg: OptimizeConfig, name: str, out=None, *, workers=None,
     t0 = time.perf_counter()
     table = build_table(recipe)
     build_s = time.perf_counter() - t0
-    rpath = write_json_atomic(recipe_dir / f"{name}.json", recipe.to_json(), indent=2)
+    rpath = write_json_atomic(recipe_dir / f"{name}.json", recipe.to_json(), indent=2,
+                              allow_nan=True)
     tpath = write_table(table_dir / table_file_name(name, recipe.width, recipe.height), table)
     log = result.log_json()
     log["recipe"] = recipe.to_json()
@@ -444,7 +447,7 @@ def search_and_save(cfg: OptimizeConfig, name: str, out=None, *, workers=None,
     log["recipe_size_dark_fraction"] = table.dark_fraction
     log["workers"] = n_workers
     log["scheduler"] = scheduler
-    lpath = write_json_atomic(log_dir / f"{name}.log.json", log)
+    lpath = write_json_atomic(log_dir / f"{name}.log.json", log, indent=None, allow_nan=True)
     return {"result": result, "recipe": recipe, "table": table, "build_s": build_s,
             "workers": n_workers, "recipe_path": rpath, "table_path": tpath,
             "log_path": lpath}

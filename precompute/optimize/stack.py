@@ -40,7 +40,9 @@ from brdfdiff.tables.stackfile import (
     write_stack,
 )
 
-from .checkpoints import CHECKPOINT_VERSION, read_checkpoint, write_json_atomic
+from brdfdiff.infra.atomic import write_json_atomic
+
+from .checkpoints import CHECKPOINT_VERSION, read_checkpoint
 from .evaluation import Task, evaluate
 from .objectives import ISO_OBJECTIVES, N_BINS
 from .outputs import output_dirs
@@ -411,7 +413,8 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
     stack.validate()
     stack_dir = recipe_dir if out else recipe_dir / "stacks"
     stack_dir.mkdir(parents=True, exist_ok=True)
-    rpath = write_json_atomic(stack_dir / f"{name}.json", stack.to_json(), indent=2)
+    rpath = write_json_atomic(stack_dir / f"{name}.json", stack.to_json(), indent=2,
+                              allow_nan=True)
     key = "coverage_iso_union_search" if cfg.iso else "coverage_4d_union_search"
     extra = {"stack_name": name, "recipes": [r.to_json() for r in recipes],
              "search": {"evaluations": result.evaluations, "seed": cfg.seed,
@@ -431,6 +434,6 @@ def stack_search_and_save(cfg: StackConfig, name: str, out=None, *, workers=None
            "trace_fields": ["evaluation", "chain", "round", "union_score", "feasible",
                             "accepted", "best_score"], "trace": result.log,
            "timeline_fields": ["evaluations", "elapsed_s"], "timeline": result.timeline}
-    lpath = write_json_atomic(log_dir / f"{name}.log.json", log)
+    lpath = write_json_atomic(log_dir / f"{name}.log.json", log, indent=None, allow_nan=True)
     return {"result": result, "tables": tables, "union": union, "union_iso": union_iso,
             "recipe_path": rpath, "stack_path": spath, "log_path": lpath}

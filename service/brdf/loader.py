@@ -10,6 +10,13 @@ import numpy as np
 
 from .base import BRDF, BRDFError
 from .spec import parse_material
+from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.files import read_text
+from brdfdiff.brdf.measured.utia import UTIA_NBYTES
+from brdfdiff.brdf.measured.grid import parse_grid_bytes
+from brdfdiff.brdf.measured.merl import parse_merl_bytes
+from brdfdiff.brdf.measured.utia import parse_utia_bytes
+from brdfdiff.brdf.measured.rgl import parse_rgl_bytes
 
 __all__ = ["detect_format", "load_brdf", "load_brdf_bytes"]
 
@@ -46,7 +53,6 @@ def detect_format(data: bytes, filename: str) -> str:
             return "brdfdiff-grid"
     if data[:12] == TENSOR_MAGIC:
         return "rgl"
-    from .measured.utia import UTIA_NBYTES
 
     if ext == ".binary":
         return "merl"
@@ -83,23 +89,19 @@ def load_brdf_bytes(data: bytes, filename: str) -> BRDF:
     name = os.path.basename(str(filename))
     fmt = detect_format(data, name)
     if fmt == "merl":
-        from .measured.merl import parse_merl_bytes
         return parse_merl_bytes(data, name)
     if fmt == "utia":
-        from .measured.utia import parse_utia_bytes
         return parse_utia_bytes(data, name)
     if fmt == "rgl":
-        from .measured.rgl import parse_rgl_bytes
         return parse_rgl_bytes(data, name)
-    from .measured.grid import parse_grid_bytes
     return parse_grid_bytes(data, name)
 
 
 def _load_spec_file(path: Path) -> BRDF:
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise BRDFError(f"{path}: cannot read material spec ({exc.strerror})") from None
+        text = read_text(path, "material spec")
+    except InvalidInput as exc:  # the BRDF readers' error type
+        raise BRDFError(str(exc)) from None
     try:
         spec = json.loads(text)
     except json.JSONDecodeError as exc:

@@ -15,7 +15,7 @@ from PIL import Image, ImageDraw
 from brdfdiff.display import REC709_LUMA, encode_scaled, exposure_scale, quantize_uint8
 from brdfdiff.errors import InvalidInput
 from brdfdiff.notebook.html import (
-    DisplayOptions,
+    HtmlBudget,
     _e,
     _gallery,
     _kv_table,
@@ -150,7 +150,7 @@ _BRDF_LEGEND = (
     "theta_i 0, 30 and 60°.")
 
 
-def brdf_html(brdf, opts: DisplayOptions | None = None) -> str:
+def brdf_html(brdf, opts: HtmlBudget | None = None) -> str:
     """The rich display of a BRDF: its description and isotropy, a sphere render and its
     incidence-plane curves (both computed from ``evaluate`` alone; a BRDF whose evaluation
     fails with bad input gets the error in words instead)."""

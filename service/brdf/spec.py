@@ -22,6 +22,7 @@ import numpy as np
 
 from .base import BRDF, BRDFError, prepare_angles
 from .models import MODELS, ParamSpec
+from brdfdiff.reprs import block
 
 __all__ = ["parse_material", "model_schemas", "LobeSum"]
 
@@ -61,8 +62,6 @@ class LobeSum(BRDF):
 
     def __repr__(self) -> str:
         """``<LobeSum NAME: K lobes>`` and one line per lobe (at most 10 lines)."""
-        from brdfdiff.reprs import block
-
         k = len(self.lobes)
         return block(f"<LobeSum {self.name}: {k} lobe{'s' if k != 1 else ''}>",
                      [repr(lobe) for lobe in self.lobes], "more lobes")

@@ -90,6 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     cache in the user cache directory in every process, with no process-wide setting:
     :mod:`brdfdiff.infra.kernel_cache`.)
     """
+    # deferred: start-up time of the command line
     from brdfdiff.infra.allocator import tune_allocator
 
     tune_allocator()  # before the first large buffer: image buffers stay in the heap

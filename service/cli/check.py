@@ -100,8 +100,10 @@ def register(sub) -> None:
 def _build_config(args):
     from dataclasses import replace
 
-    from brdfdiff.gate.config import (GateConfig, Rules, load_config, parse_thresholds,
-                         single_pair)
+    # deferred (the three): start-up time of the command line
+    from brdfdiff.gate.config import GateConfig, load_config
+    from brdfdiff.gate.pairing import single_pair  # deferred: start-up time
+    from brdfdiff.gate.thresholds import Rules, parse_thresholds  # deferred: start-up time
 
     rules = Rules(
         fail_above=parse_thresholds(args.fail_above, "--fail-above"),
@@ -135,7 +137,9 @@ def _build_config(args):
         if value is not None:
             kw[key] = value
     if args.baseline_metrics:
-        from brdfdiff.gate.config import base_metric
+        from brdfdiff.metrics.directions import (  # deferred: start-up time of the command line
+            base_metric,
+        )
 
         kw["metrics"] = comma_list(args.baseline_metrics)
         for m in kw["metrics"]:
@@ -173,7 +177,8 @@ def _logger(quiet: bool, bar):
 
 
 def _cmd_check(args) -> int:
-    from brdfdiff.gate.executor import make_executor
+    from brdfdiff.gate.executor import make_executor  # deferred: start-up time of the command line
+    # deferred: start-up time of the command line
     from brdfdiff.gate.reports import (
         format_text,
         write_failing_maps,
@@ -182,7 +187,7 @@ def _cmd_check(args) -> int:
         write_junit,
         write_summary,
     )
-    from brdfdiff.gate.runner import run_gate
+    from brdfdiff.gate.runner import run_gate  # deferred: start-up time of the command line
 
     config = _build_config(args)
     _check_outputs(args)

@@ -18,13 +18,13 @@ __all__ = ["register", "format_table"]
 def load_brdf(text: str, label: str):
     """A BRDF from a CLI argument (a measured file, inline JSON, ``@spec.json``); errors are
     ``ValueError`` starting with ``label``."""
-    from brdfdiff.brdf import load_brdf as load
+    from brdfdiff.brdf import load_brdf as load  # deferred: start-up time of the command line
 
     return load(text, label)
 
 
 def _store():
-    from brdfdiff.table_store import TableStore
+    from brdfdiff.table_store import TableStore  # deferred: start-up time of the command line
 
     return TableStore(log=lambda line: print(line, flush=True))
 
@@ -33,9 +33,10 @@ def _store():
 def _cmd_render(args) -> int:
     import numpy as np
 
+    # deferred: start-up time of the command line
     from brdfdiff.display import DisplaySettings, to_display
-    from brdfdiff.engine import render
-    from brdfdiff.imageio import write_exr, write_png
+    from brdfdiff.engine import render  # deferred: start-up time of the command line
+    from brdfdiff.imageio import write_exr, write_png  # deferred: start-up time of the command line
 
     out = Path(args.out)
     suffix = out.suffix.lower()
@@ -147,8 +148,9 @@ def _print_ranking(rows) -> None:
 
 
 def _write_result_maps(directory: Path, result) -> None:
+    # deferred: start-up time of the command line
     from brdfdiff.blindspot import write_blindspot_figure
-    from brdfdiff.maps import write_maps
+    from brdfdiff.maps import write_maps  # deferred: start-up time of the command line
 
     directory.mkdir(parents=True, exist_ok=True)
     for name, s in result.surfaces.items():
@@ -160,7 +162,8 @@ def _write_result_maps(directory: Path, result) -> None:
 
 
 def _cmd_compare(args) -> int:
-    from brdfdiff.maps import MAP_NAMES
+    from brdfdiff.maps import MAP_NAMES  # deferred: start-up time of the command line
+    # deferred: start-up time of the command line
     from brdfdiff.engine import compare_many, rank_surfaces
 
     tests = list(args.test)
@@ -218,7 +221,7 @@ def _cmd_compare(args) -> int:
                                result)
     summary = None
     if several:  # the batch as one table: a row per TEST and surface (brdfdiff.batch)
-        from brdfdiff.batch import BatchResult
+        from brdfdiff.batch import BatchResult  # deferred: start-up time of the command line
 
         summary = BatchResult(results)
         print(f"== summary: {len(results)} TESTs against REF")
@@ -226,7 +229,7 @@ def _cmd_compare(args) -> int:
     if args.maps:
         print(f"maps -> {args.maps}" + (" (one folder test<k> per TEST)" if several else ""))
     if args.json:
-        from brdfdiff.json_safe import json_safe
+        from brdfdiff.json_safe import json_safe  # deferred: start-up time of the command line
 
         doc = (results[0].to_json() if not several else
                {"reference": results[0].to_json()["reference"],
@@ -239,7 +242,7 @@ def _cmd_compare(args) -> int:
 
 # ------------------------------------------------------------------------------------ degrade
 def _cmd_degrade(args) -> int:
-    from brdfdiff.brdf import BRDFError, degrade_file
+    from brdfdiff.brdf import BRDFError, degrade_file  # deferred: start-up time of the command line
 
     try:
         degrade_file(args.input, args.output, args.filter, args.level)

@@ -4,34 +4,27 @@ from __future__ import annotations
 
 import shlex
 import sys
-from pathlib import Path
 
-from .types import positive_int, resolution
+from .types import comma_list, positive_int, resolution
+from brdfdiff.infra.files import output_directory
 from brdfdiff.errors import InvalidInput, NotFound
 
 __all__ = ["register"]
 
 
-def _list(text: str) -> list[str]:
-    return [v.strip() for v in text.split(",") if v.strip()]
-
-
 def _cmd_sensitivity(args) -> int:
-    from brdfdiff.table_store import TableStore
+    from brdfdiff.table_store import TableStore  # deferred: start-up time of the command line
 
+    # deferred: start-up time of the command line
     from brdfdiff.experiments import sensitivity as sx
 
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InvalidInput(f"{out}: cannot create output directory ({exc.strerror})") from None
+    out = output_directory(args.out)
     surfaces = None
     if args.surfaces:
-        surfaces = [s for item in args.surfaces for s in _list(item)]
-    metrics = [m for item in args.metrics for m in _list(item)] if args.metrics else None
-    materials = _list(args.materials) if args.materials else None
-    filters = _list(args.filters) if args.filters else None
+        surfaces = [s for item in args.surfaces for s in comma_list(item)]
+    metrics = [m for item in args.metrics for m in comma_list(item)] if args.metrics else None
+    materials = list(comma_list(args.materials)) if args.materials else None
+    filters = list(comma_list(args.filters)) if args.filters else None
     store = TableStore(log=lambda line: print(line, flush=True))
     try:
         result = sx.run_experiment(
@@ -59,6 +52,7 @@ def _cmd_sensitivity(args) -> int:
 
 def register(sub) -> None:
     """Add ``experiment sensitivity`` to the top-level subparsers ``sub``."""
+    # deferred: start-up time of the command line
     from brdfdiff.experiments.sensitivity import FILTER_LEVELS, MATERIALS
 
     exp = sub.add_parser("experiment", help="reproduce experiments of HFM16")

@@ -23,10 +23,10 @@ __all__ = ["register"]
 
 
 def _cmd_serve(args) -> int:
-    from brdfdiff.table_store import TableStore
-    from brdfdiff.http.app import create_app
-    from brdfdiff.http.server import serve
-    from brdfdiff.http.settings import Settings
+    from brdfdiff.table_store import TableStore  # deferred: start-up time of the command line
+    from brdfdiff.http.app import create_app  # deferred: start-up time of the command line
+    from brdfdiff.http.server import serve  # deferred: start-up time of the command line
+    from brdfdiff.http.settings import Settings  # deferred: start-up time of the command line
 
     settings = Settings.from_env(tables=args.tables, workers=args.workers,
                                  processes=args.processes)
@@ -56,7 +56,7 @@ def _serve_processes(args, settings, store, log) -> int:
     """Run ``settings.processes`` uvicorn worker processes on one port."""
     import uvicorn
 
-    from brdfdiff.http.server import SHUTDOWN_GRACE_S
+    from brdfdiff.http.server import SHUTDOWN_GRACE_S  # deferred: start-up time of the command line
 
     n = settings.processes
     private = None

@@ -7,7 +7,6 @@ prints what it did.
 from __future__ import annotations
 
 import json
-import os
 import sys
 import time
 from dataclasses import replace
@@ -15,6 +14,7 @@ from pathlib import Path
 
 from . import UsageError
 from .types import fraction, positive_int
+from brdfdiff.infra.files import output_directory
 from brdfdiff.errors import InvalidInput
 from brdfdiff.infra.userdirs import tables_dir
 from brdfdiff.tables.naming import (
@@ -72,13 +72,7 @@ def _cmd_build(args) -> int:
             r = r.with_size(args.width, args.height)
         r.validate()
         chosen.append(r)
-    out = Path(args.out) if args.out else tables_dir()
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"{out}: cannot create output directory ({exc.strerror})") from None
-    if not os.access(out, os.W_OK):
-        raise UsageError(f"{out}: output directory is not writable")
+    out = output_directory(Path(args.out) if args.out else tables_dir())
     for r in chosen:
         t0 = time.perf_counter()
         path = out / table_file_name(r.name, r.width, r.height)

@@ -11,8 +11,8 @@ __all__ = ["register"]
 
 
 def _cmd_warmup(args) -> int:
-    from brdfdiff.table_store import TableStore
-    from brdfdiff.warmup import warm, warm_kernels
+    from brdfdiff.table_store import TableStore  # deferred: start-up time of the command line
+    from brdfdiff.warmup import warm, warm_kernels  # deferred: start-up time of the command line
 
     if args.kernels_only:
         if args.tables_only:

@@ -8,7 +8,7 @@ thresholds
     :class:`Rules`, the value names a rule may use, the ``metric=value`` syntax.
 pairing
     :class:`PairSpec`, a pair's settings, glob pairing and :func:`single_pair`.
-rules
+checks
     Threshold, per-pixel (idiff-style) and baseline checks (the evaluation of :class:`Rules`).
 baseline
     Baseline JSON files.

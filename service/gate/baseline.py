@@ -20,7 +20,10 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from brdfdiff.infra.files import read_text
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.atomic import write_json_atomic
+from brdfdiff.engine import version
 
 __all__ = ["BASELINE_FORMAT", "load_baseline", "baseline_entry", "write_baseline", "read_raw_pairs"]
 
@@ -58,15 +61,8 @@ def load_baseline(path) -> dict:
         Missing or unreadable file, invalid JSON, wrong format; the message names the file.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InvalidInput(f"{path}: baseline file not found (create it with "
-                         "--update-baseline)") from None
-    except OSError as exc:
-        raise InvalidInput(f"{path}: cannot read baseline ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise InvalidInput(f"{path}: baseline is not UTF-8 JSON") from None
+    text = read_text(path, "baseline",
+                     not_found="baseline file not found (create it with --update-baseline)")
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -131,9 +127,6 @@ def write_baseline(path, entries: dict, keep: dict | None = None) -> Path:
     -------
     pathlib.Path
     """
-    from brdfdiff.infra.atomic import write_json_atomic
-    from brdfdiff.engine import version
-
     pairs = dict(keep or {})
     pairs.update(entries)
     doc = {"format": BASELINE_FORMAT, "version": _VERSION, "brdfdiff": version(),

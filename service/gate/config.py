@@ -16,12 +16,10 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from brdfdiff.infra.files import read_text
 from brdfdiff.errors import InvalidInput
 from brdfdiff.metrics.directions import (
-    BLIND_SPOT_KEYS,
-    DEFAULT_WARN_VISIBLE_FRACTION,
     base_metric,
-    metric_keys,
 )
 
 from .pairing import (
@@ -32,31 +30,16 @@ from .pairing import (
     check_unique,
     make_pairs,
     pair_settings,
-    single_pair,
     str_list,
 )
 from .thresholds import (
-    RULE_KINDS,
-    Rules,
     check_number,
-    parse_threshold,
-    parse_thresholds,
 )
 
 __all__ = [
-    "Rules",
-    "PairSpec",
     "BaselineSettings",
     "GateConfig",
-    "RULE_KINDS",
-    "BLIND_SPOT_KEYS",
-    "DEFAULT_WARN_VISIBLE_FRACTION",
-    "base_metric",
-    "metric_keys",
-    "parse_threshold",
-    "parse_thresholds",
     "load_config",
-    "single_pair",
     "DEFAULT_TOLERANCE",
     "DEFAULT_EPSILON",
 ]
@@ -150,12 +133,7 @@ def load_config(path, overrides: dict | None = None) -> GateConfig:
         unmatched glob; the message starts with the file name.
     """
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise InvalidInput(f"{path}: cannot read config ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise InvalidInput(f"{path}: config is not UTF-8 text") from None
+    text = read_text(path, "config")
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -34,6 +34,11 @@ from brdfdiff.metrics.context import REGIONS
 from brdfdiff.validation import parse_resolution
 
 from .thresholds import PIXEL_KEYS, RULE_KINDS, Rules, rules_from_table
+from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
+from brdfdiff.validation import check_surfaces
+from brdfdiff.validation import check_choice
+from brdfdiff.metrics import METRICS
+from brdfdiff.validation import check_names, names
 
 __all__ = ["PairSpec", "SETTING_KEYS", "PAIR_KEYS", "pair_settings", "make_pairs",
            "apply_overrides", "check_unique", "single_pair"]
@@ -94,18 +99,17 @@ def _parse_resolution(value, where: str) -> tuple[int, int]:
 
 
 def str_list(value, where: str, key: str) -> tuple[str, ...]:
-    if isinstance(value, str):
-        value = [value]
-    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
-        raise InvalidInput(f"{where}: {key} must be a non-empty list of strings")
-    return tuple(value)
+    """A list of names of a ``brdfdiff.toml`` table (one name or a list of them, not empty):
+    :func:`brdfdiff.validation.names`, the message after where it was written."""
+    try:
+        if not isinstance(value, str | list):  # a TOML table or number is no list of names
+            raise TypeError(key)
+        return tuple(names(value, key))
+    except (TypeError, InvalidInput):
+        raise InvalidInput(f"{where}: {key} must be a non-empty list of strings") from None
 
 
 def _check_surfaces(surfaces, where: str) -> None:
-    from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
-
-    from brdfdiff.validation import check_surfaces
-
     known = [*shipped_recipes(), *shipped_stacks()]  # a view stack gates like a surface
     try:
         check_surfaces(surfaces, known)
@@ -115,8 +119,6 @@ def _check_surfaces(surfaces, where: str) -> None:
 
 def _choice(table: dict, key: str, valid, where: str) -> str:
     """``table[key]`` checked as the request checks it, the message after ``where``."""
-    from brdfdiff.validation import check_choice
-
     try:
         return check_choice(key, table[key], valid)
     except InvalidInput as exc:
@@ -124,9 +126,6 @@ def _choice(table: dict, key: str, valid, where: str) -> str:
 
 
 def _check_metrics(metrics, where: str) -> None:
-    from brdfdiff.metrics import METRICS
-    from brdfdiff.validation import check_names
-
     try:
         check_names("metrics", metrics, list(METRICS), "metric")
     except InvalidInput as exc:  # the request's wording, after where it was written

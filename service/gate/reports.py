@@ -17,6 +17,11 @@ from pathlib import Path
 
 from brdfdiff.imageio import atomic_path
 from brdfdiff.errors import InvalidInput
+from brdfdiff.engine import version
+from brdfdiff.infra.atomic import write_json_atomic
+from brdfdiff.imageio import write_png
+from brdfdiff.maps import heatmap_rgb
+from brdfdiff.maps import write_maps
 
 __all__ = ["format_text", "report_json", "write_json", "junit_xml", "write_junit",
            "markdown_summary", "write_summary", "write_html", "write_failing_maps", "slug"]
@@ -102,8 +107,6 @@ def _safe(obj):
 def report_json(report) -> dict:
     """The JSON report: verdicts plus each pair's ``brdfdiff compare`` JSON (``result``), which
     carries the reproducibility record."""
-    from brdfdiff.engine import version
-
     pairs = []
     for p in report.pairs:
         pairs.append({
@@ -140,8 +143,6 @@ def report_json(report) -> dict:
 
 def write_json(path, report) -> Path:
     """Write :func:`report_json` atomically (strict JSON)."""
-    from brdfdiff.infra.atomic import write_json_atomic
-
     return write_json_atomic(path, report_json(report))
 
 
@@ -162,7 +163,6 @@ def junit_xml(report) -> bytes:
         timestamp=time.strftime("%Y-%m-%dT%H:%M:%S"), hostname=socket.gethostname() or "localhost",
     )
     props = ET.SubElement(suite, "properties")
-    from brdfdiff.engine import version
 
     for k, v in (("brdfdiff", version()), ("python", platform.python_version()),
                  ("config", report.config.source), ("workers", str(report.workers))):
@@ -242,9 +242,6 @@ def write_html(out_dir, report) -> Path:
     report : GateReport
         Run with ``want_images=True`` (else failing cases show no images).
     """
-    from brdfdiff.imageio import write_png
-    from brdfdiff.maps import heatmap_rgb
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     e = html.escape
@@ -293,8 +290,6 @@ def write_failing_maps(out_dir, report) -> list[Path]:
     Files are ``NNN-PAIR-SURFACE_{ref,test,delta_e2000,ssim,flip,abs_diff}.{exr,png}``
     (:func:`brdfdiff.maps.write_maps`).
     """
-    from brdfdiff.maps import write_maps
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []

@@ -25,9 +25,27 @@ import numpy as np
 from brdfdiff.notebook.gate import gate_html
 from brdfdiff.reprs import ShortRepr, block, clip, num
 
-from .config import BaselineSettings, GateConfig, PairSpec
-from .rules import (Check, evaluate_baseline, evaluate_metrics, evaluate_missing,
-                    evaluate_pixels, status_of)
+from brdfdiff.gate.config import BaselineSettings, GateConfig
+from brdfdiff.gate.pairing import PairSpec
+from brdfdiff.gate.checks import (
+    Check,
+    evaluate_baseline,
+    evaluate_metrics,
+    evaluate_missing,
+    evaluate_pixels,
+    status_of,
+)
+from brdfdiff.table_store import TableStore
+from brdfdiff.brdf import load_brdf as load_brdf_arg
+from brdfdiff.display import DisplaySettings, quantize_uint8
+from brdfdiff.maps import MAP_NAMES
+from brdfdiff.metrics import difference_maps
+from brdfdiff.metrics import MetricContext
+from brdfdiff.metrics import DEFAULT_METRICS
+from brdfdiff.gate.baseline import baseline_entry, load_baseline, read_raw_pairs, write_baseline
+from brdfdiff.infra.executors import SerialExecutor
+from brdfdiff.metrics.directions import base_metric
+from brdfdiff import engine  # module attribute: engine.compare is patched in tests
 
 __all__ = ["PairTask", "SurfaceOutcome", "PairOutcome", "GateReport", "GateInputError",
            "GateShared", "run_pair", "run_gate"]
@@ -63,7 +81,7 @@ class SurfaceOutcome:
     metrics : dict of str -> float
     checks : list of Check
     pixel : dict
-        Per-pixel statistics (:func:`~brdfdiff.gate.rules.evaluate_pixels`), empty without pixel
+        Per-pixel statistics (:func:`~brdfdiff.gate.checks.evaluate_pixels`), empty without pixel
         rules.
     images : dict
         Only for failing surfaces when images were requested: ``reference_display``,
@@ -242,8 +260,6 @@ def _shared_store(shared: GateShared):
     """A per-process :class:`~brdfdiff.table_store.TableStore` serving the shipped tables."""
     store = _SHARED_STORES.get(shared.token)
     if store is None:
-        from brdfdiff.table_store import TableStore
-
         class _ShippedStore(TableStore):
             def _load_or_build(self, name, w, h, stop=None):
                 table = shared.tables.get((name, w, h))
@@ -258,8 +274,6 @@ def _shared_store(shared: GateShared):
 
 
 def _store(directory: str | None):
-    from brdfdiff.table_store import TableStore
-
     key = directory or ""
     if key not in _STORES:
         _STORES[key] = TableStore(directory=directory, build_missing=True)
@@ -294,9 +308,6 @@ def run_pair(task: PairTask, shared: GateShared | None = None,
     PairOutcome
         With ``error`` set (and no surfaces) when an input could not be read.
     """
-    from brdfdiff.brdf import load_brdf as load_brdf_arg
-    from brdfdiff.engine import compare
-
     t0 = time.perf_counter()
     pair = task.pair
     try:
@@ -307,7 +318,7 @@ def run_pair(task: PairTask, shared: GateShared | None = None,
             ref = load_brdf_arg(pair.reference, "REF")
             test = load_brdf_arg(pair.test, "TEST")
             store = _store(task.tables_dir)
-        result = compare(ref, test, surfaces=list(pair.surfaces), metrics=list(task.metrics),
+        result = engine.compare(ref, test, surfaces=list(pair.surfaces), metrics=list(task.metrics),
                          maps=list(task.maps), resolution=pair.resolution, region=pair.region,
                          store=store, implementation=pair.implementation,
                          blind_spot_domain=pair.blind_spot_domain)
@@ -375,11 +386,6 @@ def _baseline_checks(task: PairTask, surface: str, values: dict) -> list:
 
 
 def _images(s, lit, pair: PairSpec, all_maps: bool) -> dict:
-    from brdfdiff.display import DisplaySettings, quantize_uint8
-    from brdfdiff.maps import MAP_NAMES
-    from brdfdiff.metrics import difference_maps
-    from brdfdiff.metrics import MetricContext
-
     maps = dict(s.maps)
     missing = [m for m in (MAP_NAMES if all_maps else ("delta_e2000",)) if m not in maps]
     if missing:
@@ -433,8 +439,6 @@ def _prebuild_tables(pairs, tables_dir, log=None) -> dict:
 
 def _load_brdfs(pairs) -> dict:
     """Every BRDF of the run, read once: argument text -> BRDF (bad input: GateInputError)."""
-    from brdfdiff.brdf import load_brdf as load_brdf_arg
-
     out: dict = {}
     for p in pairs:
         for label, src in (("REF", p.reference), ("TEST", p.test)):
@@ -480,11 +484,6 @@ def run_gate(config: GateConfig, executor=None, *, no_fail: bool = False,
     ValueError
         Bad input (:class:`GateInputError`): missing or invalid BRDF file, bad baseline file.
     """
-    from brdfdiff.metrics import DEFAULT_METRICS
-
-    from .baseline import baseline_entry, load_baseline, read_raw_pairs, write_baseline
-    from brdfdiff.infra.executors import SerialExecutor
-
     t0 = time.perf_counter()
     executor = executor or SerialExecutor()
     pairs = list(config.pairs)
@@ -509,8 +508,6 @@ def run_gate(config: GateConfig, executor=None, *, no_fail: bool = False,
         metrics = list(p.metrics or DEFAULT_METRICS)
         metrics += [m for m in p.rules.metrics_needed() if m not in metrics]
         if compare_baseline and bs.metrics:
-            from .config import base_metric
-
             metrics += [b for b in map(base_metric, bs.metrics) if b not in metrics]
         maps = ("delta_e2000",) if p.rules.has_pixel_rules else ()
         tasks.append(PairTask(i, p, tuple(metrics), maps, stored.get(p.name),

@@ -1,7 +1,7 @@
 """The rules a gate pair is held to: :class:`Rules` (per-metric limits, per-pixel rules) and
 the limits' syntax in ``brdfdiff.toml`` and on the command line (``metric=value,...``).  The
 value names a rule may use, and which way each is better, are
-:mod:`brdfdiff.metrics.directions`'; the rules' evaluation is :mod:`brdfdiff.gate.rules`'.
+:mod:`brdfdiff.metrics.directions`'; the rules' evaluation is :mod:`brdfdiff.gate.checks`'.
 """
 
 from __future__ import annotations
@@ -94,10 +94,6 @@ class Rules:
             return self
         return replace(self, warn_below={**self.warn_below,
                                          "visible_fraction": DEFAULT_WARN_VISIBLE_FRACTION})
-
-    def is_empty(self) -> bool:
-        """True when no threshold of any kind is set."""
-        return not any(getattr(self, k) for k in RULE_KINDS) and not self.has_pixel_rules
 
     def as_dict(self) -> dict:
         """Plain-dict form (for the JSON report)."""

@@ -36,6 +36,9 @@ from .routers.service import WEB_DIR
 from .runtime import ResultStore, WorkPool
 from .settings import Settings
 from .storage import BrdfStore, ResultDisk
+from brdfdiff.infra.allocator import tune_allocator
+from brdfdiff.errors import BuildStopped
+from brdfdiff.http.server import SHUTDOWN_JOIN_S
 
 __all__ = ["create_app", "app_from_env", "ApiError"]
 
@@ -93,7 +96,6 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
         # it between tables and between the views of a stack; a table being rendered is
         # finished and written whole first.
         from brdfdiff.precompute.recipes import SHIPPED
-        from brdfdiff.errors import BuildStopped
 
         stop = service.stopping
         names = store.names()
@@ -133,8 +135,6 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
     @asynccontextmanager
     async def lifespan(_app):
         import asyncio
-
-        from .server import SHUTDOWN_JOIN_S
 
         service.loop = asyncio.get_running_loop()
         if warmup:
@@ -261,8 +261,6 @@ def app_from_env() -> FastAPI:
     app in its own process, does not.
     """
     import os
-
-    from brdfdiff.infra.allocator import tune_allocator
 
     tune_allocator()
     return create_app(Settings.from_env(),

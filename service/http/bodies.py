@@ -23,6 +23,8 @@ from brdfdiff.errors import InvalidInput
 
 from .deps import ServiceState
 from .errors import ApiError, format_validation, loads_json
+from brdfdiff.brdf import BRDFError, parse_material
+from brdfdiff.http.storage import evicted_message, parse_brdf_id
 
 __all__ = ["read_body", "parse_options", "load_brdf_part", "body_doc", "gunzip_capped",
            "resolve_brdf", "read_upload"]
@@ -266,10 +268,6 @@ def resolve_brdf(service: ServiceState, part: str, value):
     ``value`` is a spec dict, ``{"id": "sha256:..."}`` or ``(filename, bytes)`` of an upload
     (kept in the BRDF store, so the recipe names it by id and any process can recompute).
     """
-    from brdfdiff.brdf import BRDFError, parse_material
-
-    from .storage import evicted_message, parse_brdf_id
-
     try:
         if isinstance(value, tuple):
             filename, data = value

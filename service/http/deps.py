@@ -28,6 +28,7 @@ from .progress import JobBoard
 from .runtime import ResultStore, WorkPool
 from .settings import Settings
 from .storage import BrdfStore, ResultDisk
+from brdfdiff.warmup import stop_helper
 
 __all__ = ["ServiceState", "get_service", "Service", "require_token", "require_ready"]
 
@@ -104,8 +105,6 @@ class ServiceState:
             interpreter may then finalise); False when one still runs after ``timeout``.
         """
         import time
-
-        from brdfdiff.warmup import stop_helper
 
         if self.stop_deadline is None:  # a second call waits only what is left of the first
             self.stop_deadline = time.monotonic() + timeout

@@ -28,6 +28,7 @@ import numpy as np
 from brdfdiff.infra.atomic import write_bytes_atomic
 from brdfdiff.errors import InvalidInput
 from brdfdiff.lru import ByteLRU
+from brdfdiff.brdf import load_brdf_bytes
 
 __all__ = ["BRDF_ID", "BrdfStore", "ResultDisk", "parse_brdf_id", "evicted_message"]
 
@@ -105,8 +106,6 @@ class BrdfStore:
         """
         import hashlib
 
-        from brdfdiff.brdf import load_brdf_bytes
-
         hexdigest = hashlib.sha256(data).hexdigest()
         brdf = self.cached(hexdigest)
         if brdf is not None and brdf.filename == os.path.basename(str(filename)):
@@ -163,7 +162,6 @@ class BrdfStore:
         desc = self.describe(hexdigest)
         if desc is None:
             return None
-        from brdfdiff.brdf import load_brdf_bytes
 
         try:
             data = self._paths(hexdigest)[0].read_bytes()

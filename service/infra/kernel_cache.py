@@ -33,6 +33,7 @@ import functools
 import json
 import os
 from pathlib import Path
+from brdfdiff.infra.userdirs import numba_cache_dir
 
 __all__ = ["kernel", "cache_root_for_kernels", "prebuilt_root", "prebuilt_status",
            "build_into", "target_description", "BUILD_INFO"]
@@ -53,8 +54,6 @@ def cache_root_for_kernels() -> str:
     """Where brdfdiff's kernels compiled on this machine are cached: ``NUMBA_CACHE_DIR``
     when set (numba's config), else :func:`~brdfdiff.infra.userdirs.numba_cache_dir`."""
     from numba.core import config
-
-    from brdfdiff.infra.userdirs import numba_cache_dir
 
     return config.CACHE_DIR or str(numba_cache_dir())
 

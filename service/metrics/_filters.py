@@ -16,12 +16,25 @@ with ``r = (len(k) - 1) // 2``.
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
 from brdfdiff.infra.kernel_cache import kernel
-import numpy as np
 
 REFLECT = 0
 NEAREST = 1
+
+
+@kernel(inline="always")
+def reflect_index(i, n):
+    """Index ``i`` of a padded row of ``n`` samples in the row: scipy's "reflect" (half-sample
+    symmetric) boundary, valid for any overshoot (the one rule of the filters and of SSIM)."""
+    period = 2 * n
+    i = i % period
+    if i < 0:
+        i += period
+    if i >= n:
+        i = period - 1 - i
+    return i
 
 
 @kernel(inline="always")
@@ -32,14 +45,7 @@ def _idx(i, n, mode):
         if i >= n:
             return n - 1
         return i
-    # reflect (half-sample symmetric), valid for any overshoot
-    period = 2 * n
-    i = i % period
-    if i < 0:
-        i += period
-    if i >= n:
-        i = period - 1 - i
-    return i
+    return reflect_index(i, n)
 
 
 @kernel(parallel=True, fastmath=True)

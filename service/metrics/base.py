@@ -230,9 +230,6 @@ class Metric:
             return imp.values(ctx)
         return imp.reduce(ctx, self._map(ctx, which, imp))
 
-    def has_map(self, implementation: str = "fast") -> bool:
-        return self.resolve(implementation)[1].map is not None
-
     def map(self, ctx: MetricContext, implementation: str = "fast") -> np.ndarray:
         """Per-pixel map, float32 (H, W) (shared with :meth:`values` within a context)."""
         which, imp, _ = self.resolve(implementation)

@@ -38,6 +38,7 @@ from brdfdiff.infra.fastmath import atan2_vec as _atan2
 from brdfdiff.display import REC709_LUMA, _clip01, _srgb_enc1
 from brdfdiff.errors import InvalidInput
 from brdfdiff.lut import cbrt_unit, srgb_decode_unit
+from brdfdiff.display import srgb_decode
 
 __all__ = [
     "M_SRGB_TO_XYZ",
@@ -444,8 +445,6 @@ def delta_e2000_map(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
 
 def _display_to_ictcp(display: np.ndarray, white_cd_m2: float) -> np.ndarray:
     import colour
-
-    from brdfdiff.display import srgb_decode
 
     lin709 = srgb_decode(display).astype(np.float64) * white_cd_m2
     m = colour.matrix_RGB_to_RGB(

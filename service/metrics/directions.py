@@ -2,7 +2,7 @@
 their stats (``delta_e2000_p95`` is better lower, as ``delta_e2000`` is) and the values of the
 blind-spot report; and the share of the BRDF difference below which a surface warns.
 
-The gate's rules (:mod:`brdfdiff.gate.thresholds`, :mod:`brdfdiff.gate.rules`) and the
+The gate's rules (:mod:`brdfdiff.gate.thresholds`, :mod:`brdfdiff.gate.checks`) and the
 notebook's metric tables (:mod:`brdfdiff.notebook.results`) read them from here.
 """
 

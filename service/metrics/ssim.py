@@ -27,7 +27,7 @@ import numba as nb
 from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
-from ._filters import gaussian_kernel
+from ._filters import gaussian_kernel, reflect_index
 from brdfdiff.errors import InvalidInput
 
 __all__ = [
@@ -53,22 +53,10 @@ _KF = _K.astype(np.float32)
 
 
 @kernel(inline="always")
-def _reflect(i, n):
-    # scipy "reflect" (half-sample symmetric) index, any overshoot
-    period = 2 * n
-    i = i % period
-    if i < 0:
-        i += period
-    if i >= n:
-        i = period - 1 - i
-    return i
-
-
-@kernel(inline="always")
 def _col(j, r, w):
     # padded column j -> image column (reflect); branch-free inside the image
     jj = j - r
-    return jj if (jj >= 0) & (jj < w) else _reflect(jj, w)
+    return jj if (jj >= 0) & (jj < w) else reflect_index(jj, w)
 
 
 @kernel(inline="always", fastmath=True)
@@ -106,16 +94,16 @@ def _vrows(src, i, k, acc):
     if k.shape[0] == 11:  # unrolled taps, as in _hrow
         k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10 = (k[0], k[1], k[2], k[3], k[4], k[5],
                                                        k[6], k[7], k[8], k[9], k[10])
-        i0 = _reflect(i - 5, h)
-        i1 = _reflect(i - 4, h)
-        i2 = _reflect(i - 3, h)
-        i3 = _reflect(i - 2, h)
-        i4 = _reflect(i - 1, h)
-        i6 = _reflect(i + 1, h)
-        i7 = _reflect(i + 2, h)
-        i8 = _reflect(i + 3, h)
-        i9 = _reflect(i + 4, h)
-        i10 = _reflect(i + 5, h)
+        i0 = reflect_index(i - 5, h)
+        i1 = reflect_index(i - 4, h)
+        i2 = reflect_index(i - 3, h)
+        i3 = reflect_index(i - 2, h)
+        i4 = reflect_index(i - 1, h)
+        i6 = reflect_index(i + 1, h)
+        i7 = reflect_index(i + 2, h)
+        i8 = reflect_index(i + 3, h)
+        i9 = reflect_index(i + 4, h)
+        i10 = reflect_index(i + 5, h)
         for c in range(nc):
             a = acc[c]
             s0 = src[c, i0]
@@ -143,7 +131,7 @@ def _vrows(src, i, k, acc):
         for j in range(w):
             a[j] = 0.0
     for t in range(k.shape[0]):
-        ii = _reflect(i + t - r, h)
+        ii = reflect_index(i + t - r, h)
         kt = k[t]
         for c in range(nc):
             a = acc[c]
@@ -445,8 +433,8 @@ def _cid_h_row(lab1, lab2, k, tmp, i):
     for j in range(r, w + r):  # interior columns (vectorised)
         _cid_px(lab1, lab2, i, j - r, buf, j)
     for j in range(r):  # reflected borders
-        _cid_px(lab1, lab2, i, _reflect(j - r, w), buf, j)
-        _cid_px(lab1, lab2, i, _reflect(w + j, w), buf, w + r + j)
+        _cid_px(lab1, lab2, i, reflect_index(j - r, w), buf, j)
+        _cid_px(lab1, lab2, i, reflect_index(w + j, w), buf, w + r + j)
     _hrow(buf, k, tmp, i)
 
 

@@ -25,12 +25,12 @@ Pure rendering: every function only builds strings (HTML with inline PNG images 
 
 Size
 ----
-One display is at most :attr:`DisplayOptions.max_bytes` bytes of HTML (default 1 MB), so a
+One display is at most :attr:`HtmlBudget.max_bytes` bytes of HTML (default 1 MB), so a
 notebook stays small: thumbnails are first drawn with the longest side
-:attr:`DisplayOptions.thumbnail_side`, then shrunk (down to
-:attr:`DisplayOptions.min_thumbnail_side`), then images are left out, least useful first, and
+:attr:`HtmlBudget.thumbnail_side`, then shrunk (down to
+:attr:`HtmlBudget.min_thumbnail_side`), then images are left out, least useful first, and
 the display says so (:mod:`brdfdiff.notebook.html`).  The text is never cut, except the rows
-of a gate report's verdict table or a batch's table beyond :attr:`DisplayOptions.max_rows`
+of a gate report's verdict table or a batch's table beyond :attr:`HtmlBudget.max_rows`
 (failing and warning rows are kept first).  Change the limits for the process with
 :func:`set_display`, or for a block with :func:`display_options`::
 
@@ -43,6 +43,6 @@ This package's own names are those options (:mod:`brdfdiff.notebook.html`); it i
 of the displays, so that importing one of them loads only what it draws.
 """
 
-from .html import DisplayOptions, display_options, set_display
+from .html import HtmlBudget, display_options, set_display
 
-__all__ = ["DisplayOptions", "set_display", "display_options"]
+__all__ = ["HtmlBudget", "set_display", "display_options"]

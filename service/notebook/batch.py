@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from .html import (
-    DisplayOptions,
+    HtmlBudget,
     _ceil_div,
     _e,
     _gallery,
@@ -85,20 +85,20 @@ def metric_plot_image(batch, side: int) -> np.ndarray:
     return np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy()
 
 
-def batch_html(batch, opts: DisplayOptions | None = None) -> str:
+def batch_html(batch, opts: HtmlBudget | None = None) -> str:
     """The rich display of a :class:`~brdfdiff.batch.BatchResult`: the reference, a table
     with one row per test and surface (a small thumbnail of the test's render, the metrics,
     visible_fraction, with the better direction in the header) and a plot of each metric
     across the tests, in order (:func:`metric_plot_image`).
 
-    Thumbnails are a quarter of :attr:`DisplayOptions.thumbnail_side` (at least 16 px) and
+    Thumbnails are a quarter of :attr:`HtmlBudget.thumbnail_side` (at least 16 px) and
     are left out before the plot when the byte budget is short; rows beyond
-    :attr:`DisplayOptions.max_rows` are not shown (the display says so).
+    :attr:`HtmlBudget.max_rows` are not shown (the display says so).
 
     Parameters
     ----------
     batch : BatchResult
-    opts : DisplayOptions, optional
+    opts : HtmlBudget, optional
         Default: :data:`options`.
 
     Returns

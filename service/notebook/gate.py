@@ -1,13 +1,13 @@
 """The rich display of a gate report (:class:`~brdfdiff.gate.runner.GateReport`, the report of
 :func:`brdfdiff.check` and :func:`brdfdiff.testing.assert_brdf_close`): its verdict, the table
 of every check (pair, surface, metric, value, limit, rule, status; failing and warning rows
-kept first beyond :attr:`~brdfdiff.notebook.html.DisplayOptions.max_rows`) and the images of
+kept first beyond :attr:`~brdfdiff.notebook.html.HtmlBudget.max_rows`) and the images of
 the failing cases the run kept."""
 
 from __future__ import annotations
 
 from .html import (
-    DisplayOptions,
+    HtmlBudget,
     _e,
     _gallery,
     _kv_table,
@@ -27,7 +27,7 @@ def _check_status(check) -> str:
     return "pass" if check.passed else check.severity
 
 
-def gate_html(report, opts: DisplayOptions | None = None) -> str:
+def gate_html(report, opts: HtmlBudget | None = None) -> str:
     """The rich display of a :class:`~brdfdiff.gate.runner.GateReport`: its verdict, the table
     of every check (pair, surface, metric, value, limit, rule, status) and the images of the
     failing cases the run kept (``want_images``)."""

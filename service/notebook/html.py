@@ -5,9 +5,9 @@ Each display (:mod:`brdfdiff.notebook.results`, :mod:`~brdfdiff.notebook.gate`,
 :mod:`~brdfdiff.notebook.tables`, :mod:`~brdfdiff.notebook.batch`,
 :func:`brdfdiff.brdf.preview.brdf_html`) builds a list of parts (HTML strings, :class:`_Picture` and
 the :data:`_NOTE` marker) and hands it to :func:`_render`, which keeps it within
-:attr:`DisplayOptions.max_bytes`: thumbnails are first drawn with the longest side
-:attr:`DisplayOptions.thumbnail_side`, then shrunk (down to
-:attr:`DisplayOptions.min_thumbnail_side`), then images are left out, least useful first, and
+:attr:`HtmlBudget.max_bytes`: thumbnails are first drawn with the longest side
+:attr:`HtmlBudget.thumbnail_side`, then shrunk (down to
+:attr:`HtmlBudget.min_thumbnail_side`), then images are left out, least useful first, and
 the display says so.  Pure rendering: strings only, nothing is read or written.
 
 This module also holds :func:`brdf_label`, the one-line text label of a BRDF's
@@ -31,7 +31,7 @@ from brdfdiff.imageio import encode_png
 from brdfdiff.reprs import num, percent
 
 __all__ = [
-    "DisplayOptions",
+    "HtmlBudget",
     "options",
     "set_display",
     "display_options",
@@ -41,8 +41,10 @@ __all__ = [
 
 # --------------------------------------------------------------------------------- options
 @dataclass
-class DisplayOptions:
-    """The limits of every rich display (change them with :func:`set_display`).
+class HtmlBudget:
+    """The HTML budget of every rich display: its limits (change them with
+    :func:`set_display`; not the exposure and display transform of the renders, which is
+    :class:`brdfdiff.display.DisplaySettings`).
 
     Attributes
     ----------
@@ -63,14 +65,14 @@ class DisplayOptions:
 
 
 #: The options in force (module-wide; :func:`set_display` changes them).
-options = DisplayOptions()
+options = HtmlBudget()
 
 _MINIMUM = {"max_bytes": 1, "thumbnail_side": 8, "min_thumbnail_side": 8, "max_rows": 1}
 
 
 def set_display(*, max_bytes: int | None = None, thumbnail_side: int | None = None,
                 min_thumbnail_side: int | None = None,
-                max_rows: int | None = None) -> DisplayOptions:
+                max_rows: int | None = None) -> HtmlBudget:
     """Change the limits of the rich displays (those not given stay as they are).
 
     Parameters
@@ -86,7 +88,7 @@ def set_display(*, max_bytes: int | None = None, thumbnail_side: int | None = No
 
     Returns
     -------
-    DisplayOptions
+    HtmlBudget
         A copy of the options as they were before the call (pass its fields back to restore).
 
     Raises
@@ -117,7 +119,7 @@ def display_options(**limits):
     try:
         yield options
     finally:
-        for f in fields(DisplayOptions):
+        for f in fields(HtmlBudget):
             setattr(options, f.name, getattr(before, f.name))
 
 
@@ -237,7 +239,7 @@ class _Note:
 _NOTE = _Note()
 
 
-def _budget_note(side: int, dropped: int, total: int, opts: DisplayOptions,
+def _budget_note(side: int, dropped: int, total: int, opts: HtmlBudget,
                  text_over: bool) -> str:
     parts = []
     if side < opts.thumbnail_side:
@@ -253,7 +255,7 @@ def _budget_note(side: int, dropped: int, total: int, opts: DisplayOptions,
     return f'<p class="note">{_e(text[0].upper() + text[1:])}.</p>'
 
 
-def _render(parts: list, opts: DisplayOptions | None = None) -> str:
+def _render(parts: list, opts: HtmlBudget | None = None) -> str:
     """Join ``parts`` (HTML strings, :class:`_Picture` and the note marker) into one display
     of at most ``opts.max_bytes`` bytes: shrink the thumbnails, then leave images out."""
     opts = opts or options

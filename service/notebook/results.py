@@ -21,7 +21,7 @@ from brdfdiff.maps import map_heatmap
 from brdfdiff.metrics.directions import DEFAULT_WARN_VISIBLE_FRACTION, direction
 
 from .html import (
-    DisplayOptions,
+    HtmlBudget,
     _area,
     _cells_picture,
     _e,
@@ -137,12 +137,12 @@ def _surface_parts(s) -> list:
             *_gallery(pictures)]
 
 
-def surface_html(s, opts: DisplayOptions | None = None) -> str:
+def surface_html(s, opts: HtmlBudget | None = None) -> str:
     """The rich display of one :class:`~brdfdiff.results.SurfaceResult`."""
     return _render(_wrap(["<div><b>SurfaceResult</b></div>", _NOTE, *_surface_parts(s)]), opts)
 
 
-def compare_html(result, opts: DisplayOptions | None = None) -> str:
+def compare_html(result, opts: HtmlBudget | None = None) -> str:
     """The rich display of a :class:`~brdfdiff.results.CompareResult`: per surface the metrics
     (with the better direction), the blind-spot share and its warning, thumbnails of both
     renders, the result's difference maps and the blind-spot picture.
@@ -150,7 +150,7 @@ def compare_html(result, opts: DisplayOptions | None = None) -> str:
     Parameters
     ----------
     result : CompareResult
-    opts : DisplayOptions, optional
+    opts : HtmlBudget, optional
         Default: :data:`options`.
 
     Returns

@@ -13,7 +13,7 @@ import numpy as np
 from brdfdiff.precompute.coverage import unfold_iso, unfold_onion
 
 from .html import (
-    DisplayOptions,
+    HtmlBudget,
     _cells_picture,
     _details,
     _e,
@@ -91,7 +91,7 @@ def _pixel_counts(mask) -> str:
     return ", ".join(f"{int(np.count_nonzero(m == k)):,} {n}" for k, n in enumerate(names))
 
 
-def table_html(table, opts: DisplayOptions | None = None) -> str:
+def table_html(table, opts: HtmlBudget | None = None) -> str:
     """The rich display of a direction table (:class:`~brdfdiff.tables.schema.LoadedTable`)
     or a view stack (:class:`~brdfdiff.tables.stackfile.StackTable`): attributes, coverage
     figures (onion-slice and isotropic cells) and the mask."""

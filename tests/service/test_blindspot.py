@@ -14,7 +14,7 @@ from brdfdiff.blindspot import write_blindspot_figure
 from brdfdiff.brdf import (load_brdf, parse_material, tabulate_microfacet_rgl, write_grid,
                           write_merl, write_utia)
 from brdfdiff.display import REC709_LUMA
-from brdfdiff.engine import TableStore
+from brdfdiff.table_store import TableStore
 from brdfdiff.precompute.coverage import N_NODES, onion_bins, onion_histogram, to_onion
 
 LAMBERT = {"model": "lambert", "params": {"albedo": 0.3}}

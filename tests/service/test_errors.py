@@ -14,6 +14,7 @@ import brdfdiff
 import brdfdiff.engine as engine
 from brdfdiff.cli import EXIT_BAD_INPUT, EXIT_INTERNAL, main
 from brdfdiff.errors import BrdfdiffError, InvalidInput, NotFound
+from brdfdiff.table_store import TableStore
 
 A = {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2}}
 B = {"model": "ggx", "params": {"alpha_x": 0.3, "alpha_y": 0.3}}
@@ -30,7 +31,7 @@ def _inject(monkeypatch, fault):
 @pytest.fixture(scope="module")
 def tables(tmp_path_factory):
     d = tmp_path_factory.mktemp("tables")
-    engine.TableStore(d).get("sphere", (48, 36))
+    TableStore(d).get("sphere", (48, 36))
     return d
 
 

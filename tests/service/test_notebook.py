@@ -400,7 +400,9 @@ def test_gate_report_verdict_table(store):
 def test_gate_report_shows_the_images_of_failing_cases(tables_dir):
     import json
 
-    from brdfdiff.gate.config import GateConfig, Rules, single_pair
+    from brdfdiff.gate.config import GateConfig
+    from brdfdiff.gate.thresholds import Rules
+    from brdfdiff.gate.pairing import single_pair
     from brdfdiff.gate.runner import run_gate
 
     rules = Rules(fail_above={"delta_e2000": 0.5})

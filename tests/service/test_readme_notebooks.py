@@ -14,7 +14,7 @@ def _section() -> str:
 
 
 def test_the_notebooks_and_pytest_examples_run(tmp_path, monkeypatch, capsys):
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
     from brdfdiff.testing import BrdfCloseWarning
 
     blocks = re.findall(r"```python\n(.*?)```", _section(), re.S)

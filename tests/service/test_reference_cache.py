@@ -6,7 +6,9 @@ import pytest
 from brdfdiff.brdf import parse_material, read_utia, write_utia
 from brdfdiff.brdf.base import BRDF
 from brdfdiff.display import DisplaySettings
-from brdfdiff.engine import ReferenceCache, TableStore, compare
+from brdfdiff.reference_cache import ReferenceCache
+from brdfdiff.table_store import TableStore
+from brdfdiff.engine import compare
 from brdfdiff.metrics import MetricContext, PreparedReference, compute_metrics
 
 SIZE = (160, 120)

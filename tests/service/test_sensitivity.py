@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from brdfdiff.engine import TableStore
+from brdfdiff.table_store import TableStore
 from brdfdiff.experiments import sensitivity as sx
 
 REPO = Path(__file__).resolve().parents[2]

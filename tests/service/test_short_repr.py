@@ -129,7 +129,9 @@ def test_stack_names_views_union_and_each_views_coverage(store):
 
 # ---------------------------------------------------------------------------- gate report
 def test_gate_report_gives_status_exit_code_and_pair_counts(store):
-    from brdfdiff.gate.config import GateConfig, Rules, single_pair
+    from brdfdiff.gate.config import GateConfig
+    from brdfdiff.gate.thresholds import Rules
+    from brdfdiff.gate.pairing import single_pair
     from brdfdiff.gate.runner import run_gate
 
     rules = Rules(fail_above={"delta_e2000": 0.5})

@@ -15,7 +15,7 @@ from PIL import Image
 import brdfdiff
 from brdfdiff import testing
 from brdfdiff.brdf.models import GGX
-from brdfdiff.engine import TableStore
+from brdfdiff.table_store import TableStore
 from brdfdiff.errors import InvalidInput, NotFound
 from brdfdiff.testing import BrdfCloseWarning, assert_brdf_close
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from brdfdiff.cli import main
-from brdfdiff.engine import TableStore
+from brdfdiff.table_store import TableStore
 from brdfdiff.warmup import WarmupState, warm
 
 
@@ -75,15 +75,15 @@ def test_synthetic_table_has_a_real_tables_layout(tmp_path):
 
 
 def test_kernels_only_and_the_warm_marker(tmp_path, monkeypatch, capsys):
-    from brdfdiff import warmup
-
     import numba
+
+    from brdfdiff.infra import kernels
 
     # the marker lives beside the kernels of the cache this process's numba uses
     # (numba.config.CACHE_DIR, read at each call; the kernels defined already keep theirs)
     monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
-    assert not warmup.is_warm()
+    assert not kernels.is_warm()
     assert main(["warmup", "--kernels-only"]) == 0
-    assert warmup.is_warm()
+    assert kernels.is_warm()
     assert "kernel comparisons" in capsys.readouterr().out
     assert main(["warmup", "--kernels-only", "--tables-only"]) == 2

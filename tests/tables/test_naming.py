@@ -86,7 +86,7 @@ def test_tables_build_then_compare_reuses_and_never_overwrites(tmp_path):
 
 
 def test_store_reports_a_file_of_another_size_and_replaces_it(tmp_path, small_tables, caplog):
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
     from brdfdiff.tables.schema import write_table
 
     d = tmp_path / "t"
@@ -106,7 +106,7 @@ def test_store_reports_a_file_of_another_size_and_replaces_it(tmp_path, small_ta
 
 
 def test_store_reports_a_file_of_another_recipe(tmp_path, recipes, small_tables):
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
     from brdfdiff.precompute.build import build_table
     from brdfdiff.tables.schema import write_table
 

@@ -10,6 +10,7 @@ import numpy as np
 from brdfdiff.infra import atomic
 
 from ..base import BRDF, BRDFError, sha256_hex
+from brdfdiff.reprs import clip
 
 __all__ = ["MeasuredBRDF", "atomic_write_bytes", "atomic_writer", "check_finite", "tabulate"]
 
@@ -46,8 +47,6 @@ class MeasuredBRDF(BRDF):
 
     def __repr__(self) -> str:
         """``<ClassName format file NAME, SIZE, sha256 PREFIX…>`` (one line)."""
-        from brdfdiff.reprs import clip
-
         size = (f"{self.size_bytes / 1e6:.1f} MB" if self.size_bytes >= 100_000 else
                 f"{self.size_bytes:,} bytes")
         return clip(f"<{type(self).__name__} {self.format} file {self.filename}, {size}, "

@@ -181,6 +181,17 @@ def _param(values, p):
 
 
 @kernel(inline="always", error_model="numpy")
+def _cell(ux, uy, w, h):
+    """The grid cell of a point (ux, uy) in [0, 1]^2 on an h x w node grid: its corner node
+    (px, py), clamped so that (px + 1, py + 1) exists, and the fractions (fx, fy) in it."""
+    x = ux * (w - 1)
+    y = uy * (h - 1)
+    px = min(max(int(x), 0), w - 2)
+    py = min(max(int(y), 0), h - 2)
+    return px, py, x - px, y - py
+
+
+@kernel(inline="always", error_model="numpy")
 def _at4(arr, a0, a1, wa, b0, b1, wb, y, x):
     return ((1.0 - wa) * ((1.0 - wb) * arr[a0, b0, y, x] + wb * arr[a0, b1, y, x])
             + wa * ((1.0 - wb) * arr[a1, b0, y, x] + wb * arr[a1, b1, y, x]))
@@ -192,21 +203,22 @@ def _at3(arr, a0, a1, wa, b0, b1, wb, y):
             + wa * ((1.0 - wb) * arr[a1, b0, y] + wb * arr[a1, b1, y]))
 
 
+@kernel(inline="always", error_model="numpy")
+def _columns(arr, a0, a1, wa, b0, b1, wb, row, col, fy):
+    """``arr`` (interpolated in both parameters) at columns ``col`` and ``col + 1``, each
+    interpolated between rows ``row`` and ``row + 1`` by ``fy``."""
+    v00 = _at4(arr, a0, a1, wa, b0, b1, wb, row, col)
+    v10 = _at4(arr, a0, a1, wa, b0, b1, wb, row, col + 1)
+    v01 = _at4(arr, a0, a1, wa, b0, b1, wb, row + 1, col)
+    v11 = _at4(arr, a0, a1, wa, b0, b1, wb, row + 1, col + 1)
+    return (1.0 - fy) * v00 + fy * v01, (1.0 - fy) * v10 + fy * v11
+
+
 @kernel(error_model="numpy")
 def _invert(data, cond, marg, a0, a1, wa, b0, b1, wb, ux, uy):
     h, w = data.shape[2], data.shape[3]
-    x = ux * (w - 1)
-    y = uy * (h - 1)
-    px = min(max(int(x), 0), w - 2)
-    py = min(max(int(y), 0), h - 2)
-    fx = x - px
-    fy = y - py
-    v00 = _at4(data, a0, a1, wa, b0, b1, wb, py, px)
-    v10 = _at4(data, a0, a1, wa, b0, b1, wb, py, px + 1)
-    v01 = _at4(data, a0, a1, wa, b0, b1, wb, py + 1, px)
-    v11 = _at4(data, a0, a1, wa, b0, b1, wb, py + 1, px + 1)
-    c0 = (1.0 - fy) * v00 + fy * v01
-    c1 = (1.0 - fy) * v10 + fy * v11
+    px, py, fx, fy = _cell(ux, uy, w, h)
+    c0, c1 = _columns(data, a0, a1, wa, b0, b1, wb, py, px, fy)
     sx = fx * (c0 + 0.5 * fx * (c1 - c0))
     sx += ((1.0 - fy) * _at4(cond, a0, a1, wa, b0, b1, wb, py, px)
            + fy * _at4(cond, a0, a1, wa, b0, b1, wb, py + 1, px))
@@ -239,12 +251,7 @@ def _sample(data, cond, marg, a0, a1, wa, b0, b1, wb, sx, sy):
         col += 1
     sx -= ((1.0 - fy) * _at4(cond, a0, a1, wa, b0, b1, wb, row, col)
            + fy * _at4(cond, a0, a1, wa, b0, b1, wb, row + 1, col))
-    v00 = _at4(data, a0, a1, wa, b0, b1, wb, row, col)
-    v10 = _at4(data, a0, a1, wa, b0, b1, wb, row, col + 1)
-    v01 = _at4(data, a0, a1, wa, b0, b1, wb, row + 1, col)
-    v11 = _at4(data, a0, a1, wa, b0, b1, wb, row + 1, col + 1)
-    c0 = (1.0 - fy) * v00 + fy * v01
-    c1 = (1.0 - fy) * v10 + fy * v11
+    c0, c1 = _columns(data, a0, a1, wa, b0, b1, wb, row, col, fy)
     if abs(c0 - c1) < 1e-4 * (c0 + c1):
         fx = 2.0 * sx / (c0 + c1)
     else:
@@ -290,12 +297,7 @@ def marginal_sample(warp, p0_values, p1_values, p0, p1, s) -> np.ndarray:
 @kernel(inline="always", error_model="numpy")
 def _bilinear(grid, ux, uy):
     h, w = grid.shape
-    x = ux * (w - 1)
-    y = uy * (h - 1)
-    px = min(max(int(x), 0), w - 2)
-    py = min(max(int(y), 0), h - 2)
-    fx = x - px
-    fy = y - py
+    px, py, fx, fy = _cell(ux, uy, w, h)
     return ((1.0 - fy) * ((1.0 - fx) * grid[py, px] + fx * grid[py, px + 1])
             + fy * ((1.0 - fx) * grid[py + 1, px] + fx * grid[py + 1, px + 1]))
 

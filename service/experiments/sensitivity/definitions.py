@@ -10,6 +10,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from brdfdiff.errors import InvalidInput
+from brdfdiff.metrics import METRICS
+from brdfdiff.validation import check_names
+from brdfdiff.brdf import parse_material
+from brdfdiff.brdf.measured.common import tabulate
+from brdfdiff.brdf.measured.utia import utia_axes
+from brdfdiff.brdf.measured.utia import UTIABRDF
 
 
 #: Test materials: name -> (kind, analytic spec). Lobe sums in the spirit of the six UTIA
@@ -113,10 +119,6 @@ def available_metrics(names=None, size=None) -> tuple[list[str], dict[str, str]]
     ValueError
         Unknown metric name.
     """
-    from brdfdiff.metrics import METRICS
-
-    from brdfdiff.validation import check_names
-
     names = list(METRICS) if names is None else list(check_names("metrics", names,
                                                                  list(METRICS), "metric"))
     skipped = {}
@@ -132,8 +134,6 @@ def available_metrics(names=None, size=None) -> tuple[list[str], dict[str, str]]
 
 def identity_value(metric: str) -> float:
     """Value of ``metric`` for two identical images (0, 1 for SSIM-like, inf for PSNR)."""
-    from brdfdiff.metrics import METRICS
-
     spec = METRICS[metric]
     lo, hi = spec.value_range
     return float(lo if spec.direction == "lower" else hi)
@@ -160,10 +160,6 @@ def tabulate_material(name: str) -> np.ndarray:
     -------
     numpy.ndarray, shape (3, 6, 48, 6, 48), float64
     """
-    from brdfdiff.brdf import parse_material
-    from brdfdiff.brdf.measured.common import tabulate
-    from brdfdiff.brdf.measured.utia import utia_axes
-
     brdf = parse_material(MATERIALS[name][1])
     theta, phi = utia_axes()
     grid = tabulate(brdf, theta, phi, theta, phi)  # (6, 48, 6, 48, 3) float32
@@ -171,8 +167,6 @@ def tabulate_material(name: str) -> np.ndarray:
 
 
 def _utia_brdf(values: np.ndarray, label: str):
-    from brdfdiff.brdf.measured.utia import UTIABRDF
-
     values = np.ascontiguousarray(values, dtype=np.float64)
     return UTIABRDF(values, label, values.astype("<f8").tobytes())
 

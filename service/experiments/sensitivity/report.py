@@ -15,6 +15,8 @@ from brdfdiff.json_safe import json_safe
 from brdfdiff.infra.atomic import atomic_path
 from .analysis import _main_rows, visible_fraction_medians
 from .definitions import BASELINE_SURFACE, CSV_FIELDS, FILTER_LEVELS, MATERIALS
+from brdfdiff.metrics import METRICS
+from brdfdiff.engine import version
 
 
 def write_csv(path, rows) -> Path:
@@ -63,8 +65,6 @@ def write_plot(path, rows, metrics, filters, surfaces, title: str = "") -> Path:
     from matplotlib import colormaps
     from matplotlib.figure import Figure
 
-    from brdfdiff.metrics import METRICS
-
     main = _main_rows(rows, metrics)
     fig = Figure(figsize=(3.6 * len(filters), 2.3 * len(metrics) + 0.6))
     axes = fig.subplots(len(metrics), len(filters), squeeze=False)
@@ -112,8 +112,6 @@ def summary_markdown(summary: dict, surfaces, baseline: str = BASELINE_SURFACE) 
 
 def write_summary(out_dir, result: dict, summary: dict, command: str = "") -> tuple[Path, Path]:
     """Write ``summary.json`` and ``summary.md`` into ``out_dir``."""
-    from brdfdiff.engine import version
-
     out_dir = Path(out_dir)
     surfaces = result["surfaces"]
     doc = {

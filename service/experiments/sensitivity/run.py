@@ -23,6 +23,11 @@ from .definitions import (
     make_tasks,
     tabulate_material,
 )
+from brdfdiff.brdf import apply_filter
+from brdfdiff.table_store import default_store
+from brdfdiff.precompute.recipes import SHIPPED
+from brdfdiff.table_store import TableStore
+from brdfdiff import engine  # module attribute: engine.compare is patched in tests
 
 
 _TABLE_CACHE: dict[str, np.ndarray] = {}  # tabulated references, per process
@@ -47,8 +52,6 @@ def _run_shared(task: Task, spec: _RunSpec) -> list[tuple]:
     if store is None:
         store = _WORKER_STORES.get(spec.tables_dir)
         if store is None:
-            from brdfdiff.table_store import TableStore
-
             store = _WORKER_STORES[spec.tables_dir] = TableStore(spec.tables_dir,
                                                                  build_missing=False)
     return run_task(task, spec.surfaces, spec.metrics, spec.resolution, store, spec.region)
@@ -74,10 +77,6 @@ def run_task(task: Task, surfaces, metrics, resolution, store=None,
         ``(material, kind, filter, level, surface, metric_key, value)`` rows; ``metric_key``
         includes the extra statistics (e.g. ``delta_e2000_p95``).
     """
-    from brdfdiff.brdf import apply_filter
-    from brdfdiff.engine import compare
-    from brdfdiff.table_store import default_store
-
     store = store if store is not None else default_store()
 
     ref_values = _TABLE_CACHE.get(task.material)
@@ -86,7 +85,7 @@ def run_task(task: Task, surfaces, metrics, resolution, store=None,
     test_values = apply_filter(ref_values, task.filter, task.level)
     ref = _utia_brdf(ref_values, f"{task.material}.bin")
     test = _utia_brdf(test_values, f"{task.material}_{task.filter}{task.level:g}.bin")
-    result = compare(ref, test, surfaces=list(surfaces), metrics=list(metrics),
+    result = engine.compare(ref, test, surfaces=list(surfaces), metrics=list(metrics),
                      resolution=resolution, region=region, store=store)
     kind = MATERIALS[task.material][0]
     rows = []
@@ -134,9 +133,6 @@ def run_experiment(surfaces=None, metrics=None, materials=None, filters=None,
         ``rows`` (list of CSV tuples, canonical order), ``metrics``, ``skipped``, ``surfaces``,
         ``tasks`` (count), ``resolution`` [W, H], ``workers``, ``seconds``.
     """
-    from brdfdiff.precompute.recipes import SHIPPED
-    from brdfdiff.table_store import TableStore
-
     t_start = time.perf_counter()
     log = log or (lambda line: None)
     store = store or TableStore()

@@ -21,6 +21,7 @@ from ..deps import Service, require_token
 from ..errors import ApiError, error_responses
 from ..schemas import BrdfInfo
 from ..storage import evicted_message, parse_brdf_id
+from brdfdiff.brdf import BRDFError
 
 __all__ = ["router"]
 
@@ -86,7 +87,6 @@ async def upload_brdf(
         name, data = await _read_raw(request, service, filename or "upload.bin")
     if not data:
         raise ApiError(422, f"file: {name}: empty file")
-    from brdfdiff.brdf import BRDFError
 
     try:
         desc, _, created = await service.pool.run(service.brdfs.put, data, name)

@@ -10,6 +10,8 @@ from brdfdiff.maps import MAP_NAMES
 from brdfdiff.metrics import METRICS
 
 from ..schemas import MetricsInfo, ModelSchema
+from brdfdiff.brdf import model_schemas
+from brdfdiff.metrics import DEFAULT_METRICS
 
 __all__ = ["router"]
 
@@ -19,8 +21,6 @@ router = APIRouter(tags=["materials"])
 @router.get("/v1/models", response_model=list[ModelSchema])
 async def models():
     """Analytic BRDF models with their parameter schemas (name, type, unit, range, default)."""
-    from brdfdiff.brdf import model_schemas
-
     return model_schemas()
 
 
@@ -32,8 +32,6 @@ def _bound(v):
 @router.get("/v1/metrics", response_model=MetricsInfo)
 async def metrics():
     """Metric registry (direction, range, input domain) and difference-map names."""
-    from brdfdiff.metrics import DEFAULT_METRICS
-
     items = [{"name": n, "direction": s.direction, "range": [_bound(v) for v in s.value_range],
               "input": s.input, "reference": s.reference,
               "extra": [f"{n}_{k}" for k in s.stats]} for n, s in METRICS.items()]

@@ -45,6 +45,9 @@ from brdfdiff.blindspot.domain import _cell_edges
 from ..deps import Service
 from ..errors import ApiError, error_responses
 from . import compare as compare_routes
+from brdfdiff.metrics import MAPS
+from brdfdiff.metrics import color
+from brdfdiff.precompute.coverage import N_ISO_BINS
 
 __all__ = ["router", "PACK_MEDIA_TYPE", "pack_arrays", "unpack_arrays"]
 
@@ -188,8 +191,6 @@ async def _surface(service, result_id: str, surface: str | None):
 def _map_range(name: str, values: np.ndarray) -> list[float]:
     """The value range of a map's heat-map PNG (:func:`brdfdiff.maps.map_heatmap`: its
     style's display range, else the data range of the whole map, every view)."""
-    from brdfdiff.metrics import MAPS
-
     style = MAPS[name].style if name in MAPS else None
     if style is not None and style.display_range is not None:
         return [float(v) for v in style.display_range]
@@ -197,8 +198,6 @@ def _map_range(name: str, values: np.ndarray) -> list[float]:
 
 
 def _result_pack(result_id: str, sname: str, sdoc: dict, s, view: int) -> bytes:
-    from brdfdiff.metrics import color
-
     table = sdoc["table"]
     w, h = int(table["width"]), int(table["height"])
     views = int(table.get("views", 1))
@@ -245,8 +244,6 @@ async def result_pixels(
 
 
 def _cell_geometry(domain: str) -> dict:
-    from brdfdiff.precompute.coverage import N_ISO_BINS
-
     if domain == "4d":
         edges = np.degrees(_cell_edges()).round(6).tolist()
         return {"shape": [13, 13, 13, 13], "axes": ["beta_i", "alpha_i", "beta_o", "alpha_o"],

@@ -10,6 +10,8 @@ from ..bodies import body_doc, load_brdf_part, parse_options, read_body
 from ..deps import Service, require_ready, require_token
 from ..errors import error_responses
 from ..schemas import RenderOptions, RenderBody
+from brdfdiff.display import DisplaySettings, to_display
+from brdfdiff.engine import render as engine_render
 
 __all__ = ["router"]
 
@@ -29,9 +31,6 @@ async def render(request: Request, service: Service):
     ``brdf`` is a JSON spec, ``{"id": "sha256:..."}`` of a BRDF uploaded with
     ``POST /v1/brdfs`` (404 "upload it again" once evicted), or a multipart file part.
     """
-    from brdfdiff.display import DisplaySettings, to_display
-    from brdfdiff.engine import render as engine_render
-
     raw_options, raw = await read_body(request, service, ("brdf",))
     opts = parse_options(RenderOptions, raw_options)
     service.surface_name(opts.surface, "surface")

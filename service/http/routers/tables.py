@@ -13,6 +13,7 @@ from .. import encode
 from ..deps import Service
 from ..errors import error_responses
 from ..schemas import SurfaceInfo
+from brdfdiff.errors import BuildStopped
 
 __all__ = ["router"]
 
@@ -73,8 +74,6 @@ def _build_in_background(service, names: list[str], size) -> None:
     """Build ``names`` one after another in the service's background thread, unless that
     thread runs already (the warm-up and its background builds get to them) or the service
     is stopping.  Called on the event loop only, so two listings never start two builders."""
-    from brdfdiff.errors import BuildStopped
-
     running = service.background
     if (running is not None and running.is_alive()) or service.stopping.is_set():
         return

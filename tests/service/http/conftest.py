@@ -10,7 +10,7 @@ from _http_support import GGX_B, SMALL, make_client
 @pytest.fixture(scope="session")
 def http_tables(tmp_path_factory):
     """A table directory with every shipped table prebuilt at 160x120."""
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
 
     directory = tmp_path_factory.mktemp("http-tables")
     store = TableStore(directory)

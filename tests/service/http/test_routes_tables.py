@@ -29,7 +29,7 @@ def test_surfaces(client):
 
 # ------------------------------------------------------------------------------- tables
 def test_table_download(client, http_tables):
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
 
     table = TableStore(http_tables).get("surface2", SMALL)
     r = client.get("/v1/tables/surface2")
@@ -53,7 +53,7 @@ def test_table_conditional_and_head(client):
 
 
 def test_table_csv(client, http_tables):
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
 
     table = TableStore(http_tables).get("surface1", SMALL)
     r = client.get("/v1/tables/surface1", params={"format": "csv"})

@@ -30,7 +30,7 @@ CURVES = {
 
 @pytest.fixture(scope="module")
 def server_url(http_settings, http_tables, tmp_path_factory):
-    from brdfdiff.engine import TableStore
+    from brdfdiff.table_store import TableStore
     from brdfdiff.http import create_app
 
     store = TableStore(http_tables)  # the shared tables are only read: 640x480 built aside

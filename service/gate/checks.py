@@ -13,7 +13,7 @@ import numpy as np
 
 from brdfdiff.metrics.directions import base_metric, direction
 
-from .thresholds import RULE_KINDS, Rules
+from brdfdiff.gate.thresholds import RULE_KINDS, Rules
 
 __all__ = [
     "Check",
@@ -78,7 +78,7 @@ def evaluate_metrics(values: dict, rules: Rules, skipped: dict | None = None) ->
     Returns
     -------
     list of Check
-        In the order of :data:`~brdfdiff.gate.config.RULE_KINDS`, then the table's order.
+        In the order of :data:`~brdfdiff.gate.thresholds.RULE_KINDS`, then the table's order.
     """
     checks = []
     for kind in RULE_KINDS:
