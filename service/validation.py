@@ -67,18 +67,17 @@ MAX_SAMPLES = 16
 
 
 def unique_names(field: str, names) -> tuple[str, ...]:
-    """``names`` (a list of names, not one bare string) as a tuple of non-empty strings
-    without repeats, the first occurrence kept: the request's rule for every list of names.
+    """``names`` (one name, or a list of names) as a tuple of non-empty strings without
+    repeats, the first occurrence kept: the one rule for a list of names, which every front
+    end applies (:func:`names` first turns None and the wrong types away).
 
     Raises
     ------
     InvalidInput
-        ``"{field}: expected a list of names, got the string 'x'"``, or
         ``"{field}: expected names (str), got 3"``.
     """
     if isinstance(names, str):
-        raise InvalidInput(f"{field}: expected a list of names, got the string {names!r}",
-                           field)
+        names = (names,)
     out = tuple(dict.fromkeys(names))
     for name in out:
         if not isinstance(name, str) or not name:
@@ -95,13 +94,12 @@ def check_names(field: str, names, valid: Sequence[str], what: str) -> tuple[str
         ``"{field}: unknown {what} 'x'; valid: a, b"`` (the first unknown name), or an error
         of :func:`unique_names`.
     """
-    if isinstance(names, str):
-        return unique_names(field, names)  # raises: one bare string
+    names = unique_names(field, names)
     for name in names:
         if name not in valid:
             raise InvalidInput(f"{field}: unknown {what} {name!r}; valid: {', '.join(valid)}",
                                field)
-    return unique_names(field, names)
+    return names
 
 
 def check_surfaces(names, known: Iterable[str]) -> None:

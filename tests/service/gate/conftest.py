@@ -3,19 +3,15 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from brdfdiff.brdf import degrade_file, load_brdf, write_utia
+from brdfdiff.brdf import degrade_file
 
-#: Anisotropic GGX (alpha_x 0.08, alpha_y 0.3) over a coloured Lambert base.
-ANISO = {"lobes": [
-    {"model": "lambert", "params": {"albedo": [0.3, 0.2, 0.1]}},
-    {"model": "ggx", "params": {"alpha_x": 0.08, "alpha_y": 0.3, "f0": 0.9}},
-]}
 RES = "160x120"
 #: Resampling steps (degrees of azimuth; UTIA's native step is 7.5).
 MILD, STRONG = 15.0, 45.0
@@ -27,12 +23,13 @@ def tables_dir(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def materials(tmp_path_factory) -> dict[str, Path]:
-    """ref.bin (tabulated in the UTIA layout) and its mild/strong resampled versions."""
+def materials(tmp_path_factory, aniso_utia) -> dict[str, Path]:
+    """ref.bin (the session's UTIA file, ``aniso_utia``) and its mild/strong resampled
+    versions."""
     d = tmp_path_factory.mktemp("materials")
     ref = d / "ref" / "aniso.bin"
     ref.parent.mkdir()
-    write_utia(ref, load_brdf(ANISO))
+    shutil.copyfile(aniso_utia, ref)
     (d / "compressed").mkdir()
     mild = d / "compressed" / "aniso_mild.bin"
     strong = d / "compressed" / "aniso_strong.bin"
