@@ -40,6 +40,10 @@ class ApiError(Exception):
         self.headers = headers
 
 
+#: FastAPI's detail for a body it cannot decode before validation (fastapi.routing).
+_FASTAPI_BODY_ERROR = "There was an error parsing the body"
+
+
 def error_responses(*codes: int) -> dict:
     """OpenAPI ``responses`` entries for the given error status codes."""
     text = {304: "Not modified", 401: "Missing or invalid bearer token",
@@ -142,6 +146,10 @@ def install_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(_request, exc: StarletteHTTPException):
+        if exc.status_code == 400 and exc.detail == _FASTAPI_BODY_ERROR:
+            # a JSON body FastAPI cannot even decode (not UTF-8): the 422 of every bad body,
+            # in the words POST /v1/compare gives
+            return JSONResponse({"detail": "body: not UTF-8 text"}, status_code=422)
         return JSONResponse({"detail": str(exc.detail)}, status_code=exc.status_code,
                             headers=getattr(exc, "headers", None))
 

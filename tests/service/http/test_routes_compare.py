@@ -498,3 +498,12 @@ def test_images_download_when_no_result_keeps_its_images(http_settings):
         got = [c.get(s["renders"]["reference"]), c.get(s["maps"]["delta_e2000"])]
         assert [r.status_code for r in got] == [200, 200]
         assert [r.content for r in got] == want
+
+
+@pytest.mark.parametrize("route", ["/v1/compare", "/v1/compare/batch"])
+def test_a_body_that_is_not_utf8_is_a_422_on_both_compare_routes(client, route):
+    """A JSON body that cannot even be decoded gets the 422 of every bad body (FastAPI's own
+    answer for the batch route's typed body is an undocumented 400)."""
+    r = client.post(route, content=b"\xff\xfe\x18\xff\n\xff\xffG\xff",
+                    headers={"Content-Type": "application/json"})
+    assert r.status_code == 422 and r.json() == {"detail": "body: not UTF-8 text"}
