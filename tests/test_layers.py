@@ -39,7 +39,7 @@ FLOORS = [
                        "brdfdiff.precompute.anneal", "brdfdiff.precompute.optimize",
                        "brdfdiff.precompute.recipes",
                        "brdfdiff.precompute.plot"]),
-    ("engine", ["brdfdiff.request", "brdfdiff.kernels", "brdfdiff.table_store",
+    ("engine", ["brdfdiff.request", "brdfdiff.table_store",
                 "brdfdiff.reference_cache", "brdfdiff.results", "brdfdiff.surface_choice",
                 "brdfdiff.engine", "brdfdiff.warmup", "brdfdiff.batch",
                 "brdfdiff.notebook.results", "brdfdiff.notebook.batch"]),

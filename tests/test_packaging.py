@@ -84,7 +84,7 @@ def test_wheel_holds_only_the_brdfdiff_namespace(wheel):
     kernels = [n for n in names if n.startswith("brdfdiff/_kernels/")]
     assert "brdfdiff/_kernels/BUILD.json" in kernels
     info = json.loads(zipfile.ZipFile(wheel).read("brdfdiff/_kernels/BUILD.json"))
-    manifest = json.loads(zipfile.ZipFile(wheel).read("brdfdiff/precompute/kernel_manifest.json"))
+    manifest = json.loads(zipfile.ZipFile(wheel).read("brdfdiff/infra/kernel_manifest.json"))
     assert info["kernels"] == len(manifest["kernels"]) > 50
     assert info["signatures"] == sum(len(k["signatures"]) for k in manifest["kernels"])
     indexes = [n for n in kernels if n.endswith(".nbi")]

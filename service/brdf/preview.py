@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from PIL import Image, ImageDraw
 
 from brdfdiff.display import REC709_LUMA, encode_scaled, exposure_scale, quantize_uint8
 from brdfdiff.errors import InvalidInput
@@ -96,6 +95,10 @@ def incidence_plane_image(brdf, side: int, decades: float = 4.0) -> np.ndarray:
     -------
     ndarray of shape (side, 3 side / 2, 3), uint8 (at least 120 x 180)
     """
+    # PIL loads here, when a notebook draws the curves: BRDF modules import this module, and
+    # the wheel's kernel build imports them where only numpy, numba and h5py are installed
+    from PIL import Image, ImageDraw
+
     h = max(120, side)
     w = max(180, side * 3 // 2)
     signed = np.linspace(-89.5, 89.5, 180)

@@ -24,7 +24,7 @@ result = brdfdiff.compare(
     {"model": "ggx", "params": {"alpha_x": 0.3, "alpha_y": 0.3}},
     surfaces=["surface2"], resolution=(48, 36), maps=["flip", "ssim"], tables=sys.argv[1])
 assert result.surfaces["surface2"].metrics["rmse"] > 0
-from brdfdiff.precompute import allocator
+from brdfdiff.infra import allocator
 out = {"env_changed": sorted(k for k in set(os.environ) | set(before)
                              if os.environ.get(k) != before.get(k)),
        "before": first, "after": state(), "tuned": allocator.is_tuned()}
@@ -88,8 +88,8 @@ def test_brdfdiffs_kernels_cache_in_its_directory_and_nobody_elses(tmp_path):
 
 
 def test_every_kernel_module_uses_brdfdiffs_cache():
-    """Each module that defines cached kernels hands them brdfdiff's cache (a new kernel
-    module that forgets the line would write beside the installed sources)."""
+    """Each module that defines kernels (``@kernel``) hands them brdfdiff's cache (a kernel
+    made otherwise would write beside the installed sources)."""
     import importlib
     from pathlib import Path
 
@@ -102,7 +102,7 @@ def test_every_kernel_module_uses_brdfdiffs_cache():
     for folder, package in (("service", "brdfdiff"), ("precompute", "brdfdiff.precompute")):
         for path in (repo / folder).rglob("*.py"):
             text = path.read_text()
-            if "njit(" in text and "cache=True" in text and path.name != "kernel_cache.py":
+            if "@kernel" in text and path.name != "kernel_cache.py":  # kernel_cache.kernel
                 rel = path.relative_to(repo / folder).with_suffix("")
                 modules.append(".".join([package, *rel.parts]))
     assert len(modules) >= 10

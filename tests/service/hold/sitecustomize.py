@@ -32,9 +32,9 @@ def _install() -> None:
         return wrapper
 
     if "build" in holds:  # every table build goes through build_to_file
-        import brdfdiff.tables.stackfile as stackfile
+        import brdfdiff.precompute.build_file as build_file
 
-        stackfile.build_table = held("build", stackfile.build_table)
+        build_file.build_table = held("build", build_file.build_table)
     if "pair" in holds:
         import brdfdiff.gate.runner as runner
 
