@@ -36,9 +36,9 @@ import time
 import numba
 
 import brdfdiff
+from brdfdiff.engine import batch_workers, default_reference_cache
 from brdfdiff.reference_cache import ReferenceCache
 from brdfdiff.table_store import TableStore
-from brdfdiff.engine import batch_workers, default_reference_cache
 
 REFERENCE = {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.25, "f0": 0.05}}
 

@@ -65,9 +65,9 @@ def _worker(checkout: Path) -> None:
     _import_from(checkout)
     import brdfdiff
     from brdfdiff.brdf import parse_material
+    from brdfdiff.engine import compare
     from brdfdiff.reference_cache import ReferenceCache
     from brdfdiff.table_store import TableStore
-    from brdfdiff.engine import compare
 
     assert Path(brdfdiff.__file__).resolve().is_relative_to(checkout.resolve()), brdfdiff
     try:  # the service's heap tuning (older code did it inside compare)

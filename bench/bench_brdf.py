@@ -19,8 +19,15 @@ import time
 
 import numpy as np
 
-from brdfdiff.brdf import (parse_material, read_merl, read_rgl, read_utia,
-                          tabulate_microfacet_rgl, write_merl, write_utia)
+from brdfdiff.brdf import (
+    parse_material,
+    read_merl,
+    read_rgl,
+    read_utia,
+    tabulate_microfacet_rgl,
+    write_merl,
+    write_utia,
+)
 
 N = 640 * 480
 

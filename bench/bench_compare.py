@@ -26,11 +26,11 @@ from pathlib import Path
 import numba
 
 from brdfdiff.brdf import parse_material, read_merl, read_utia, write_merl, write_utia
-from brdfdiff.reference_cache import ReferenceCache
-from brdfdiff.table_store import TableStore
 from brdfdiff.engine import compare
 from brdfdiff.maps import MAP_NAMES
+from brdfdiff.reference_cache import ReferenceCache
 from brdfdiff.shading import shade
+from brdfdiff.table_store import TableStore
 
 GGX = {"model": "ggx", "params": {"alpha_x": 0.08, "alpha_y": 0.3, "f0": 0.9}}
 GGX_B = {"model": "ggx", "params": {"alpha_x": 0.1, "alpha_y": 0.3, "f0": 0.9}}

@@ -50,10 +50,10 @@ def main() -> None:
         tmp = Path(tmp)
         os.environ["BRDFDIFF_TABLES"] = str(tmp / "tables")
         from brdfdiff.gate.config import GateConfig
-        from brdfdiff.gate.thresholds import Rules
-        from brdfdiff.gate.pairing import single_pair
         from brdfdiff.gate.executor import default_workers, make_executor
+        from brdfdiff.gate.pairing import single_pair
         from brdfdiff.gate.runner import run_gate
+        from brdfdiff.gate.thresholds import Rules
 
         files = _materials(tmp, max(counts))
         rules = Rules(fail_above={"delta_e2000": 1.0}, fail_below={"ssim": 0.98},

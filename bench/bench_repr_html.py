@@ -35,8 +35,8 @@ def main() -> None:
 
     import brdfdiff
     from brdfdiff.maps import MAP_NAMES
-    from brdfdiff.table_store import TableStore
     from brdfdiff.notebook.html import options
+    from brdfdiff.table_store import TableStore
 
     store = TableStore(args.tables)
     t0 = time.perf_counter()

@@ -21,8 +21,8 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import tempfile
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -31,8 +31,8 @@ from bench_gate import _materials  # noqa: E402  (the same 64 UTIA pairs as the 
 
 
 def _warm(_):
-    import brdfdiff.precompute.optimize  # noqa: F401
     import brdfdiff.gate.runner  # noqa: F401
+    import brdfdiff.precompute.optimize  # noqa: F401
 
     return 0
 
@@ -52,13 +52,13 @@ def main() -> None:
         os.environ["BRDFDIFF_TABLES"] = str(tmp / "tables")
         from distributed import Client, LocalCluster
 
+        from brdfdiff.gate.config import GateConfig
+        from brdfdiff.gate.executor import make_executor as gate_executor
+        from brdfdiff.gate.pairing import single_pair
+        from brdfdiff.gate.runner import run_gate
+        from brdfdiff.gate.thresholds import Rules
         from brdfdiff.infra.executors import DaskExecutor, default_workers, make_executor
         from brdfdiff.precompute.optimize import OptimizeConfig, optimize
-        from brdfdiff.gate.config import GateConfig
-        from brdfdiff.gate.thresholds import Rules
-        from brdfdiff.gate.pairing import single_pair
-        from brdfdiff.gate.executor import make_executor as gate_executor
-        from brdfdiff.gate.runner import run_gate
 
         files = _materials(tmp, args.pairs)
         rules = Rules(fail_above={"delta_e2000": 1.0}, fail_below={"ssim": 0.98},

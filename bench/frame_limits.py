@@ -24,11 +24,11 @@ import argparse
 
 import numpy as np
 
-from brdfdiff.tables.direction_table import Recipe
 from brdfdiff.precompute.build import build_table
 from brdfdiff.precompute.coverage import N_NODES
-from brdfdiff.precompute.recipes import shipped_recipes
 from brdfdiff.precompute.frames import SWIRL_FREQ, SWIRL_TURN
+from brdfdiff.precompute.recipes import shipped_recipes
+from brdfdiff.tables.direction_table import Recipe
 
 
 def _bins(v: np.ndarray) -> np.ndarray:

@@ -50,8 +50,8 @@ def record() -> dict[str, np.ndarray]:
     ``<pair>/<surface>/{reference_linear,test_linear,map_<name>,metric_<name>}``."""
     import brdfdiff
     from brdfdiff.maps import MAP_NAMES
-    from brdfdiff.table_store import TableStore
     from brdfdiff.metrics import METRICS
+    from brdfdiff.table_store import TableStore
 
     out: dict[str, np.ndarray] = {}
     with tempfile.TemporaryDirectory() as d:

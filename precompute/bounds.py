@@ -13,9 +13,9 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
 
 from brdfdiff.infra.kernel_cache import kernel
-import numpy as np
 
 from .surfaces import (
     HS_RADIUS,

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from brdfdiff.tables.direction_table import DirectionTable, Recipe
+
 from .coverage import (
     N_ISO_CELLS,
     N_NODES,
@@ -15,7 +17,6 @@ from .coverage import (
 )
 from .render import DirectionImage, render_directions
 from .surfaces import resolve_surface_params, surface_spec
-from brdfdiff.tables.direction_table import DirectionTable, Recipe
 
 __all__ = ["build_table", "table_statistics"]
 

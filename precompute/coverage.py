@@ -23,13 +23,13 @@ rotation of it about the normal is seen, which is why the two coverages differ.
 
 from __future__ import annotations
 
-
-from brdfdiff.infra.kernel_cache import kernel
-import numpy as np
-
 import math
 
+import numpy as np
+
 from brdfdiff.infra.fastmath import atan2_fast
+from brdfdiff.infra.kernel_cache import kernel
+
 from .frames import angles_to_local, half_diff_angles
 
 __all__ = [

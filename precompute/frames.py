@@ -13,11 +13,10 @@ from __future__ import annotations
 
 import math
 
-
-from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 from brdfdiff.infra.fastmath import atan2_fast
+from brdfdiff.infra.kernel_cache import kernel
 
 __all__ = ["to_local", "direction_angles", "local_angles", "angles_to_local", "TANGENT_FIELDS",
            "SWIRL_TURN", "SWIRL_FREQ", "tangent_frame", "local_angles_xyz", "half_diff_xyz",

@@ -35,9 +35,9 @@ import time
 from pathlib import Path
 
 from brdfdiff.infra import kernels as first_use
+from brdfdiff.infra.atomic import write_bytes_atomic
 from brdfdiff.infra.executors import default_workers
 from brdfdiff.infra.kernels import MANIFEST, load_manifest, parse_signature
-from brdfdiff.infra.atomic import write_bytes_atomic
 
 __all__ = ["record", "build", "main"]
 

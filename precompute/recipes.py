@@ -9,9 +9,9 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from brdfdiff.tables.direction_table import Recipe
-from brdfdiff.infra.userdirs import tables_dir
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.userdirs import tables_dir
+from brdfdiff.tables.direction_table import Recipe
 
 __all__ = [
     "recipes_dir",

@@ -17,6 +17,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
 from brdfdiff.errors import InvalidInput
 
 __all__ = ["Camera", "PointLight", "Scene", "spherical_to_cartesian", "SCENE_RANGES"]

@@ -59,12 +59,11 @@ import math
 from dataclasses import dataclass, field
 
 import numba
-
-from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
-from brdfdiff.infra.fastmath import atan2_fast, sincos
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.fastmath import atan2_fast, sincos
+from brdfdiff.infra.kernel_cache import kernel
 
 __all__ = [
     "SURFACES",

@@ -20,9 +20,9 @@ from __future__ import annotations
 import functools
 import math
 
+import numpy as np
 
 from brdfdiff.infra.kernel_cache import kernel
-import numpy as np
 
 from .bounds import RIM_HMAX, SUBSAMPLES, cell_bounds, pole_bounds
 from .surfaces import (

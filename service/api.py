@@ -37,10 +37,11 @@ from brdfdiff.blindspot import DOMAIN_CHOICES
 from brdfdiff.brdf import BRDF, BRDFError, parse_material
 from brdfdiff.brdf import load_brdf as _load_brdf
 from brdfdiff.brdf.conventions import CONVENTIONS, convention_arguments
+from brdfdiff.brdf.isotropy import rotation_test
 from brdfdiff.errors import InvalidInput, NotFound
 from brdfdiff.gate.config import GateConfig, load_config
-from brdfdiff.gate.pairing import single_pair
 from brdfdiff.gate.executor import make_executor
+from brdfdiff.gate.pairing import single_pair
 from brdfdiff.gate.runner import run_gate
 from brdfdiff.gate.thresholds import Rules, limits_from
 from brdfdiff.metrics.base import IMPLEMENTATION_CHOICES
@@ -52,7 +53,6 @@ from brdfdiff.tables.schema import TableError
 from brdfdiff.tables.stackfile import read_any_table
 from brdfdiff.validation import check_choice, check_resolution, names
 from brdfdiff.warmup import warm
-from brdfdiff.brdf.isotropy import rotation_test
 
 __all__ = ["compare", "compare_batch", "render", "check", "rank_surfaces", "load_brdf",
            "parse_brdf", "list_tables", "load_table", "build_table", "warmup", "UserBRDF",

@@ -25,10 +25,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numba as nb
-
-from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
+
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.kernel_cache import kernel
 from brdfdiff.lut import cbrt_unit
 
 __all__ = [

@@ -19,6 +19,9 @@ from importlib import metadata
 
 import numpy as np
 
+from brdfdiff.progress import Progress
+from brdfdiff.table_store import TableStore, default_store
+
 from .blindspot import (
     DOMAIN_CELLS,
     DOMAIN_SEEN,
@@ -40,11 +43,9 @@ from .metrics.domain import DOMAIN_DIFFERENCE_KEY
 from .reference_cache import ReferenceCache
 from .reproducibility import environment
 from .request import CompareRequest
-from .surface_choice import choose_surfaces, named_choice
 from .results import CompareResult, SurfaceResult
 from .shading import ShadingTable, shade
-from brdfdiff.table_store import TableStore, default_store
-from brdfdiff.progress import Progress
+from .surface_choice import choose_surfaces, named_choice
 
 __all__ = [
     "compare",
@@ -352,8 +353,9 @@ def compare_many(reference, tests, reference_cache: ReferenceCache | None = None
             results.append(one(k))
             done(k)
         return results
-    import numba
     from concurrent.futures import ThreadPoolExecutor
+
+    import numba
 
     threads = max(1, numba.get_num_threads() // workers)
     results.append(one(0))  # alone, with the caller's threads: the reference side is prepared

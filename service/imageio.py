@@ -19,15 +19,14 @@ The new ``OpenEXR.File`` API (OpenEXR >= 3.3 Python bindings) is used.
 from __future__ import annotations
 
 import contextlib
-
 import os
 from pathlib import Path
 
 import numpy as np
 
 from brdfdiff.display import quantize_uint8
-from brdfdiff.infra import atomic
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra import atomic
 
 __all__ = ["write_exr", "read_exr", "write_png", "read_png", "atomic_path"]
 

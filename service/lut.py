@@ -13,9 +13,9 @@ output arrays and vectorises the loops.
 
 from __future__ import annotations
 
+import numpy as np
 
 from brdfdiff.infra.kernel_cache import kernel
-import numpy as np
 
 __all__ = ["LUT_N", "SRGB_DECODE_LUT", "CBRT_LUT", "srgb_decode_unit", "cbrt_unit"]
 

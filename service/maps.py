@@ -29,8 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from brdfdiff import imageio
-from brdfdiff.metrics import MAPS
 from brdfdiff.errors import InvalidInput
+from brdfdiff.metrics import MAPS
 
 __all__ = ["heatmap_rgb", "map_heatmap", "write_maps", "MAP_NAMES",
            "MAP_RANGES", "NO_DATA_RGB"]

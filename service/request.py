@@ -13,7 +13,9 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 
+from brdfdiff.blindspot import DOMAIN_CHOICES, MEASURES
 from brdfdiff.errors import InvalidInput
+from brdfdiff.metrics import DEFAULT_METRICS, MAPS, METRICS
 from brdfdiff.metrics.base import IMPLEMENTATION_CHOICES
 from brdfdiff.metrics.context import REGIONS
 from brdfdiff.validation import (
@@ -24,8 +26,6 @@ from brdfdiff.validation import (
     check_surfaces,
     unique_names,
 )
-from brdfdiff.blindspot import DOMAIN_CHOICES, MEASURES
-from brdfdiff.metrics import DEFAULT_METRICS, MAPS, METRICS
 
 __all__ = ["CompareRequest", "DEFAULT_SURFACES"]
 

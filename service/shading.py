@@ -13,15 +13,13 @@ from __future__ import annotations
 
 import functools
 import hashlib
-
 from dataclasses import dataclass
 
 import numba
-
-from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
 from brdfdiff.brdf.values import planar_values
+from brdfdiff.infra.kernel_cache import kernel
 
 __all__ = ["ShadingTable", "shade"]
 

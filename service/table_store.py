@@ -14,17 +14,17 @@ import time
 from pathlib import Path
 
 from brdfdiff.errors import InvalidInput, NotFound
-from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
 from brdfdiff.infra.kernels import ensure_kernels
 from brdfdiff.infra.userdirs import tables_dir
-from brdfdiff.precompute.render import RENDERER_VERSION
-from brdfdiff.tables.stackfile import StackTable, read_stack_table
 from brdfdiff.precompute.build_file import build_to_file
+from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
+from brdfdiff.precompute.render import RENDERER_VERSION
 from brdfdiff.tables.naming import mismatch, table_file_name
 from brdfdiff.tables.schema import LoadedTable, TableError, read_table
+from brdfdiff.tables.stackfile import StackTable, read_stack_table
+from brdfdiff.validation import MAX_SIDE
 
 from .shading import ShadingTable
-from brdfdiff.validation import MAX_SIDE
 
 _log = logging.getLogger("brdfdiff.tables")
 

@@ -49,6 +49,7 @@ import re
 import threading
 import warnings
 from pathlib import Path
+
 from brdfdiff.errors import InvalidInput, NotFound
 
 __all__ = ["assert_brdf_close", "BrdfCloseWarning", "DEFAULT_FAIL_ABOVE", "MAX_MAP_PATH",
@@ -491,15 +492,19 @@ def assert_brdf_close(reference, test, *, surfaces=None, fail_above=None, fail_b
     from dataclasses import replace
 
     from brdfdiff import validation as validate  # deferred: the engine loads on the first assertion
+
     # deferred: the engine loads on the first assertion
     from brdfdiff.api import _as_brdf, _surface_error
-    # deferred: the engine loads on the first assertion
-    from brdfdiff.metrics import DEFAULT_METRICS
+
     # deferred: the engine loads on the first assertion
     from brdfdiff.gate.config import GateConfig
     from brdfdiff.gate.pairing import single_pair  # deferred: as above
+
     # deferred: the engine loads on the first assertion
     from brdfdiff.gate.runner import GateReport, GateShared, PairTask, run_pair
+
+    # deferred: the engine loads on the first assertion
+    from brdfdiff.metrics import DEFAULT_METRICS
 
     rules = _rules(fail_above, fail_below, warn_above, warn_below, pixel_fail,
                    pixel_fail_percent, pixel_hardfail)

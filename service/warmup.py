@@ -26,23 +26,21 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from brdfdiff.errors import BuildStopped
-from brdfdiff.infra.kernels import _check, kernels_ready, mark_warm
+from brdfdiff import engine  # module attribute: engine.compare is patched in tests
 from brdfdiff.brdf import MODELS, parse_material
 from brdfdiff.brdf.loader import load_brdf
 from brdfdiff.brdf.measured.grid import write_grid
 from brdfdiff.brdf.measured.merl import write_merl
 from brdfdiff.brdf.measured.rgl import tabulate_microfacet_rgl
 from brdfdiff.brdf.measured.utia import write_utia
-from brdfdiff.precompute.coverage import N_ISO_CELLS, lit_iso_histogram, onion_histogram
-from brdfdiff.maps import MAP_NAMES
-from brdfdiff.table_store import TableStore
-from brdfdiff.metrics import METRICS
-from brdfdiff.reference_cache import ReferenceCache
 from brdfdiff.display import quantize_uint8
-from brdfdiff.maps import heatmap_rgb
-from brdfdiff.table_store import default_store
-from brdfdiff import engine  # module attribute: engine.compare is patched in tests
+from brdfdiff.errors import BuildStopped
+from brdfdiff.infra.kernels import _check, kernels_ready, mark_warm
+from brdfdiff.maps import MAP_NAMES, heatmap_rgb
+from brdfdiff.metrics import METRICS
+from brdfdiff.precompute.coverage import N_ISO_CELLS, lit_iso_histogram, onion_histogram
+from brdfdiff.reference_cache import ReferenceCache
+from brdfdiff.table_store import TableStore, default_store
 from brdfdiff.tables import schema  # module attribute: schema.content_digest is patched
 from brdfdiff.tables.schema import LoadedTable
 

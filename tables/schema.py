@@ -6,9 +6,6 @@ The schema is a public contract documented in ``tables/FORMAT.md``; bump
 
 from __future__ import annotations
 
-from brdfdiff.errors import InvalidInput
-from brdfdiff.reprs import ShortRepr
-
 import hashlib
 import json
 import os
@@ -18,13 +15,14 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from brdfdiff.errors import InvalidInput
 from brdfdiff.infra.atomic import commit, temp_path
-from brdfdiff.tables.direction_table import DirectionTable
+from brdfdiff.notebook.tables import table_html
 from brdfdiff.precompute.coverage import N_ISO_CELLS, lit_iso_histogram
 from brdfdiff.precompute.render import RENDERER_VERSION
+from brdfdiff.reprs import ShortRepr, block, num, percent
+from brdfdiff.tables.direction_table import DirectionTable
 from brdfdiff.tables.naming import recipe_digest
-from brdfdiff.notebook.tables import table_html
-from brdfdiff.reprs import block, num, percent
 
 __all__ = [
     "SCHEMA_VERSION",

@@ -16,35 +16,33 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from brdfdiff.reprs import ShortRepr
-
+from brdfdiff.errors import InvalidInput
 from brdfdiff.infra.atomic import atomic_path, commit
-from brdfdiff.tables.direction_table import DirectionTable
-from brdfdiff.precompute.coverage import N_ISO_CELLS, N_NODES
-from brdfdiff.tables.naming import recipe_digest
 from brdfdiff.notebook.tables import table_html
+from brdfdiff.precompute.coverage import N_ISO_CELLS, N_NODES
+from brdfdiff.reprs import ShortRepr, percent
+from brdfdiff.tables.direction_table import DirectionTable
+from brdfdiff.tables.naming import recipe_digest
 from brdfdiff.tables.schema import (
+    _REQUIRED_2D,
+    _REQUIRED_3D,
     GENERATOR,
     RENDERER_VERSION,
     SCHEMA_VERSION,
-    _REQUIRED_2D,
-    _REQUIRED_3D,
-    _iso_of,
-    _lit_iso_histogram,
     LoadedTable,
     TableError,
     _decode,
-    atomic_path as _temp_path,
+    _iso_of,
+    _lit_iso_histogram,
     content_digest,
     decode_attrs,
     lit_pixel_count,
-    short_table_repr,
     open_h5,
     read_table,
+    short_table_repr,
     write_table,
 )
-from brdfdiff.errors import InvalidInput
-from brdfdiff.reprs import percent
+from brdfdiff.tables.schema import atomic_path as _temp_path
 
 __all__ = [
     "STACK_SCHEMA_VERSION",

@@ -14,9 +14,9 @@ from brdfdiff.infra.userdirs import numba_cache_dir
 # test_polite_library.py checks that).
 os.environ.setdefault("NUMBA_CACHE_DIR", str(numba_cache_dir()))
 
-from brdfdiff.tables.direction_table import Recipe  # noqa: E402
 from brdfdiff.precompute.build import build_table  # noqa: E402
 from brdfdiff.precompute.recipes import shipped_recipes
+from brdfdiff.tables.direction_table import Recipe  # noqa: E402
 
 SMALL = (160, 120)
 #: Anisotropic GGX (alpha_x 0.08, alpha_y 0.3) over a coloured Lambert base: the reference

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.atomic import write_json_atomic
 from brdfdiff.infra.executors import SerialExecutor, make_executor
 from brdfdiff.precompute.anneal import AnnealConfig, Annealer, drive
 from brdfdiff.precompute.build import build_table
@@ -44,8 +45,6 @@ from brdfdiff.precompute.surfaces import surface_spec
 from brdfdiff.tables.direction_table import Recipe
 from brdfdiff.tables.naming import table_file_name
 from brdfdiff.tables.schema import write_table
-
-from brdfdiff.infra.atomic import write_json_atomic
 
 from .checkpoints import CHECKPOINT_VERSION, read_checkpoint
 from .evaluation import Task, evaluate

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.atomic import write_json_atomic
 from brdfdiff.infra.executors import SerialExecutor, make_executor
 from brdfdiff.precompute.anneal import AnnealConfig, Annealer, drive
 from brdfdiff.precompute.build import build_table
@@ -39,8 +40,6 @@ from brdfdiff.tables.stackfile import (
     union_count,
     write_stack,
 )
-
-from brdfdiff.infra.atomic import write_json_atomic
 
 from .checkpoints import CHECKPOINT_VERSION, read_checkpoint
 from .evaluation import Task, evaluate

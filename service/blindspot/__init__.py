@@ -36,9 +36,19 @@ from .difference import (
     domain_difference_trusted,
     domain_error,
 )
-from .domain import (DEFAULT_SAMPLES_PER_AXIS, DOMAIN_CELLS, DOMAIN_SEEN, DOMAINS,
-                     THETA_BANDS_DEG, THETA_H_BANDS_DEG, DomainSamples, clear_cache,
-                     domain_samples, seen_cells, table_histograms)
+from .domain import (
+    DEFAULT_SAMPLES_PER_AXIS,
+    DOMAIN_CELLS,
+    DOMAIN_SEEN,
+    DOMAINS,
+    THETA_BANDS_DEG,
+    THETA_H_BANDS_DEG,
+    DomainSamples,
+    clear_cache,
+    domain_samples,
+    seen_cells,
+    table_histograms,
+)
 from .figure import blindspot_figure_png, blindspot_image, write_blindspot_figure
 from .measure import DEFAULT_MEASURE, LOG_EPSILON, MEASURES, NO_DIFFERENCE_TOLERANCE
 from .pairing import DOMAIN_CHOICES, pair_domain, pair_domain_trusted

@@ -23,8 +23,17 @@ from brdfdiff.errors import InvalidInput
 from brdfdiff.infra.kernel_cache import kernel
 from brdfdiff.validation import check_choice, check_samples
 
-from .domain import (CELL_SHAPE, DEFAULT_SAMPLES_PER_AXIS, DOMAINS, N_BANDS, N_BOXES,
-                     DomainSamples, as_seen, fold_reciprocal, sample_chunks)
+from .domain import (
+    CELL_SHAPE,
+    DEFAULT_SAMPLES_PER_AXIS,
+    DOMAINS,
+    N_BANDS,
+    N_BOXES,
+    DomainSamples,
+    as_seen,
+    fold_reciprocal,
+    sample_chunks,
+)
 from .measure import DEFAULT_MEASURE, LOG_EPSILON, MEASURES, NO_DIFFERENCE_TOLERANCE
 from .report import BlindSpotReport, unseen_regions
 

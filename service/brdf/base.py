@@ -16,11 +16,12 @@ import hashlib
 import math
 
 import numpy as np
+
 from brdfdiff.errors import InvalidInput
 from brdfdiff.notebook.html import brdf_label
+from brdfdiff.reprs import ShortRepr, clip
 
 from .preview import brdf_html
-from brdfdiff.reprs import ShortRepr, clip
 
 __all__ = ["BRDF", "BRDFError", "prepare_angles", "interleave",
            "sha256_hex", "HALF_PI"]

@@ -8,15 +8,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import BRDF, BRDFError
-from .spec import parse_material
-from brdfdiff.errors import InvalidInput
-from brdfdiff.infra.files import read_text
-from brdfdiff.brdf.measured.utia import UTIA_NBYTES
 from brdfdiff.brdf.measured.grid import parse_grid_bytes
 from brdfdiff.brdf.measured.merl import parse_merl_bytes
-from brdfdiff.brdf.measured.utia import parse_utia_bytes
 from brdfdiff.brdf.measured.rgl import parse_rgl_bytes
+from brdfdiff.brdf.measured.utia import UTIA_NBYTES, parse_utia_bytes
+from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.files import read_text
+
+from .base import BRDF, BRDFError
+from .spec import parse_material
 
 __all__ = ["detect_format", "load_brdf", "load_brdf_bytes"]
 

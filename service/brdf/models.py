@@ -20,10 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
+from brdfdiff.infra.fastmath import sincos_vec as sincos
 from brdfdiff.infra.kernel_cache import kernel
 
 from .base import BRDF, HALF_PI, prepare_angles
-from brdfdiff.infra.fastmath import sincos_vec as sincos
 
 __all__ = ["ParamSpec", "AnalyticBRDF", "Lambert", "Phong", "BlinnPhong", "Ward", "GGX",
            "Beckmann", "AshikhminShirley", "MODELS"]

@@ -14,11 +14,11 @@ import numpy as np
 from brdfdiff.display import REC709_LUMA, encode_scaled, exposure_scale, quantize_uint8
 from brdfdiff.errors import InvalidInput
 from brdfdiff.notebook.html import (
+    _NOTE,
     HtmlBudget,
     _e,
     _gallery,
     _kv_table,
-    _NOTE,
     _Picture,
     _render,
     _value_text,

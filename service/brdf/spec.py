@@ -20,9 +20,10 @@ import math
 
 import numpy as np
 
+from brdfdiff.reprs import block
+
 from .base import BRDF, BRDFError, prepare_angles
 from .models import MODELS, ParamSpec
-from brdfdiff.reprs import block
 
 __all__ = ["parse_material", "model_schemas", "LobeSum"]
 

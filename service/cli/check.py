@@ -12,8 +12,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from .types import comma_list, nonneg_float, percent, positive_int, resolution
 from brdfdiff.errors import InvalidInput
+
+from .types import comma_list, nonneg_float, percent, positive_int, resolution
 
 __all__ = ["register"]
 
@@ -178,6 +179,7 @@ def _logger(quiet: bool, bar):
 
 def _cmd_check(args) -> int:
     from brdfdiff.gate.executor import make_executor  # deferred: start-up time of the command line
+
     # deferred: start-up time of the command line
     from brdfdiff.gate.reports import (
         format_text,

@@ -7,10 +7,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from brdfdiff.errors import InvalidInput
 from brdfdiff.infra.atomic import write_json_atomic
 
 from .types import positive_int, resolution
-from brdfdiff.errors import InvalidInput
 
 __all__ = ["register", "format_table"]
 
@@ -162,9 +162,9 @@ def _write_result_maps(directory: Path, result) -> None:
 
 
 def _cmd_compare(args) -> int:
-    from brdfdiff.maps import MAP_NAMES  # deferred: start-up time of the command line
     # deferred: start-up time of the command line
     from brdfdiff.engine import compare_many, rank_surfaces
+    from brdfdiff.maps import MAP_NAMES  # deferred: start-up time of the command line
 
     tests = list(args.test)
     ref = load_brdf(args.reference, "REF")

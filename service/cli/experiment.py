@@ -5,18 +5,18 @@ from __future__ import annotations
 import shlex
 import sys
 
-from .types import comma_list, positive_int, resolution
-from brdfdiff.infra.files import output_directory
 from brdfdiff.errors import InvalidInput, NotFound
+from brdfdiff.infra.files import output_directory
+
+from .types import comma_list, positive_int, resolution
 
 __all__ = ["register"]
 
 
 def _cmd_sensitivity(args) -> int:
-    from brdfdiff.table_store import TableStore  # deferred: start-up time of the command line
-
     # deferred: start-up time of the command line
     from brdfdiff.experiments import sensitivity as sx
+    from brdfdiff.table_store import TableStore  # deferred: start-up time of the command line
 
     out = output_directory(args.out)
     surfaces = None

@@ -23,10 +23,10 @@ __all__ = ["register"]
 
 
 def _cmd_serve(args) -> int:
-    from brdfdiff.table_store import TableStore  # deferred: start-up time of the command line
     from brdfdiff.http.app import create_app  # deferred: start-up time of the command line
     from brdfdiff.http.server import serve  # deferred: start-up time of the command line
     from brdfdiff.http.settings import Settings  # deferred: start-up time of the command line
+    from brdfdiff.table_store import TableStore  # deferred: start-up time of the command line
 
     settings = Settings.from_env(tables=args.tables, workers=args.workers,
                                  processes=args.processes)

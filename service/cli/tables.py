@@ -12,10 +12,8 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from . import UsageError
-from .types import fraction, positive_int
-from brdfdiff.infra.files import output_directory
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.files import output_directory
 from brdfdiff.infra.userdirs import tables_dir
 from brdfdiff.tables.naming import (
     file_recipe_digest,
@@ -23,6 +21,9 @@ from brdfdiff.tables.naming import (
     parse_table_file_name,
     table_file_name,
 )
+
+from . import UsageError
+from .types import fraction, positive_int
 
 __all__ = ["register"]
 

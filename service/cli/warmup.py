@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import os
 
-from .types import resolution
 from brdfdiff.errors import InvalidInput
+
+from .types import resolution
 
 __all__ = ["register"]
 

@@ -20,10 +20,11 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from brdfdiff.infra.files import read_text
+
+from brdfdiff.engine import version
 from brdfdiff.errors import InvalidInput
 from brdfdiff.infra.atomic import write_json_atomic
-from brdfdiff.engine import version
+from brdfdiff.infra.files import read_text
 
 __all__ = ["BASELINE_FORMAT", "load_baseline", "baseline_entry", "write_baseline", "read_raw_pairs"]
 

@@ -11,9 +11,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from brdfdiff.metrics.directions import base_metric, direction
-
 from brdfdiff.gate.thresholds import RULE_KINDS, Rules
+from brdfdiff.metrics.directions import base_metric, direction
 
 __all__ = [
     "Check",

@@ -16,8 +16,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from brdfdiff.infra.files import read_text
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.files import read_text
 from brdfdiff.metrics.directions import (
     base_metric,
 )

@@ -29,16 +29,13 @@ from pathlib import Path
 
 from brdfdiff.blindspot import DOMAIN_CHOICES
 from brdfdiff.errors import InvalidInput, NotFound
+from brdfdiff.metrics import METRICS
 from brdfdiff.metrics.base import IMPLEMENTATION_CHOICES
 from brdfdiff.metrics.context import REGIONS
-from brdfdiff.validation import parse_resolution
+from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
+from brdfdiff.validation import check_choice, check_names, check_surfaces, names, parse_resolution
 
 from .thresholds import PIXEL_KEYS, RULE_KINDS, Rules, rules_from_table
-from brdfdiff.precompute.recipes import shipped_recipes, shipped_stacks
-from brdfdiff.validation import check_surfaces
-from brdfdiff.validation import check_choice
-from brdfdiff.metrics import METRICS
-from brdfdiff.validation import check_names, names
 
 __all__ = ["PairSpec", "SETTING_KEYS", "PAIR_KEYS", "pair_settings", "make_pairs",
            "apply_overrides", "check_unique", "single_pair"]

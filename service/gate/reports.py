@@ -15,13 +15,11 @@ import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from brdfdiff.imageio import atomic_path
-from brdfdiff.errors import InvalidInput
 from brdfdiff.engine import version
+from brdfdiff.errors import InvalidInput
+from brdfdiff.imageio import atomic_path, write_png
 from brdfdiff.infra.atomic import write_json_atomic
-from brdfdiff.imageio import write_png
-from brdfdiff.maps import heatmap_rgb
-from brdfdiff.maps import write_maps
+from brdfdiff.maps import heatmap_rgb, write_maps
 
 __all__ = ["format_text", "report_json", "write_json", "junit_xml", "write_junit",
            "markdown_summary", "write_summary", "write_html", "write_failing_maps", "slug"]

@@ -13,8 +13,6 @@ data it reads the files itself (per-process table cache).
 
 from __future__ import annotations
 
-from brdfdiff.errors import BrdfdiffError, InvalidInput
-
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -22,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from brdfdiff.notebook.gate import gate_html
-from brdfdiff.reprs import ShortRepr, block, clip, num
-
-from brdfdiff.gate.config import BaselineSettings, GateConfig
-from brdfdiff.gate.pairing import PairSpec
+from brdfdiff import engine  # module attribute: engine.compare is patched in tests
+from brdfdiff.brdf import load_brdf as load_brdf_arg
+from brdfdiff.display import DisplaySettings, quantize_uint8
+from brdfdiff.errors import BrdfdiffError, InvalidInput
+from brdfdiff.gate.baseline import baseline_entry, load_baseline, read_raw_pairs, write_baseline
 from brdfdiff.gate.checks import (
     Check,
     evaluate_baseline,
@@ -35,17 +33,15 @@ from brdfdiff.gate.checks import (
     evaluate_pixels,
     status_of,
 )
-from brdfdiff.table_store import TableStore
-from brdfdiff.brdf import load_brdf as load_brdf_arg
-from brdfdiff.display import DisplaySettings, quantize_uint8
-from brdfdiff.maps import MAP_NAMES
-from brdfdiff.metrics import difference_maps
-from brdfdiff.metrics import MetricContext
-from brdfdiff.metrics import DEFAULT_METRICS
-from brdfdiff.gate.baseline import baseline_entry, load_baseline, read_raw_pairs, write_baseline
+from brdfdiff.gate.config import BaselineSettings, GateConfig
+from brdfdiff.gate.pairing import PairSpec
 from brdfdiff.infra.executors import SerialExecutor
+from brdfdiff.maps import MAP_NAMES
+from brdfdiff.metrics import DEFAULT_METRICS, MetricContext, difference_maps
 from brdfdiff.metrics.directions import base_metric
-from brdfdiff import engine  # module attribute: engine.compare is patched in tests
+from brdfdiff.notebook.gate import gate_html
+from brdfdiff.reprs import ShortRepr, block, clip, num
+from brdfdiff.table_store import TableStore
 
 __all__ = ["PairTask", "SurfaceOutcome", "PairOutcome", "GateReport", "GateInputError",
            "GateShared", "run_pair", "run_gate"]

@@ -23,10 +23,13 @@ from fastapi import FastAPI, Request
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
-from brdfdiff.infra.executors import default_workers
-from brdfdiff.table_store import TableStore
 from brdfdiff.engine import version
+from brdfdiff.errors import BuildStopped
+from brdfdiff.http.server import SHUTDOWN_JOIN_S
+from brdfdiff.infra.allocator import tune_allocator
+from brdfdiff.infra.executors import default_workers
 from brdfdiff.reference_cache import ReferenceCache
+from brdfdiff.table_store import TableStore
 from brdfdiff.warmup import WarmupState, warm
 
 from .deps import ServiceState
@@ -36,9 +39,6 @@ from .routers.service import WEB_DIR
 from .runtime import ResultStore, WorkPool
 from .settings import Settings
 from .storage import BrdfStore, ResultDisk
-from brdfdiff.infra.allocator import tune_allocator
-from brdfdiff.errors import BuildStopped
-from brdfdiff.http.server import SHUTDOWN_JOIN_S
 
 __all__ = ["create_app", "app_from_env", "ApiError"]
 

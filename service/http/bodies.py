@@ -19,12 +19,12 @@ from fastapi import Request
 from pydantic import ValidationError
 from starlette.formparsers import FormParser, MultiPartException, MultiPartParser
 
+from brdfdiff.brdf import BRDFError, parse_material
 from brdfdiff.errors import InvalidInput
+from brdfdiff.http.storage import evicted_message, parse_brdf_id
 
 from .deps import ServiceState
 from .errors import ApiError, format_validation, loads_json
-from brdfdiff.brdf import BRDFError, parse_material
-from brdfdiff.http.storage import evicted_message, parse_brdf_id
 
 __all__ = ["read_body", "parse_options", "load_brdf_part", "body_doc", "gunzip_capped",
            "resolve_brdf", "read_upload"]

@@ -17,18 +17,17 @@ from typing import Annotated
 from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from brdfdiff.table_store import TableStore
 from brdfdiff.errors import InvalidInput, NotFound
 from brdfdiff.reference_cache import ReferenceCache
+from brdfdiff.table_store import TableStore
 from brdfdiff.validation import parse_resolution
-from brdfdiff.warmup import WarmupState
+from brdfdiff.warmup import WarmupState, stop_helper
 
 from .errors import ApiError
 from .progress import JobBoard
 from .runtime import ResultStore, WorkPool
 from .settings import Settings
 from .storage import BrdfStore, ResultDisk
-from brdfdiff.warmup import stop_helper
 
 __all__ = ["ServiceState", "get_service", "Service", "require_token", "require_ready"]
 

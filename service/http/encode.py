@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from brdfdiff import imageio
-from brdfdiff.display import quantize_uint8
 from brdfdiff import maps as maps_module
+from brdfdiff.display import quantize_uint8
 
 __all__ = ["to_uint8", "png_bytes", "exr_bytes", "heatmap_png", "directions_csv"]
 

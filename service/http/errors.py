@@ -8,8 +8,8 @@ any unexpected exception (logged, 500 without a traceback) onto JSON responses.
 from __future__ import annotations
 
 import json
-import uuid
 import logging
+import uuid
 
 from fastapi import FastAPI
 from fastapi.exceptions import RequestValidationError
@@ -17,9 +17,10 @@ from fastapi.responses import JSONResponse, Response
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.requests import ClientDisconnect
 
+from brdfdiff.errors import InvalidInput, NotFound, Unavailable
+
 from .runtime import Saturated
 from .schemas import ErrorBody
-from brdfdiff.errors import InvalidInput, NotFound, Unavailable
 
 __all__ = ["ApiError", "error_responses", "format_validation", "loads_json",
            "install_handlers"]

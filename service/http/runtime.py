@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from brdfdiff.errors import Busy
-
 import asyncio
 import bisect
 import concurrent.futures
@@ -15,7 +13,7 @@ import time
 from collections import OrderedDict, deque
 from dataclasses import dataclass, field
 
-
+from brdfdiff.errors import Busy
 from brdfdiff.infra.executors import default_workers
 from brdfdiff.results import SurfaceResult
 

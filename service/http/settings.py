@@ -41,9 +41,9 @@ import os
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
-from brdfdiff.validation import parse_resolution
 from brdfdiff.errors import InvalidInput
 from brdfdiff.infra.executors import default_workers
+from brdfdiff.validation import parse_resolution
 
 __all__ = ["Settings", "RESOLUTIONS"]
 

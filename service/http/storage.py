@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from brdfdiff.infra.atomic import write_bytes_atomic
-from brdfdiff.errors import InvalidInput
-from brdfdiff.lru import ByteLRU
 from brdfdiff.brdf import load_brdf_bytes
+from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.atomic import write_bytes_atomic
+from brdfdiff.lru import ByteLRU
 
 __all__ = ["BRDF_ID", "BrdfStore", "ResultDisk", "parse_brdf_id", "evicted_message"]
 

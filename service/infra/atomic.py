@@ -17,6 +17,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
 from brdfdiff.errors import InvalidInput
 
 __all__ = ["temp_path", "commit", "atomic_path", "write_bytes_atomic", "write_json_atomic"]

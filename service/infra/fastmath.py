@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import math
 
-
 from brdfdiff.infra.kernel_cache import kernel
 
 __all__ = ["sincos", "atan2_fast", "sincos_vec", "atan2_vec"]

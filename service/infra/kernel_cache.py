@@ -33,6 +33,7 @@ import functools
 import json
 import os
 from pathlib import Path
+
 from brdfdiff.infra.userdirs import numba_cache_dir
 
 __all__ = ["kernel", "cache_root_for_kernels", "prebuilt_root", "prebuilt_status",

@@ -53,11 +53,10 @@ from .base import (
 )
 from .colordiff import DELTA_E76, DELTA_E2000, DELTA_E_ITP
 from .context import MetricContext, PreparedReference
+from .domain import DOMAIN_ERROR
 from .perceptual import FLIP, FLIP_HDR, VDP
 from .pixelwise import ABS_DIFF, PSNR, RMSE, RMSE_DISPLAY
-from .domain import DOMAIN_ERROR
 from .structural import C_SSIM, MS_SSIM, SSIM
-
 
 __all__ = [
     "METRICS",

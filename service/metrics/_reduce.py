@@ -11,10 +11,10 @@ number of threads.
 from __future__ import annotations
 
 import numba as nb
-
-from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
+
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.kernel_cache import kernel
 
 __all__ = ["mean_squared_difference"]
 

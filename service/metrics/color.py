@@ -30,15 +30,13 @@ from __future__ import annotations
 import math
 
 import numba as nb
-
-from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
-from brdfdiff.infra.fastmath import atan2_vec as _atan2
-from brdfdiff.display import REC709_LUMA, _clip01, _srgb_enc1
+from brdfdiff.display import REC709_LUMA, _clip01, _srgb_enc1, srgb_decode
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.fastmath import atan2_vec as _atan2
+from brdfdiff.infra.kernel_cache import kernel
 from brdfdiff.lut import cbrt_unit, srgb_decode_unit
-from brdfdiff.display import srgb_decode
 
 __all__ = [
     "M_SRGB_TO_XYZ",

@@ -22,11 +22,10 @@ from brdfdiff.display import (
     exposure_scale,
     luma,
 )
-
+from brdfdiff.errors import InvalidInput
 from brdfdiff.validation import check_choice
 
 from . import color
-from brdfdiff.errors import InvalidInput
 
 #: Where the image metrics are computed: the whole image (as the paper) or the lit pixels.
 REGIONS = ("image", "lit")

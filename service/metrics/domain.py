@@ -9,8 +9,9 @@ that integral once per comparison and hands it to every view's :class:`MetricCon
 
 from __future__ import annotations
 
-from .base import Implementation, Metric
 from brdfdiff.errors import InvalidInput
+
+from .base import Implementation, Metric
 
 __all__ = ["DOMAIN_ERROR", "DOMAIN_DIFFERENCE_KEY"]
 

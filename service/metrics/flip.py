@@ -42,15 +42,15 @@ from __future__ import annotations
 import math
 
 import numba as nb
-
-from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
-from ._filters import NEAREST, hpass, sep_filter, vpass
 from brdfdiff.display import check_images
-from .color import _flab as _flab_lut
-from brdfdiff.lut import srgb_decode_unit
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.kernel_cache import kernel
+from brdfdiff.lut import srgb_decode_unit
+
+from ._filters import NEAREST, hpass, sep_filter, vpass
+from .color import _flab as _flab_lut
 
 __all__ = ["flip_ldr", "flip_hdr", "auto_exposures", "num_exposures", "DEFAULT_PPD"]
 

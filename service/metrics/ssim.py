@@ -23,12 +23,12 @@ All functions are pure numeric; images are float arrays of shape (H, W).
 from __future__ import annotations
 
 import numba as nb
-
-from brdfdiff.infra.kernel_cache import kernel
 import numpy as np
 
-from ._filters import gaussian_kernel, reflect_index
 from brdfdiff.errors import InvalidInput
+from brdfdiff.infra.kernel_cache import kernel
+
+from ._filters import gaussian_kernel, reflect_index
 
 __all__ = [
     "ssim_map",

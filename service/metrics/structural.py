@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from brdfdiff.errors import InvalidInput
+
 from . import ssim
 from .base import Implementation, MapStyle, Metric
-from brdfdiff.errors import InvalidInput
 
 __all__ = ["SSIM", "MS_SSIM", "C_SSIM", "skimage_ssim_map"]
 

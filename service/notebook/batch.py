@@ -10,12 +10,12 @@ import math
 import numpy as np
 
 from .html import (
+    _NOTE,
     HtmlBudget,
     _ceil_div,
     _e,
     _gallery,
     _kv_table,
-    _NOTE,
     _num,
     _Picture,
     _render,

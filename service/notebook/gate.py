@@ -7,11 +7,11 @@ the failing cases the run kept."""
 from __future__ import annotations
 
 from .html import (
+    _NOTE,
     HtmlBudget,
     _e,
     _gallery,
     _kv_table,
-    _NOTE,
     _num,
     _Picture,
     _render,

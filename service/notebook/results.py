@@ -21,6 +21,7 @@ from brdfdiff.maps import map_heatmap
 from brdfdiff.metrics.directions import DEFAULT_WARN_VISIBLE_FRACTION, direction
 
 from .html import (
+    _NOTE,
     HtmlBudget,
     _area,
     _cells_picture,
@@ -28,7 +29,6 @@ from .html import (
     _factor,
     _gallery,
     _kv_table,
-    _NOTE,
     _num,
     _percent,
     _Picture,

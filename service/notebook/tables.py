@@ -13,6 +13,7 @@ import numpy as np
 from brdfdiff.precompute.coverage import unfold_iso, unfold_onion
 
 from .html import (
+    _NOTE,
     HtmlBudget,
     _cells_picture,
     _details,
@@ -20,7 +21,6 @@ from .html import (
     _factor,
     _gallery,
     _kv_table,
-    _NOTE,
     _num,
     _percent,
     _Picture,

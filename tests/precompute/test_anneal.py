@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from brdfdiff.precompute.anneal import AnnealConfig, Annealer
 from brdfdiff.infra.executors import SerialExecutor
+from brdfdiff.precompute.anneal import AnnealConfig, Annealer
 
 
 def test_schedule_endpoints_and_step_floor():

@@ -3,10 +3,17 @@ import pytest
 
 from brdfdiff.precompute.build import table_statistics
 from brdfdiff.precompute.coverage import (
-    N_NODES, coverage_4d, dark_fraction, from_onion, half_diff_histogram, onion_bins,
-    onion_histogram, to_onion,
+    N_NODES,
+    coverage_4d,
+    dark_fraction,
+    from_onion,
+    half_diff_histogram,
+    onion_bins,
+    onion_bins_xyz,
+    onion_histogram,
+    onion_index,
+    to_onion,
 )
-from brdfdiff.precompute.coverage import onion_bins_xyz, onion_index
 from brdfdiff.precompute.frames import angles_to_local, half_diff_angles
 
 

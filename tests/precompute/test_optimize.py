@@ -244,9 +244,9 @@ def test_other_objectives_run(objective):
 
 # ------------------------------------------------------------------ CLI
 def test_cli_writes_recipe_table_and_log(tmp_path, capsys):
+    from brdfdiff.cli import main
     from brdfdiff.precompute.recipes import load_recipe
     from brdfdiff.tables.schema import read_table
-    from brdfdiff.cli import main
 
     rc = main(["tables", "optimize", "--family", "surface3", "--evaluations", "6", "--seed",
                "2", "--width", "48", "--height", "36", "--workers", "1", "--out",
@@ -273,8 +273,8 @@ def test_cli_bad_input_exits_2(tmp_path, capsys):
 
 # ------------------------------------------------------------------ stacks
 def test_stack_write_read_roundtrip(tmp_path):
-    from brdfdiff.tables.stackfile import read_stack, stack_coverage, write_stack
     from brdfdiff.tables.schema import TableError, read_table, write_table
+    from brdfdiff.tables.stackfile import read_stack, stack_coverage, write_stack
 
     base = shipped_recipes()["surface2"].with_size(40, 30)
     other = type(base)(**{**base.__dict__, "scene": type(base.scene)(
@@ -426,8 +426,8 @@ def test_stack_search_can_start_from_a_given_stack():
 
 # ------------------------------------------------------------------ the isotropic objective
 def test_iso_objective_scores_coverage_iso():
-    from brdfdiff.tables.direction_table import Recipe
     from brdfdiff.precompute.coverage import N_ISO_CELLS
+    from brdfdiff.tables.direction_table import Recipe
 
     base = shipped_recipes()["waves"].with_size(48, 36)
     task = Task("waves", dict(base.surface_params), base.scene.to_json(), 48, 36, "iso", 128,
@@ -451,8 +451,8 @@ def test_iso_search_keeps_its_objective_and_fov():
 
 
 def test_stack_search_on_the_isotropic_domain():
-    from brdfdiff.tables.stackfile import iso_union_coverage
     from brdfdiff.precompute.optimize.stack import StackConfig, optimize_stack
+    from brdfdiff.tables.stackfile import iso_union_coverage
 
     base = shipped_recipes()["waves"]
     cfg = StackConfig(base=base, views=2, evaluations=10, seed=4, width=40, height=30,

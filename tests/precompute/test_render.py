@@ -1,13 +1,13 @@
 import numpy as np
 import pytest
 
-from brdfdiff.tables.direction_table import Recipe
 from brdfdiff.precompute.build import build_table
 from brdfdiff.precompute.frames import local_angles
 from brdfdiff.precompute.render import render_directions
-from brdfdiff.precompute.tracing import trace_rays
 from brdfdiff.precompute.scene import Scene
 from brdfdiff.precompute.surfaces import evaluate_surface, resolve_surface_params, surface_spec
+from brdfdiff.precompute.tracing import trace_rays
+from brdfdiff.tables.direction_table import Recipe
 
 NAMES = ("sphere", "blob", "surface1", "surface2", "surface3", "waves")
 
@@ -270,9 +270,9 @@ def test_grazing_wide_view_does_not_divide_by_zero():
     zero in floating point (sqrt(dg^2 + 2 mq g) rounded to dg).  It renders now, and the
     tables of the shipped recipes did not change (their digests were compared before and
     after the fix)."""
-    from brdfdiff.tables.direction_table import Recipe
     from brdfdiff.precompute.build import build_table
     from brdfdiff.precompute.scene import Scene
+    from brdfdiff.tables.direction_table import Recipe
 
     scene = Scene(rv=0.30615, theta_v=88.57472, phi_v=61.54416, ri=7.33934, theta_i=37.87419,
                   phi_i=246.39518)

@@ -4,7 +4,10 @@ import numpy as np
 import pytest
 
 from brdfdiff.precompute.surfaces import (
-    HS_RADIUS, SURFACES, evaluate_surface, resolve_surface_params,
+    HS_RADIUS,
+    SURFACES,
+    evaluate_surface,
+    resolve_surface_params,
 )
 
 

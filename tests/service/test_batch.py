@@ -23,11 +23,11 @@ import brdfdiff
 import brdfdiff.notebook.html as nbdisplay
 from brdfdiff.brdf import BRDFError
 from brdfdiff.brdf.models import GGX
-from brdfdiff.reference_cache import ReferenceCache
-from brdfdiff.table_store import TableStore
 from brdfdiff.engine import default_reference_cache
 from brdfdiff.errors import InvalidInput
+from brdfdiff.reference_cache import ReferenceCache
 from brdfdiff.reprs import MAX_LINES, num
+from brdfdiff.table_store import TableStore
 
 SMALL = (160, 120)
 REF = {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2}}

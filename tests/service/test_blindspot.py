@@ -11,11 +11,17 @@ from brdfdiff.blindspot import difference as bs_difference
 from brdfdiff.blindspot import domain as bs_domain
 from brdfdiff.blindspot import report as bs_report
 from brdfdiff.blindspot import write_blindspot_figure
-from brdfdiff.brdf import (load_brdf, parse_material, tabulate_microfacet_rgl, write_grid,
-                          write_merl, write_utia)
+from brdfdiff.brdf import (
+    load_brdf,
+    parse_material,
+    tabulate_microfacet_rgl,
+    write_grid,
+    write_merl,
+    write_utia,
+)
 from brdfdiff.display import REC709_LUMA
-from brdfdiff.table_store import TableStore
 from brdfdiff.precompute.coverage import N_NODES, onion_bins, onion_histogram, to_onion
+from brdfdiff.table_store import TableStore
 
 LAMBERT = {"model": "lambert", "params": {"albedo": 0.3}}
 CELLS = (N_NODES,) * 4

@@ -35,8 +35,8 @@ def test_render_exr_reads_back_with_openexr(env, tmp_path):
         rgb = channels["RGB"].pixels if "RGB" in channels else np.stack(
             [channels[c].pixels for c in "RGB"], -1)
     from brdfdiff.brdf import load_brdf
-    from brdfdiff.table_store import TableStore
     from brdfdiff.engine import render
+    from brdfdiff.table_store import TableStore
 
     expected, _ = render(load_brdf(GGX), "sphere", (160, 120),
                          store=TableStore(directory=env["BRDFDIFF_TABLES"]))

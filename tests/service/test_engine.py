@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from brdfdiff.brdf import parse_material
-from brdfdiff.table_store import TableStore
 from brdfdiff.engine import compare, render
+from brdfdiff.table_store import TableStore
 
 SIZE = (160, 120)
 

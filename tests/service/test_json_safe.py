@@ -23,8 +23,8 @@ def test_non_finite_numbers_become_strings_and_numpy_scalars_python_numbers():
 
 def test_every_document_uses_it():
     """The compare result, the gate report and the sensitivity summary: the same strings."""
-    from brdfdiff.results import SurfaceResult
     from brdfdiff.gate import reports
+    from brdfdiff.results import SurfaceResult
 
     s = SurfaceResult(name="x", metrics={"psnr": math.inf}, metric_info={}, maps={},
                       reference_linear=None, test_linear=None, reference_display=None,

@@ -5,8 +5,7 @@ import pytest
 
 from brdfdiff.imageio import read_exr, read_png
 from brdfdiff.maps import MAP_NAMES, heatmap_rgb, write_maps
-from brdfdiff.metrics import difference_maps
-from brdfdiff.metrics import METRICS, MetricContext, compute_metrics
+from brdfdiff.metrics import METRICS, MetricContext, compute_metrics, difference_maps
 from brdfdiff.metrics.perceptual import flip_evaluator_map
 from brdfdiff.metrics.structural import skimage_ssim_map
 

@@ -17,9 +17,9 @@ from PIL import Image
 import brdfdiff
 import brdfdiff.notebook.html as nbdisplay
 from brdfdiff.api import UserBRDF
-from brdfdiff.table_store import TableStore
 from brdfdiff.errors import InvalidInput
 from brdfdiff.notebook.results import _thumb_map
+from brdfdiff.table_store import TableStore
 
 SMALL = (160, 120)
 NOTEBOOK = Path(__file__).resolve().parents[2] / "examples" / "compare-a-fit.ipynb"
@@ -401,9 +401,9 @@ def test_gate_report_shows_the_images_of_failing_cases(tables_dir):
     import json
 
     from brdfdiff.gate.config import GateConfig
-    from brdfdiff.gate.thresholds import Rules
     from brdfdiff.gate.pairing import single_pair
     from brdfdiff.gate.runner import run_gate
+    from brdfdiff.gate.thresholds import Rules
 
     rules = Rules(fail_above={"delta_e2000": 0.5})
     pair = single_pair(json.dumps(GGX_A), json.dumps(GGX_B), "too far",

@@ -6,10 +6,10 @@ import pytest
 from brdfdiff.brdf import parse_material, read_utia, write_utia
 from brdfdiff.brdf.base import BRDF
 from brdfdiff.display import DisplaySettings
-from brdfdiff.reference_cache import ReferenceCache
-from brdfdiff.table_store import TableStore
 from brdfdiff.engine import compare
 from brdfdiff.metrics import MetricContext, PreparedReference, compute_metrics
+from brdfdiff.reference_cache import ReferenceCache
+from brdfdiff.table_store import TableStore
 
 SIZE = (160, 120)
 ALL = ["rmse", "psnr", "rmse_display", "delta_e76", "delta_e2000", "ssim", "c_ssim", "flip",

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from brdfdiff.table_store import TableStore
 from brdfdiff.experiments import sensitivity as sx
+from brdfdiff.table_store import TableStore
 
 REPO = Path(__file__).resolve().parents[2]
 SMALL = ["--resolution", "160x120", "--surfaces", "sphere", "surface2",

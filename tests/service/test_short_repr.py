@@ -16,9 +16,9 @@ import brdfdiff
 from brdfdiff.api import UserBRDF
 from brdfdiff.brdf import load_brdf, parse_material, write_grid
 from brdfdiff.brdf.models import GGX, MODELS, Lambert
-from brdfdiff.table_store import TableStore
 from brdfdiff.notebook.html import brdf_label
 from brdfdiff.reprs import num
+from brdfdiff.table_store import TableStore
 
 RES = (64, 48)
 GGX_A = {"model": "ggx", "params": {"alpha_x": 0.2, "alpha_y": 0.2}}
@@ -130,9 +130,9 @@ def test_stack_names_views_union_and_each_views_coverage(store):
 # ---------------------------------------------------------------------------- gate report
 def test_gate_report_gives_status_exit_code_and_pair_counts(store):
     from brdfdiff.gate.config import GateConfig
-    from brdfdiff.gate.thresholds import Rules
     from brdfdiff.gate.pairing import single_pair
     from brdfdiff.gate.runner import run_gate
+    from brdfdiff.gate.thresholds import Rules
 
     rules = Rules(fail_above={"delta_e2000": 0.5})
     opts = {"surfaces": ("surface2",), "resolution": RES, "rules": rules}

@@ -15,8 +15,8 @@ from PIL import Image
 import brdfdiff
 from brdfdiff import testing
 from brdfdiff.brdf.models import GGX
-from brdfdiff.table_store import TableStore
 from brdfdiff.errors import InvalidInput, NotFound
+from brdfdiff.table_store import TableStore
 from brdfdiff.testing import BrdfCloseWarning, assert_brdf_close
 
 pytest_plugins = ["pytester"]

@@ -106,8 +106,8 @@ def test_store_reports_a_file_of_another_size_and_replaces_it(tmp_path, small_ta
 
 
 def test_store_reports_a_file_of_another_recipe(tmp_path, recipes, small_tables):
-    from brdfdiff.table_store import TableStore
     from brdfdiff.precompute.build import build_table
+    from brdfdiff.table_store import TableStore
     from brdfdiff.tables.schema import write_table
 
     d = tmp_path / "t"

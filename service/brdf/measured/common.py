@@ -8,9 +8,9 @@ import os
 import numpy as np
 
 from brdfdiff.infra import atomic
+from brdfdiff.reprs import clip
 
 from ..base import BRDF, BRDFError, sha256_hex
-from brdfdiff.reprs import clip
 
 __all__ = ["MeasuredBRDF", "atomic_write_bytes", "atomic_writer", "check_finite", "tabulate"]
 

@@ -32,11 +32,11 @@ from pathlib import Path
 import numpy as np
 from numba import prange
 
+from brdfdiff.infra.fastmath import atan2_vec as atan2
+from brdfdiff.infra.fastmath import sincos_vec as sincos
 from brdfdiff.infra.kernel_cache import kernel
 
 from ..base import BRDF, HALF_PI, BRDFError, prepare_angles
-from brdfdiff.infra.fastmath import atan2_vec as atan2
-from brdfdiff.infra.fastmath import sincos_vec as sincos
 from .common import MeasuredBRDF, atomic_write_bytes, check_finite
 
 __all__ = ["MERL_SCALE", "MERLBRDF", "read_merl", "parse_merl_bytes", "write_merl",

@@ -9,14 +9,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from brdfdiff.brdf import parse_material
+from brdfdiff.brdf.measured.common import tabulate
+from brdfdiff.brdf.measured.utia import UTIABRDF, utia_axes
 from brdfdiff.errors import InvalidInput
 from brdfdiff.metrics import METRICS
 from brdfdiff.validation import check_names
-from brdfdiff.brdf import parse_material
-from brdfdiff.brdf.measured.common import tabulate
-from brdfdiff.brdf.measured.utia import utia_axes
-from brdfdiff.brdf.measured.utia import UTIABRDF
-
 
 #: Test materials: name -> (kind, analytic spec). Lobe sums in the spirit of the six UTIA
 #: materials of HFM16 Fig. 6; colours are linear RGB albedos, roughness in GGX/Ward units.

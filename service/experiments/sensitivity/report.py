@@ -11,12 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
-from brdfdiff.json_safe import json_safe
+from brdfdiff.engine import version
 from brdfdiff.infra.atomic import atomic_path
+from brdfdiff.json_safe import json_safe
+from brdfdiff.metrics import METRICS
+
 from .analysis import _main_rows, visible_fraction_medians
 from .definitions import BASELINE_SURFACE, CSV_FIELDS, FILTER_LEVELS, MATERIALS
-from brdfdiff.metrics import METRICS
-from brdfdiff.engine import version
 
 
 def write_csv(path, rows) -> Path:

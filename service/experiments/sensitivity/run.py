@@ -9,10 +9,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from brdfdiff import engine  # module attribute: engine.compare is patched in tests
+from brdfdiff.brdf import apply_filter
 from brdfdiff.errors import InvalidInput
 from brdfdiff.infra.executors import ProcessExecutor, SerialExecutor
 from brdfdiff.metrics.context import REGIONS
+from brdfdiff.precompute.recipes import SHIPPED
+from brdfdiff.table_store import TableStore, default_store
 from brdfdiff.validation import check_choice
+
 from .definitions import (
     ISOTROPIC_DOMAIN,
     MATERIALS,
@@ -23,12 +28,6 @@ from .definitions import (
     make_tasks,
     tabulate_material,
 )
-from brdfdiff.brdf import apply_filter
-from brdfdiff.table_store import default_store
-from brdfdiff.precompute.recipes import SHIPPED
-from brdfdiff.table_store import TableStore
-from brdfdiff import engine  # module attribute: engine.compare is patched in tests
-
 
 _TABLE_CACHE: dict[str, np.ndarray] = {}  # tabulated references, per process
 _WORKER_STORES: dict[str, object] = {}  # a worker's read-only table store, per directory

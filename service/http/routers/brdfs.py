@@ -14,6 +14,7 @@ from fastapi import Path as PathParam
 from fastapi.responses import JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 
+from brdfdiff.brdf import BRDFError
 from brdfdiff.errors import InvalidInput
 
 from ..bodies import _limited_stream, check_content_length, parse_multipart, read_upload
@@ -21,7 +22,6 @@ from ..deps import Service, require_token
 from ..errors import ApiError, error_responses
 from ..schemas import BrdfInfo
 from ..storage import evicted_message, parse_brdf_id
-from brdfdiff.brdf import BRDFError
 
 __all__ = ["router"]
 

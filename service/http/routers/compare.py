@@ -13,8 +13,8 @@ from fastapi.responses import JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 
 from brdfdiff.blindspot import blindspot_figure_png
-from brdfdiff.maps import MAP_NAMES
 from brdfdiff.engine import compare_many
+from brdfdiff.maps import MAP_NAMES
 from brdfdiff.request import CompareRequest
 from brdfdiff.results import SurfaceResult
 
@@ -27,8 +27,8 @@ from ..runtime import StoredResult
 from ..schemas import (
     BatchBody,
     BatchResponse,
-    CompareOptions,
     CompareBody,
+    CompareOptions,
     CompareResponse,
     JobProgress,
 )

@@ -6,12 +6,11 @@ import math
 
 from fastapi import APIRouter
 
+from brdfdiff.brdf import model_schemas
 from brdfdiff.maps import MAP_NAMES
-from brdfdiff.metrics import METRICS
+from brdfdiff.metrics import DEFAULT_METRICS, METRICS
 
 from ..schemas import MetricsInfo, ModelSchema
-from brdfdiff.brdf import model_schemas
-from brdfdiff.metrics import DEFAULT_METRICS
 
 __all__ = ["router"]
 

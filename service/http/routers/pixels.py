@@ -41,13 +41,12 @@ from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
 from brdfdiff.blindspot.domain import _cell_edges
+from brdfdiff.metrics import MAPS, color
+from brdfdiff.precompute.coverage import N_ISO_BINS
 
 from ..deps import Service
 from ..errors import ApiError, error_responses
 from . import compare as compare_routes
-from brdfdiff.metrics import MAPS
-from brdfdiff.metrics import color
-from brdfdiff.precompute.coverage import N_ISO_BINS
 
 __all__ = ["router", "PACK_MEDIA_TYPE", "pack_arrays", "unpack_arrays"]
 

@@ -5,13 +5,14 @@ from __future__ import annotations
 from fastapi import APIRouter, Depends, Request
 from fastapi.responses import Response
 
+from brdfdiff.display import DisplaySettings, to_display
+from brdfdiff.engine import render as engine_render
+
 from .. import encode
 from ..bodies import body_doc, load_brdf_part, parse_options, read_body
 from ..deps import Service, require_ready, require_token
 from ..errors import error_responses
-from ..schemas import RenderOptions, RenderBody
-from brdfdiff.display import DisplaySettings, to_display
-from brdfdiff.engine import render as engine_render
+from ..schemas import RenderBody, RenderOptions
 
 __all__ = ["router"]
 

@@ -9,11 +9,12 @@ from fastapi import APIRouter, Query, Request
 from fastapi.responses import FileResponse, Response
 from starlette.concurrency import run_in_threadpool
 
+from brdfdiff.errors import BuildStopped
+
 from .. import encode
 from ..deps import Service
 from ..errors import error_responses
 from ..schemas import SurfaceInfo
-from brdfdiff.errors import BuildStopped
 
 __all__ = ["router"]
 

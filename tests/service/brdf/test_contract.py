@@ -6,8 +6,14 @@ import json
 import numpy as np
 import pytest
 
-from brdfdiff.brdf import (load_brdf, parse_material, tabulate_microfacet_rgl, write_grid,
-                          write_merl, write_utia)
+from brdfdiff.brdf import (
+    load_brdf,
+    parse_material,
+    tabulate_microfacet_rgl,
+    write_grid,
+    write_merl,
+    write_utia,
+)
 from brdfdiff.brdf.measured.grid import default_phi_axis, default_theta_axis
 
 SPEC = {"lobes": [{"model": "lambert", "params": {"albedo": 0.3}},

@@ -3,8 +3,15 @@
 import numpy as np
 import pytest
 
-from brdfdiff.brdf import (BRDFError, apply_filter, degrade_file, parse_material, read_utia,
-                          read_utia_array, write_utia)
+from brdfdiff.brdf import (
+    BRDFError,
+    apply_filter,
+    degrade_file,
+    parse_material,
+    read_utia,
+    read_utia_array,
+    write_utia,
+)
 from brdfdiff.brdf.measured.utia import utia_axes
 
 ANISO = parse_material({"lobes": [

@@ -7,8 +7,19 @@ import h5py
 import numpy as np
 import pytest
 
-from brdfdiff.brdf import (BRDFError, detect_format, load_brdf, load_brdf_bytes, parse_material,
-                          read_grid, read_merl, read_utia, write_grid, write_merl, write_utia)
+from brdfdiff.brdf import (
+    BRDFError,
+    detect_format,
+    load_brdf,
+    load_brdf_bytes,
+    parse_material,
+    read_grid,
+    read_merl,
+    read_utia,
+    write_grid,
+    write_merl,
+    write_utia,
+)
 from brdfdiff.brdf.measured.grid import default_phi_axis, default_theta_axis
 from brdfdiff.brdf.measured.merl import merl_expected_size
 from brdfdiff.brdf.measured.utia import UTIA_NBYTES, utia_axes, write_utia_array

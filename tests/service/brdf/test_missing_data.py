@@ -17,14 +17,14 @@ from brdfdiff.brdf import parse_material, read_merl, read_utia, write_merl, writ
 from brdfdiff.brdf.measured.merl import _merl_bins
 from brdfdiff.cli import main
 from brdfdiff.cli.compare import format_table
-from brdfdiff.reference_cache import ReferenceCache
-from brdfdiff.table_store import TableStore
 from brdfdiff.engine import compare, missing_pixels
 from brdfdiff.gate.checks import evaluate_missing
 from brdfdiff.imageio import read_exr, read_png
 from brdfdiff.maps import NO_DATA_RGB, write_maps
 from brdfdiff.metrics import MetricContext, compute_metrics
+from brdfdiff.reference_cache import ReferenceCache
 from brdfdiff.shading import shade
+from brdfdiff.table_store import TableStore
 
 ISO = {"lobes": [{"model": "lambert", "params": {"albedo": [0.3, 0.2, 0.1]}},
                  {"model": "ggx", "params": {"alpha_x": 0.15, "alpha_y": 0.15, "f0": 0.04}}]}

@@ -7,8 +7,13 @@ import numpy as np
 import pytest
 
 from brdfdiff.brdf import BRDFError, load_brdf, parse_material, read_rgl, tabulate_microfacet_rgl
-from brdfdiff.brdf.measured.rgl import (build_warp, encode_tensor, marginal_invert,
-                                       marginal_sample, parse_tensor)
+from brdfdiff.brdf.measured.rgl import (
+    build_warp,
+    encode_tensor,
+    marginal_invert,
+    marginal_sample,
+    parse_tensor,
+)
 
 RNG = np.random.default_rng(2018)
 

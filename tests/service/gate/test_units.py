@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from brdfdiff.gate.baseline import baseline_entry, load_baseline, write_baseline
-from brdfdiff.gate.thresholds import Rules, parse_threshold
-from brdfdiff.gate.config import load_config
-from brdfdiff.gate.pairing import single_pair
-from brdfdiff.gate.executor import ProcessExecutor, SerialExecutor, make_executor
 from brdfdiff.gate.checks import evaluate_baseline, evaluate_metrics, evaluate_pixels, status_of
+from brdfdiff.gate.config import load_config
+from brdfdiff.gate.executor import ProcessExecutor, SerialExecutor, make_executor
+from brdfdiff.gate.pairing import single_pair
+from brdfdiff.gate.thresholds import Rules, parse_threshold
 from brdfdiff.metrics.directions import base_metric, direction
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-
 from _http_support import GGX_B, SMALL, make_client
 
 

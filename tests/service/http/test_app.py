@@ -8,7 +8,6 @@ import threading
 
 import numpy as np
 import pytest
-
 from _http_support import GGX_A, GGX_B, make_client
 from _http_support import compare_request as _compare
 from _http_support import error_detail as _detail

@@ -6,10 +6,10 @@ from __future__ import annotations
 import logging
 
 import pytest
-
-import brdfdiff.engine as engine
 from _http_support import GGX_A, GGX_B
 from _http_support import compare_request as _compare
+
+import brdfdiff.engine as engine
 
 
 @pytest.mark.parametrize("fault", [KeyError("coverage_4d"), ZeroDivisionError("division by zero")],

@@ -6,10 +6,10 @@ from __future__ import annotations
 import json
 
 import pytest
-
-import brdfdiff
 from _http_support import GGX_A, GGX_B, SMALL
 from _http_support import error_detail as _detail
+
+import brdfdiff
 from brdfdiff.cli import main
 from brdfdiff.errors import BrdfdiffError
 from brdfdiff.request import CompareRequest

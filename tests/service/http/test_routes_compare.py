@@ -8,10 +8,9 @@ import json
 
 import numpy as np
 import pytest
-from PIL import Image
-
 from _http_support import GGX_A, GGX_B, SMALL, compare_request, make_client
 from _http_support import error_detail as _detail
+from PIL import Image
 
 W, H = SMALL
 #: These tests are about the router (results, images, options, uploads), not the default
@@ -35,8 +34,8 @@ def result(client):
 # ------------------------------------------------------------------------------ compare
 def test_compare_matches_engine(client, result, http_tables):
     from brdfdiff.brdf import parse_material
-    from brdfdiff.table_store import TableStore
     from brdfdiff.engine import compare
+    from brdfdiff.table_store import TableStore
 
     expected = compare(parse_material(GGX_A), parse_material(GGX_B), surfaces=["surface2"],
                        resolution=SMALL, store=TableStore(http_tables)).to_json()

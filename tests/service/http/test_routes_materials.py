@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 
-
-
-
 def test_models(client):
     from brdfdiff.brdf import model_schemas
 

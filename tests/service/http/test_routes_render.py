@@ -6,10 +6,9 @@ import io
 import json
 
 import pytest
-from PIL import Image
-
 from _http_support import GGX_A, SMALL
 from _http_support import error_detail as _detail
+from PIL import Image
 
 W, H = SMALL
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-
-
 from _http_support import error_detail as _detail
 
 SHIPPED = {"sphere", "blob", "surface1", "surface2", "surface3"}

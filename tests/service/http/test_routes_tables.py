@@ -7,7 +7,6 @@ import io
 import h5py
 import numpy as np
 import pytest
-
 from _http_support import SMALL, make_client
 from _http_support import error_detail as _detail
 

@@ -30,8 +30,8 @@ CURVES = {
 
 @pytest.fixture(scope="module")
 def server_url(http_settings, http_tables, tmp_path_factory):
-    from brdfdiff.table_store import TableStore
     from brdfdiff.http import create_app
+    from brdfdiff.table_store import TableStore
 
     store = TableStore(http_tables)  # the shared tables are only read: 640x480 built aside
     store.add("surface2", TableStore(tmp_path_factory.mktemp("t")).get("surface2", LAPTOP),

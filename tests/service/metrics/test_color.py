@@ -6,9 +6,9 @@ import pytest
 
 from brdfdiff.metrics.color import (
     WHITE_D65,
+    delta_e76_map,
     delta_e2000_map,
     delta_e2000_pairs,
-    delta_e76_map,
     srgb_to_lab,
 )
 from brdfdiff.metrics.colordiff import skimage_delta_e2000
