@@ -37,6 +37,7 @@ from pathlib import Path
 from brdfdiff.infra import kernels as first_use
 from brdfdiff.infra.atomic import write_bytes_atomic
 from brdfdiff.infra.executors import default_workers
+from brdfdiff.infra.kernel_cache import build_into, target_description
 from brdfdiff.infra.kernels import MANIFEST, load_manifest, parse_signature
 
 __all__ = ["record", "build", "main"]
@@ -153,8 +154,6 @@ def _compile_entries(target: Path, entries: list[dict], label: str) -> int:
     """Compile (or load) ``entries`` into the prebuilt layout at ``target``, in this
     process (which must not have imported a kernel module yet).  Prints one line per
     kernel to stderr.  Returns how many signatures were compiled (not found in ``target``)."""
-    from brdfdiff.infra.kernel_cache import build_into  # deferred: kernels load after build_into()
-
     build_into(target)
     n_sigs = sum(len(e["signatures"]) for e in entries)
     done = compiled = 0
@@ -250,9 +249,6 @@ def main(argv: list[str] | None = None) -> int:
         target, part, label = Path(args[0]), Path(args[1]), args[2]
         compiled = _compile_entries(target, json.loads(part.read_text()), label)
         if "--info" in args:
-            # deferred: kernels load after build_into()
-            from brdfdiff.infra.kernel_cache import target_description
-
             print(json.dumps(target_description() | {"compiled_in_check": compiled}))
     return 0
 

@@ -19,6 +19,7 @@ from brdfdiff.engine import version
 from brdfdiff.errors import InvalidInput
 from brdfdiff.imageio import atomic_path, write_png
 from brdfdiff.infra.atomic import write_json_atomic
+from brdfdiff.json_safe import json_safe
 from brdfdiff.maps import heatmap_rgb, write_maps
 
 __all__ = ["format_text", "report_json", "write_json", "junit_xml", "write_junit",
@@ -97,9 +98,7 @@ def format_text(report) -> str:
 
 # --------------------------------------------------------------------------------------- JSON
 def _safe(obj):
-    from brdfdiff.json_safe import json_safe  # the one convention (strings for inf, nan)
-
-    return json_safe(obj)
+    return json_safe(obj)  # the one convention (strings for inf, nan)
 
 
 def report_json(report) -> dict:

@@ -28,7 +28,9 @@ from brdfdiff.errors import BuildStopped
 from brdfdiff.http.server import SHUTDOWN_JOIN_S
 from brdfdiff.infra.allocator import tune_allocator
 from brdfdiff.infra.executors import default_workers
+from brdfdiff.precompute.recipes import SHIPPED
 from brdfdiff.reference_cache import ReferenceCache
+from brdfdiff.surface_choice import DEFAULT_BY_DOMAIN
 from brdfdiff.table_store import TableStore
 from brdfdiff.warmup import WarmupState, warm
 
@@ -95,14 +97,10 @@ def create_app(settings: Settings | None = None, store: TableStore | None = None
         # only (TableStore builds under a per-table lock).  A stop (service.stopping) ends
         # it between tables and between the views of a stack; a table being rendered is
         # finished and written whole first.
-        from brdfdiff.precompute.recipes import SHIPPED
-
         stop = service.stopping
         names = store.names()
         # ... and the default surfaces (brdfdiff.surface_choice), which a compare naming
         # none uses
-        from brdfdiff.surface_choice import DEFAULT_BY_DOMAIN
-
         first = [n for n in names if n in SHIPPED or n in DEFAULT_BY_DOMAIN.values()] \
             or names[:1]
         try:
