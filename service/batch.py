@@ -10,9 +10,8 @@ The table leaves as records (:meth:`BatchResult.to_records`), CSV (:meth:`BatchR
 the :mod:`csv` module) or a pandas ``DataFrame`` (:meth:`BatchResult.to_pandas`, when pandas
 is installed: brdfdiff does not depend on it).  In a notebook it displays as a table with a
 thumbnail of each test's render and a plot of each metric across the tests
-(:func:`brdfdiff.notebook.batch.batch_html`); its ``repr`` is at most 10 lines.
-
-Importing this module is cheap (no numpy, no engine).
+(:func:`brdfdiff.notebook.batch.batch_html`); its ``repr`` is at most 10 lines.  No engine:
+the results are computed by :func:`brdfdiff.engine.compare_many`.
 """
 
 from __future__ import annotations
@@ -25,6 +24,8 @@ from pathlib import Path
 
 from .errors import InvalidInput
 from .infra.atomic import atomic_path
+from .notebook.batch import batch_html
+from .notebook.html import brdf_label
 from .reprs import ShortRepr, block, clip, num, surface_line
 
 __all__ = ["BatchResult", "KEY_COLUMNS"]
@@ -67,10 +68,6 @@ class BatchResult(ShortRepr):
     def __init__(self, results: Sequence, labels: Sequence[str] | None = None):
         self.results = list(results)
         if labels is None:
-            # deferred: importing this module stays cheap (no numpy); the labels are the
-            # notebook's (numpy, the image modules)
-            from .notebook.html import brdf_label
-
             labels = [brdf_label(r.test) for r in self.results]
         elif isinstance(labels, str) or len(labels) != len(self.results):
             count = "a string" if isinstance(labels, str) else f"{len(labels)} labels"
@@ -213,10 +210,6 @@ class BatchResult(ShortRepr):
     def __repr__(self) -> str:
         """The short form (at most 10 lines): the reference, then one row per test and
         surface with its headline metrics and visible_fraction."""
-        # deferred: importing this module stays cheap (no numpy); the labels are the
-        # notebook's (numpy, the image modules)
-        from .notebook.html import brdf_label
-
         n = len(self.results)
         surfaces = sorted({s for r in self.results for s in r.surfaces})
         rows = [f"reference  {brdf_label(self.reference)}"]
@@ -232,8 +225,4 @@ class BatchResult(ShortRepr):
 
     def _repr_html_(self) -> str:
         """Jupyter's rich display (:func:`brdfdiff.notebook.batch.batch_html`)."""
-        # deferred: importing this module stays cheap (no numpy, no engine); the display
-        # loads only when a notebook shows a batch
-        from .notebook.batch import batch_html
-
         return batch_html(self)
