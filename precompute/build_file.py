@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 
-from brdfdiff.errors import BuildStopped
+from brdfdiff.errors import raise_if_stopped
 from brdfdiff.tables.schema import write_table
 from brdfdiff.tables.stackfile import stack_coverage, write_stack
 
@@ -44,8 +44,7 @@ def build_to_file(recipe, path: str | os.PathLike, stop=None) -> dict:
                 "dark_fraction": float(table.dark_fraction)}
     tables = []
     for view in views:
-        if stop is not None and stop.is_set():
-            raise BuildStopped(f"build of stack {recipe.name} stopped; nothing written")
+        raise_if_stopped(stop, f"build of stack {recipe.name} stopped; nothing written")
         tables.append(build_table(view))
     final = write_stack(path, tables, extra_attrs={"stack_name": recipe.name,
                                                    "recipes": [v.to_json() for v in views]})

@@ -29,7 +29,8 @@ from a missing dictionary entry, say, is therefore never reported as an unknown 
 
 from __future__ import annotations
 
-__all__ = ["BrdfdiffError", "InvalidInput", "NotFound", "Busy", "Unavailable", "BuildStopped"]
+__all__ = ["BrdfdiffError", "InvalidInput", "NotFound", "Busy", "Unavailable", "BuildStopped",
+           "raise_if_stopped"]
 
 
 class BrdfdiffError(Exception):
@@ -88,3 +89,10 @@ class Unavailable(BrdfdiffError):
 class BuildStopped(Exception):
     """A long job (a table build, the warm-up) was asked to stop (its ``stop`` event was set);
     nothing was written.  Not a :class:`BrdfdiffError`: a requested stop, not a mistake."""
+
+
+def raise_if_stopped(stop, message: str) -> None:
+    """Raise :class:`BuildStopped` with ``message`` when the ``stop`` event (a
+    :class:`threading.Event`, or None for a job that cannot be stopped) is set."""
+    if stop is not None and stop.is_set():
+        raise BuildStopped(message)

@@ -34,15 +34,14 @@ from brdfdiff.brdf.measured.merl import write_merl
 from brdfdiff.brdf.measured.rgl import tabulate_microfacet_rgl
 from brdfdiff.brdf.measured.utia import write_utia
 from brdfdiff.display import quantize_uint8
-from brdfdiff.errors import BuildStopped
-from brdfdiff.infra.kernels import _check, kernels_ready, mark_warm
+from brdfdiff.errors import BuildStopped, raise_if_stopped
+from brdfdiff.infra.kernels import kernels_ready, mark_warm
 from brdfdiff.maps import MAP_NAMES, heatmap_rgb
 from brdfdiff.metrics import METRICS
 from brdfdiff.precompute.coverage import N_ISO_CELLS, lit_iso_histogram, onion_histogram
 from brdfdiff.reference_cache import ReferenceCache
 from brdfdiff.table_store import TableStore, default_store
-from brdfdiff.tables import schema  # module attribute: schema.content_digest is patched
-from brdfdiff.tables.schema import LoadedTable
+from brdfdiff.tables.schema import LoadedTable, content_digest
 
 __all__ = ["WarmupState", "warm", "warm_kernels", "synthetic_table", "start_kernel_warmup",
            "stop_helper"]
@@ -165,7 +164,7 @@ def synthetic_table(size=KERNEL_TABLE_SIZE, seed: int = 0):
              "coverage_iso": float(np.count_nonzero(iso)) / N_ISO_CELLS,
              "dark_fraction": 0.0, "surface": "synthetic", "surface_params": {}}
     return LoadedTable(path=Path("synthetic"), data=data, attrs=attrs,
-                       digest=schema.content_digest({k: data[k] for k in
+                       digest=content_digest({k: data[k] for k in
                                               ("theta_i", "phi_i", "theta_v", "phi_v",
                                                "mask")}))
 
@@ -199,7 +198,7 @@ def warm_kernels(log=None, on_step=None, stop=None) -> int:
         store.add("synthetic", synthetic_table())
         n = 0
         for label, ref, test in _kernel_pairs(tmp):
-            _check(stop)
+            raise_if_stopped(stop, "warm-up stopped")
             n += 1
             if on_step:
                 on_step(label)
@@ -312,7 +311,7 @@ def warm(store=None, surfaces=None, resolution=None, log=None,
     t0 = time.perf_counter()
     try:
         for name in names:
-            _check(stop)
+            raise_if_stopped(stop, "warm-up stopped")
             state.update(current=f"table {name}")
             t = time.perf_counter()
             store.get(name, resolution, stop=stop)
@@ -328,7 +327,7 @@ def warm(store=None, surfaces=None, resolution=None, log=None,
                     helper.wait()
                 while stop is not None and helper.poll() is None and not stop.wait(0.1):
                     pass
-            _check(stop)
+            raise_if_stopped(stop, "warm-up stopped")
 
             def step(label):
                 state.update(current=label, done=min(state.done + 1, total))

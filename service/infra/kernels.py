@@ -18,7 +18,7 @@ import threading
 from importlib import metadata
 from pathlib import Path
 
-from brdfdiff.errors import BuildStopped
+from brdfdiff.errors import raise_if_stopped
 from brdfdiff.infra.atomic import write_bytes_atomic
 from brdfdiff.infra.kernel_cache import cache_root_for_kernels, prebuilt_status
 from brdfdiff.progress import Progress
@@ -27,11 +27,6 @@ __all__ = ["MANIFEST", "load_manifest", "parse_signature", "TABLE_MODULES", "KER
            "kernels_ready", "ensure_kernels", "is_warm", "mark_warm"]
 
 _log = logging.getLogger("brdfdiff.kernels")
-
-
-def _check(stop) -> None:
-    if stop is not None and stop.is_set():
-        raise BuildStopped("warm-up stopped")
 
 
 #: The list of kernels and signatures to prebuild (written by
@@ -133,7 +128,7 @@ def ensure_kernels(group: str = "compare", stop=None) -> int:
             for e in entries:
                 disp = getattr(importlib.import_module(e["module"]), e["name"])
                 for text in e["signatures"]:
-                    _check(stop)
+                    raise_if_stopped(stop, "warm-up stopped")
                     disp.compile(parse_signature(text))
                     bar.step(e["name"])
         mark_warm(group)
